@@ -1,0 +1,51 @@
+// omniloc: localisation, calibration and control of four-wheel omnidirectional platforms.
+
+#include <omniloc/data/error.h>
+
+#include <cstdio>
+#include <vector>
+
+#include <fmt/format.h>
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+
+#include "commands.h"
+
+int main(int argc, char** argv) {
+  spdlog::set_default_logger(spdlog::stderr_color_mt("omniloc"));
+  spdlog::set_pattern("%^[%l]%$ %v");
+
+  CLI::App app{
+      "omniloc: wheel odometry, slip detection, calibration and evaluation for omnidirectional\n"
+      "platforms with omni wheels (Nakazato et al.). Every command reads and writes the dataset\n"
+      "folder described in docs/dataset.md. Run 'omniloc COMMAND --help' for details.",
+      "omniloc"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "omniloc 0.1.0");
+  bool verbose = false;
+  app.add_flag("-v,--verbose", verbose, "Print debug messages");
+
+  const std::vector<omniloc::apps::Command> commands = {
+      omniloc::apps::addImportCommand(app),
+      omniloc::apps::addReplayCommand(app),
+      omniloc::apps::addEvaluateCommand(app),
+  };
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
+  if (verbose) spdlog::set_level(spdlog::level::debug);
+  try {
+    for (const omniloc::apps::Command& c : commands)
+      if (c.cli->parsed()) return c.run();
+  } catch (const omniloc::data::InputError& e) {
+    fmt::print(stderr, "omniloc: error: {}\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "omniloc: error: {}\n", e.what());
+    return 1;
+  }
+  return 1;
+}

@@ -1,0 +1,1 @@
+omniloc_module(controller PUBLIC_DEPS omniloc::fusion)

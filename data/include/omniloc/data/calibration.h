@@ -1,0 +1,31 @@
+#pragma once
+// `calib.yaml` (OpenCV FileStorage): calibrated wheel radii [m] (one per wheel), half base
+// [m], camera time offset [s] (t_encoder = t_camera + offset), each with its 1-sigma.
+// Applied to a platform, the radii replace the per-wheel radii and every wheel position is
+// scaled by half_base / platform.half_base (for the paper's layout that is L itself).
+
+#include <omniloc/data/platform.h>
+
+#include <filesystem>
+#include <optional>
+#include <vector>
+
+namespace omniloc::data {
+
+struct Calibration {
+  std::vector<double> wheel_radii_m;
+  std::vector<double> wheel_radii_sigma_m;    // empty when unknown
+  double half_base_m = 0.0;
+  std::optional<double> half_base_sigma_m;
+  std::optional<double> camera_time_offset_s;
+  std::optional<double> camera_time_offset_sigma_s;
+};
+
+Calibration readCalibration(const std::filesystem::path& path);
+void writeCalibration(const Calibration& calib, const std::filesystem::path& path);
+
+// Platform with the calibration applied; throws InputError if the wheel count differs.
+Platform applyCalibration(const Platform& platform, const Calibration& calib,
+                          const std::string& calib_file = "calib.yaml");
+
+}  // namespace omniloc::data

@@ -1,0 +1,63 @@
+#pragma once
+// Trajectory accuracy against a reference, with the conventions of the TUM RGB-D benchmark
+// scripts (so figures compare with published ones):
+// - association: each estimate stamp to the nearest reference stamp within max_diff_s,
+//   one-to-one (a reference stamp claimed twice keeps the closer estimate);
+// - ATE: position error after alignment (none, first pose, or least-squares SE(2) = Horn's
+//   method restricted to the plane);
+// - RPE over delta_s: for each matched i, j is the match closest to t_i + delta_s (skipped if
+//   farther than max_diff_s), E = (est_j^-1 est_i)^-1 (ref_j^-1 ref_i); translation |E.t|,
+//   rotation |E.phi|.
+
+#include <omniloc/data/trajectory.h>
+
+#include <filesystem>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace omniloc::data {
+
+enum class Alignment { kNone, kFirst, kSE2 };
+Alignment parseAlignment(const std::string& name);  // "none" | "first" | "se2"
+std::string toString(Alignment alignment);
+
+struct ErrorStats {
+  size_t count = 0;
+  double rmse = 0, mean = 0, median = 0, std = 0, min = 0, max = 0;
+};
+ErrorStats computeStats(std::vector<double> values);
+
+// Index pairs (reference, estimate), in estimate-time order.
+std::vector<std::pair<size_t, size_t>> associate(const Trajectory& reference,
+                                                 const Trajectory& estimate, double max_diff_s);
+
+// T_ref_est minimising sum |p_ref - T_ref_est * p_est|^2 over the pairs (planar Horn/Kabsch).
+mrpt::math::TPose2D alignSE2(const Trajectory& reference, const Trajectory& estimate,
+                             const std::vector<std::pair<size_t, size_t>>& pairs);
+
+struct EvaluateOptions {
+  Alignment alignment = Alignment::kSE2;
+  double max_diff_s = 0.02;
+  double delta_s = 1.0;
+};
+
+struct EvaluationResult {
+  EvaluateOptions options;
+  size_t reference_poses = 0, estimate_poses = 0, matched = 0;
+  mrpt::math::TPose2D T_ref_est;     // alignment applied to the estimate
+  ErrorStats ate_m;                  // position error after alignment
+  ErrorStats heading_deg;            // |heading error| after alignment
+  ErrorStats rpe_translation_m;
+  ErrorStats rpe_rotation_deg;
+};
+
+// Throws std::invalid_argument when fewer than two poses match.
+EvaluationResult evaluate(const Trajectory& reference, const Trajectory& estimate,
+                          const EvaluateOptions& options);
+
+std::string formatTable(const EvaluationResult& result);
+void writeJson(const EvaluationResult& result, const std::filesystem::path& path);
+std::string toJsonString(const EvaluationResult& result);
+
+}  // namespace omniloc::data

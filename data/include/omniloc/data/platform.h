@@ -1,0 +1,59 @@
+#pragma once
+// Platform model: wheel layout, encoders and LEDs (`platform.yaml`, OpenCV FileStorage YAML).
+//
+// Body frame: origin at the platform centre, x forward, y left, z up; body twist
+// (vx, vy, omega) in m/s and rad/s (or increments in m and rad).
+// General omni/mecanum wheel i at p_i = (x_i, y_i) with drive direction angle delta_i and
+// roller angle gamma_i, radius r_i:
+//   r_i * dtheta_i = (v_p . a_i) / cos(gamma_i),  v_p = (vx - omega*y_i, vy + omega*x_i),
+//   a_i = (cos(delta_i + gamma_i), sin(delta_i + gamma_i)).
+// Wheel angles count positive when the wheel drives along its drive direction.
+// Without explicit `wheels`, the paper's layout (Nakazato et al., Eq. (1)): wheel i at
+// (L,0), (0,-L), (-L,0), (0,L), each driving counter-clockwise along the tangent, rows
+// [0,1,L], [1,0,L], [0,-1,L], [-1,0,L] / r.
+
+#include <Eigen/Core>
+#include <filesystem>
+#include <optional>
+#include <vector>
+
+namespace omniloc::data {
+
+struct WheelGeometry {
+  Eigen::Vector2d p_body_m = Eigen::Vector2d::Zero();  // contact point in the body frame
+  double drive_angle_rad = 0.0;   // direction the wheel rolls when it turns positive
+  double roller_angle_rad = 0.0;  // 0 for omni wheels, +-pi/4 for mecanum wheels
+  double radius_m = 0.0;
+};
+
+struct Platform {
+  double wheel_radius_m = 0.0;       // nominal radius, used for wheels without their own
+  double half_base_m = 0.0;          // L: centre to wheel (paper layout), lever-arm scale otherwise
+  double gear_ratio = 1.0;           // motor revolutions per wheel revolution
+  double encoder_counts_per_rev = 0; // counts per motor revolution
+  int encoder_bits = 0;              // counter width; counts wrap modulo 2^bits; 0 = no wrap
+  std::optional<Eigen::Matrix<double, 3, 2>> led_positions_body_m;  // rows: LED 1..3 (x, y)
+  double led_height_m = 0.0;         // LED plane height above the floor
+  std::vector<WheelGeometry> wheels; // explicit layout; empty = the paper's four wheels
+
+  // The wheel layout in effect: `wheels`, or the paper's layout from L and r.
+  std::vector<WheelGeometry> layout() const;
+  int wheelCount() const { return wheels.empty() ? 4 : static_cast<int>(wheels.size()); }
+  // Wheel angle [rad] per encoder count.
+  double radPerCount() const;
+};
+
+// The paper's four-wheel layout with equal radii.
+std::vector<WheelGeometry> paperLayout(double radius_m, double half_base_m);
+
+// J_wheels_twist (N x 3): wheel angle increments [rad] per body increment (dx, dy, dphi).
+Eigen::MatrixX3d wheelJacobian(const std::vector<WheelGeometry>& wheels);
+
+// Eq. (1): J = W R(phi)^T, wheel angles per world-frame increment (dx, dy, dphi).
+Eigen::Matrix<double, 4, 3> paperJacobianWorld(double radius_m, double half_base_m, double phi_rad);
+
+// Reads and validates platform.yaml; throws InputError naming the file and field.
+Platform readPlatform(const std::filesystem::path& path);
+void writePlatform(const Platform& platform, const std::filesystem::path& path);
+
+}  // namespace omniloc::data

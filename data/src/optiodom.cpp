@@ -1,0 +1,124 @@
+#include <omniloc/data/optiodom.h>
+
+#include <omniloc/data/error.h>
+
+#include <cmath>
+#include <map>
+#include <numbers>
+
+#include <fmt/format.h>
+
+#include "csv.h"
+
+namespace omniloc::data {
+
+OptiOdomMetadata readOptiOdomMetadata(const std::filesystem::path& path) {
+  detail::LineReader reader(path);
+  std::map<std::string, std::vector<double>> rows;
+  std::map<std::string, int> row_line;
+  OptiOdomMetadata meta;
+  std::string_view line;
+  while (reader.next(line)) {
+    if (line.empty()) continue;
+    auto f = detail::splitFields(line, ',');
+    std::string key(f[0]);
+    if (key == "type") {
+      meta.type = f.size() > 1 ? std::string(f[1]) : "";
+      continue;
+    }
+    std::vector<double> values;
+    for (size_t i = 1; i < f.size(); ++i)
+      if (!f[i].empty()) values.push_back(reader.parseDouble(f[i], fmt::format("{}[{}]", key, i)));
+    rows[key] = values;
+    row_line[key] = reader.lineNumber();
+  }
+  auto need = [&](const std::string& key, size_t n) {
+    if (!rows.count(key)) reader.fail(key, "missing row");
+    if (rows[key].size() < n)
+      throw InputError(reader.file(), row_line[key], key,
+                       fmt::format("needs {} values, got {}", n, rows[key].size()));
+    for (double v : rows[key])
+      if (!(v > 0)) throw InputError(reader.file(), row_line[key], key, "values must be positive");
+    return rows[key];
+  };
+  if (meta.type != "omni4")
+    reader.fail("type", fmt::format("only the omni4 model is supported, got \"{}\"", meta.type));
+  meta.L_m = need("Li", 2);
+  meta.D_m = need("Di", 4);
+  return meta;
+}
+
+OptiOdomRun readOptiOdomRun(const std::filesystem::path& path, int wheel_count) {
+  detail::LineReader reader(path);
+  OptiOdomRun run;
+  run.encoders.wheel_count = wheel_count;
+  std::vector<int64_t> total(static_cast<size_t>(wheel_count), 0);
+  std::string_view line;
+  const size_t columns = 4 + static_cast<size_t>(wheel_count);
+  while (reader.next(line)) {
+    if (line.empty()) reader.fail("", "empty line");
+    auto f = detail::splitFields(line, ',');
+    if (f.size() != columns)
+      reader.fail("", fmt::format("expected {} columns (t,x,y,theta,w1..w{}), got {}", columns,
+                                  wheel_count, f.size()));
+    const double t = reader.parseDouble(f[0], "t");
+    const double x = reader.parseDouble(f[1], "x_gt");
+    const double y = reader.parseDouble(f[2], "y_gt");
+    const double theta = reader.parseDouble(f[3], "theta_gt");
+    if (!run.groundtruth.empty() && !(t > run.groundtruth.t_s.back()))
+      reader.fail("t", fmt::format("time does not increase ({} after {})", t, run.groundtruth.t_s.back()));
+    for (int i = 0; i < wheel_count; ++i) {
+      const std::string field = fmt::format("w{}", i + 1);
+      const double counts = reader.parseDouble(f[4 + static_cast<size_t>(i)], field) * kOptiOdomCountsPerRev;
+      const double whole = std::round(counts);
+      if (std::abs(counts - whole) > 2e-5)
+        reader.fail(field, fmt::format("{} rev is not a whole number of 1/{} rev (off by {:.3g} counts)",
+                                       f[4 + static_cast<size_t>(i)], kOptiOdomCountsPerRev, counts - whole));
+      total[static_cast<size_t>(i)] += static_cast<int64_t>(whole);
+      run.encoders.ticks.push_back(total[static_cast<size_t>(i)]);
+    }
+    run.encoders.t_encoder_s.push_back(t);
+    run.groundtruth.push_back(t, mrpt::math::TPose2D(x, y, theta));
+  }
+  if (run.groundtruth.empty()) reader.fail("", "no samples");
+  return run;
+}
+
+Platform optiOdomPlatform(const OptiOdomMetadata& meta) {
+  const double pi = std::numbers::pi;
+  const double hx = meta.L_m[0] / 2, hy = meta.L_m[1] / 2;
+  Platform p;
+  p.wheel_radius_m = meta.D_m[0] / 2;
+  p.half_base_m = (meta.L_m[0] + meta.L_m[1]) / 2;
+  p.gear_ratio = 1.0;
+  p.encoder_counts_per_rev = kOptiOdomCountsPerRev;
+  p.encoder_bits = 0;
+  // Drive direction and roller angle chosen so that a_i gives the authors' rows.
+  p.wheels = {
+      {Eigen::Vector2d(hx, hy), 0.0, -pi / 4, meta.D_m[0] / 2},
+      {Eigen::Vector2d(hx, -hy), pi, pi / 4, meta.D_m[1] / 2},
+      {Eigen::Vector2d(-hx, hy), 0.0, pi / 4, meta.D_m[2] / 2},
+      {Eigen::Vector2d(-hx, -hy), pi, -pi / 4, meta.D_m[3] / 2},
+  };
+  return p;
+}
+
+std::vector<std::filesystem::path> importOptiOdom(const std::vector<std::filesystem::path>& runs,
+                                                  const std::filesystem::path& metadata,
+                                                  const std::filesystem::path& out_dir) {
+  const OptiOdomMetadata meta = readOptiOdomMetadata(metadata);
+  const Platform platform = optiOdomPlatform(meta);
+  std::vector<std::filesystem::path> written;
+  for (size_t i = 0; i < runs.size(); ++i) {
+    const OptiOdomRun run = readOptiOdomRun(runs[i], 4);
+    const std::filesystem::path dir = out_dir / fmt::format("run-{:02d}", i + 1);
+    std::filesystem::create_directories(dir);
+    writePlatform(platform, dir / "platform.yaml");
+    writeEncoders(run.encoders, dir / "encoders.csv");
+    writeTum(run.groundtruth, dir / "groundtruth.tum");
+    written.push_back(dir);
+  }
+  return written;
+}
+
+}  // namespace omniloc::data

@@ -1,0 +1,128 @@
+#include <omniloc/data/platform.h>
+
+#include <omniloc/data/error.h>
+
+#include <Eigen/LU>
+#include <cmath>
+#include <numbers>
+
+#include <fmt/format.h>
+#include <opencv2/core.hpp>
+#include <opencv2/core/eigen.hpp>
+
+#include "yaml_fields.h"
+
+namespace omniloc::data {
+
+std::vector<WheelGeometry> paperLayout(double radius_m, double half_base_m) {
+  const double L = half_base_m;
+  const double pi = std::numbers::pi;
+  return {
+      {Eigen::Vector2d(L, 0.0), pi / 2, 0.0, radius_m},
+      {Eigen::Vector2d(0.0, -L), 0.0, 0.0, radius_m},
+      {Eigen::Vector2d(-L, 0.0), -pi / 2, 0.0, radius_m},
+      {Eigen::Vector2d(0.0, L), pi, 0.0, radius_m},
+  };
+}
+
+std::vector<WheelGeometry> Platform::layout() const {
+  return wheels.empty() ? paperLayout(wheel_radius_m, half_base_m) : wheels;
+}
+
+double Platform::radPerCount() const {
+  return 2.0 * std::numbers::pi / (encoder_counts_per_rev * gear_ratio);
+}
+
+Eigen::MatrixX3d wheelJacobian(const std::vector<WheelGeometry>& wheels) {
+  Eigen::MatrixX3d J_wheels_twist(static_cast<Eigen::Index>(wheels.size()), 3);
+  for (size_t i = 0; i < wheels.size(); ++i) {
+    const WheelGeometry& w = wheels[i];
+    const double angle = w.drive_angle_rad + w.roller_angle_rad;
+    const double ax = std::cos(angle), ay = std::sin(angle);
+    const double scale = 1.0 / (w.radius_m * std::cos(w.roller_angle_rad));
+    const double x = w.p_body_m.x(), y = w.p_body_m.y();
+    J_wheels_twist.row(static_cast<Eigen::Index>(i)) << ax * scale, ay * scale,
+        (-y * ax + x * ay) * scale;
+  }
+  return J_wheels_twist;
+}
+
+Eigen::Matrix<double, 4, 3> paperJacobianWorld(double radius_m, double half_base_m,
+                                               double phi_rad) {
+  Eigen::Matrix<double, 4, 3> W;
+  const double L = half_base_m;
+  W << 0, 1, L, 1, 0, L, 0, -1, L, -1, 0, L;
+  W /= radius_m;
+  Eigen::Matrix3d R_world_body;
+  const double c = std::cos(phi_rad), s = std::sin(phi_rad);
+  R_world_body << c, -s, 0, s, c, 0, 0, 0, 1;
+  return W * R_world_body.transpose();
+}
+
+Platform readPlatform(const std::filesystem::path& path) {
+  detail::YamlFile yaml(path);
+  Platform p;
+  p.wheel_radius_m = yaml.positive("wheel_radius");
+  p.half_base_m = yaml.positive("half_base");
+  p.gear_ratio = yaml.positive("gear_ratio");
+  p.encoder_counts_per_rev = yaml.positive("encoder_counts_per_rev");
+  const double bits = yaml.number("encoder_bits");
+  if (bits != std::floor(bits) || bits < 0 || bits > 62)
+    yaml.fail("encoder_bits", fmt::format("must be an integer in [0, 62], got {}", bits));
+  p.encoder_bits = static_cast<int>(bits);
+  if (yaml.has("led_positions")) {
+    Eigen::MatrixXd leds = yaml.matrix("led_positions", 3, 2);
+    p.led_positions_body_m = leds;
+    p.led_height_m = yaml.number("led_height");
+  }
+  if (yaml.has("wheels")) {
+    cv::FileNode seq = yaml.node("wheels");
+    if (!seq.isSeq() || seq.size() < 3)
+      yaml.fail("wheels", "must be a sequence of at least 3 wheels");
+    for (int i = 0; i < static_cast<int>(seq.size()); ++i) {
+      const std::string prefix = fmt::format("wheels[{}].", i);
+      cv::FileNode w = seq[i];
+      WheelGeometry g;
+      g.p_body_m.x() = yaml.numberIn(w, "x", prefix);
+      g.p_body_m.y() = yaml.numberIn(w, "y", prefix);
+      g.drive_angle_rad = yaml.numberIn(w, "drive_angle", prefix);
+      g.roller_angle_rad = yaml.numberIn(w, "roller_angle", prefix);
+      if (std::abs(std::cos(g.roller_angle_rad)) < 1e-3)
+        yaml.fail(prefix + "roller_angle", "rollers at 90 degrees transmit no motion");
+      g.radius_m = w["radius"].empty() ? p.wheel_radius_m : yaml.numberIn(w, "radius", prefix);
+      if (!(g.radius_m > 0)) yaml.fail(prefix + "radius", "must be positive");
+      p.wheels.push_back(g);
+    }
+    Eigen::FullPivLU<Eigen::MatrixX3d> lu(wheelJacobian(p.wheels));
+    if (lu.rank() < 3) yaml.fail("wheels", "layout cannot measure all three body velocities");
+  }
+  return p;
+}
+
+void writePlatform(const Platform& p, const std::filesystem::path& path) {
+  cv::FileStorage fs(path.string(), cv::FileStorage::WRITE);
+  if (!fs.isOpened()) throw InputError(path.string(), 0, "", "cannot write file");
+  fs << "wheel_radius" << p.wheel_radius_m;
+  fs << "half_base" << p.half_base_m;
+  fs << "gear_ratio" << p.gear_ratio;
+  fs << "encoder_counts_per_rev" << p.encoder_counts_per_rev;
+  fs << "encoder_bits" << p.encoder_bits;
+  if (p.led_positions_body_m) {
+    cv::Mat leds;
+    Eigen::MatrixXd m = *p.led_positions_body_m;
+    cv::eigen2cv(m, leds);
+    fs << "led_positions" << leds;
+    fs << "led_height" << p.led_height_m;
+  }
+  if (!p.wheels.empty()) {
+    fs << "wheels" << "[";
+    for (const WheelGeometry& w : p.wheels) {
+      fs << "{" << "x" << w.p_body_m.x() << "y" << w.p_body_m.y() << "drive_angle"
+         << w.drive_angle_rad << "roller_angle" << w.roller_angle_rad << "radius" << w.radius_m
+         << "}";
+    }
+    fs << "]";
+  }
+}
+
+}  // namespace omniloc::data

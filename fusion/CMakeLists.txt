@@ -1,0 +1,1 @@
+omniloc_module(fusion PUBLIC_DEPS omniloc::odometry omniloc::vision)

@@ -1,0 +1,67 @@
+#include <omniloc/odometry/integrator.h>
+
+#include <omniloc/odometry/encoder_decoder.h>
+#include <omniloc/odometry/kinematics.h>
+
+#include <cmath>
+#include <stdexcept>
+
+#include <fmt/format.h>
+#include <mrpt/poses/CPose2D.h>
+
+namespace omniloc::odometry {
+
+using mrpt::math::TPose2D;
+
+TPose2D composeArc(const TPose2D& T_world_body, const Eigen::Vector3d& xi_body) {
+  const double a = xi_body.z();
+  double s_over_a, one_minus_c_over_a;
+  if (std::abs(a) < 1e-4) {  // Taylor series, error below 1e-17
+    const double a2 = a * a;
+    s_over_a = 1.0 - a2 / 6.0 + a2 * a2 / 120.0;
+    one_minus_c_over_a = a / 2.0 - a * a2 / 24.0;
+  } else {
+    s_over_a = std::sin(a) / a;
+    one_minus_c_over_a = (1.0 - std::cos(a)) / a;
+  }
+  const double dx = s_over_a * xi_body.x() - one_minus_c_over_a * xi_body.y();
+  const double dy = one_minus_c_over_a * xi_body.x() + s_over_a * xi_body.y();
+  const double c = std::cos(T_world_body.phi), s = std::sin(T_world_body.phi);
+  return TPose2D(T_world_body.x + c * dx - s * dy, T_world_body.y + s * dx + c * dy,
+                 T_world_body.phi + a);
+}
+
+data::Trajectory deadReckon(const data::Platform& platform, const data::EncoderLog& log) {
+  const LeastSquaresKinematics kin(platform.layout());
+  const Eigen::MatrixXd dtheta = wheelIncrements(log, platform);
+  data::Trajectory traj;
+  traj.t_s = log.t_encoder_s;
+  traj.T_world_body.resize(log.size());
+  TPose2D pose(0, 0, 0);
+  for (size_t k = 0; k < log.size(); ++k) {
+    if (k > 0) pose = composeArc(pose, kin.bodyIncrement(dtheta.col(static_cast<Eigen::Index>(k))));
+    traj.T_world_body[k] = pose;
+  }
+  return traj;
+}
+
+data::Trajectory anchorAt(const data::Trajectory& odometry, double t_anchor_s,
+                          const TPose2D& T_world_anchor) {
+  TPose2D T_odo_anchor;
+  if (!data::interpolate(odometry, t_anchor_s, T_odo_anchor))
+    throw std::invalid_argument(fmt::format(
+        "anchor time {:.6f} s lies outside the odometry [{:.6f}, {:.6f}] s", t_anchor_s,
+        odometry.t_s.empty() ? 0.0 : odometry.t_s.front(), odometry.t_s.empty() ? 0.0 : odometry.t_s.back()));
+  mrpt::poses::CPose2D inv(T_odo_anchor);
+  inv.inverse();
+  const mrpt::poses::CPose2D T_world_odo = mrpt::poses::CPose2D(T_world_anchor) + inv;
+  data::Trajectory out = odometry;
+  for (TPose2D& p : out.T_world_body) {
+    const double phi = p.phi;  // keep the heading unwrapped
+    p = (T_world_odo + mrpt::poses::CPose2D(p)).asTPose();
+    p.phi = phi + T_world_odo.phi();
+  }
+  return out;
+}
+
+}  // namespace omniloc::odometry

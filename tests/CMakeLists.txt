@@ -1,0 +1,28 @@
+include(GoogleTest)
+add_library(omniloc_test_support INTERFACE)
+target_include_directories(omniloc_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(omniloc_test_support INTERFACE
+  OMNILOC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" OMNILOC_BINARY="$<TARGET_FILE:omniloc>")
+
+function(omniloc_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} omniloc_test_support GTest::gtest_main)
+  omniloc_warnings(${name})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+endfunction()
+
+omniloc_test(test_data
+  SOURCES data/test_platform.cpp data/test_readers.cpp data/test_metrics.cpp
+  LIBS omniloc::data mrpt::poses)
+omniloc_test(test_odometry
+  SOURCES odometry/test_kinematics.cpp odometry/test_integrator.cpp odometry/test_optiodom_figures.cpp
+  LIBS omniloc::odometry mrpt::poses nlohmann_json::nlohmann_json)
+add_dependencies(test_odometry omniloc)
+
+# Every command answers --help.
+foreach(cmd "" import "import optiodom" evaluate replay)
+  string(REPLACE " " "_" tname "help_${cmd}")
+  separate_arguments(args UNIX_COMMAND "${cmd}")
+  add_test(NAME cli.${tname} COMMAND omniloc ${args} --help)
+endforeach()

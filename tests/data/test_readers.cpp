@@ -1,0 +1,170 @@
+#include <omniloc/data/calibration.h>
+#include <omniloc/data/camera.h>
+#include <omniloc/data/dataset.h>
+#include <omniloc/data/encoders.h>
+#include <omniloc/data/error.h>
+#include <omniloc/data/frames.h>
+#include <omniloc/data/optiodom.h>
+#include <omniloc/data/trajectory.h>
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "support/temp_dir.h"
+
+namespace omniloc::data {
+namespace {
+
+TEST(Encoders, ReadsAndRoundTrips) {
+  test::TempDir dir;
+  auto path = dir.write("encoders.csv", "t,enc1,enc2,enc3,enc4\r\n0.0,1,2,3,-4\r\n0.001,65535,2,3,-9\r\n");
+  const EncoderLog log = readEncoders(path);
+  ASSERT_EQ(log.size(), 2u);
+  EXPECT_EQ(log.wheel_count, 4);
+  EXPECT_EQ(log.at(1, 0), 65535);
+  EXPECT_EQ(log.at(1, 3), -9);
+  writeEncoders(log, dir.path() / "copy.csv");
+  const EncoderLog again = readEncoders(dir.path() / "copy.csv");
+  EXPECT_EQ(again.ticks, log.ticks);
+  EXPECT_EQ(again.t_encoder_s, log.t_encoder_s);
+}
+
+TEST(Encoders, RejectsMalformedLines) {
+  test::TempDir dir;
+  auto check = [&](const std::string& content, const std::string& message) {
+    auto path = dir.write("encoders.csv", content);
+    test::expectError<InputError>([&] { readEncoders(path); }, path.string() + ":" + message);
+  };
+  const std::string h = "t,enc1,enc2,enc3,enc4\n";
+  check(h + "0,1,2,3,4\n0.1,1,2,3,12a4\n", "3: enc4: not an integer: \"12a4\"");
+  check(h + "0,1,2,3\n", "2: expected 5 columns, got 4");
+  check(h + "0,1,2,3,4\n0.2,1,2,3,4\n0.1,1,2,3,4\n", "4: t: time does not increase (0.1 after 0.2)");
+  check(h + "0,1,2,3,4\n0,1,2,3,4\n", "3: t: time does not increase (0 after 0)");
+  check(h + "nan,1,2,3,4\n", "2: t: not finite: \"nan\"");
+  check(h + "0,1,,3,4\n", "2: enc2: empty value");
+  check("time,enc1,enc2,enc3\n", "1: header: expected t,enc1,...,encN with N >= 3, got \"time,enc1,enc2,enc3\"");
+  check("t,enc1,enc3,enc2\n", "1: header: column 3 must be enc2, got \"enc3\"");
+  check(h, "1: no samples after the header");
+  check("", " header: empty file (expected header t,enc1,...,encN)");
+}
+
+TEST(Frames, ReadsAndRejects) {
+  test::TempDir dir;
+  auto path = dir.write("frames.csv", "frame,t\n0,10.0\n1,10.033\n3,10.1\n");
+  const FrameLog f = readFrames(path);
+  ASSERT_EQ(f.size(), 3u);
+  EXPECT_EQ(f.frame[2], 3);
+  EXPECT_DOUBLE_EQ(f.t_camera_s[1], 10.033);
+  auto check = [&](const std::string& content, const std::string& message) {
+    auto p = dir.write("frames.csv", content);
+    test::expectError<InputError>([&] { readFrames(p); }, p.string() + ":" + message);
+  };
+  check("frame,time\n", "1: header: expected \"frame,t\", got \"frame,time\"");
+  check("frame,t\n0,1\n0,2\n", "3: frame: frame index does not increase (0 after 0)");
+  check("frame,t\n0,1\n1,inf\n", "3: t: not finite: \"inf\"");
+  check("frame,t\n-1,1\n", "2: frame: negative frame index");
+}
+
+TEST(Tum, RoundTripAndErrors) {
+  test::TempDir dir;
+  Trajectory t;
+  t.push_back(1.0, {0.5, -0.25, 3.0});
+  t.push_back(1.01, {0.6, -0.2, -3.1});
+  writeTum(t, dir.path() / "a.tum");
+  const Trajectory r = readTum(dir.path() / "a.tum");
+  ASSERT_EQ(r.size(), 2u);
+  EXPECT_NEAR(r.T_world_body[0].phi, 3.0, 1e-11);
+  EXPECT_NEAR(r.T_world_body[1].phi, -3.1, 1e-11);
+  EXPECT_NEAR(r.T_world_body[1].x, 0.6, 1e-9);
+
+  auto check = [&](const std::string& content, const std::string& message) {
+    auto p = dir.write("b.tum", content);
+    test::expectError<InputError>([&] { readTum(p); }, p.string() + ":" + message);
+  };
+  check("# c\n1 0 0 0 0 0 0 1\n2 0 0 0 0 0 0\n", "3: expected 8 fields (t x y z qx qy qz qw), got 7");
+  check("1 0 0 0 0 0 0 1\n2 0 x 0 0 0 0 1\n", "2: y: not a number: \"x\"");
+  check("1 0 0 0 0 0 0.5 0.5\n", "1: qw: quaternion is not of unit norm (|q| = 0.707107)");
+  check("1 0 0 0 0 0 0 1\n1 0 0 0 0 0 0 1\n", "2: t: time does not increase (1 after 1)");
+}
+
+TEST(Tum, InterpolatesAcrossHeadingWrap) {
+  Trajectory t;
+  t.push_back(0.0, {0, 0, 3.1});
+  t.push_back(1.0, {1, 2, -3.1});
+  mrpt::math::TPose2D p;
+  ASSERT_TRUE(interpolate(t, 0.5, p));
+  EXPECT_NEAR(p.x, 0.5, 1e-15);
+  EXPECT_NEAR(p.y, 1.0, 1e-15);
+  EXPECT_NEAR(std::abs(p.phi), M_PI, 1e-12);  // through pi, not through 0
+  EXPECT_FALSE(interpolate(t, 1.5, p));
+}
+
+TEST(Camera, RoundTripAndErrors) {
+  test::TempDir dir;
+  CameraModel c;
+  c.image_width = 640;
+  c.image_height = 480;
+  c.camera_matrix << 500, 0, 320, 0, 505, 240, 0, 0, 1;
+  c.distortion << -0.1, 0.01, 0.001, -0.002, 0.0;
+  c.T_camera_world = Eigen::Translation3d(0.1, -0.2, 3.0) * Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX());
+  writeCamera(c, dir.path() / "camera.yaml");
+  const CameraModel r = readCamera(dir.path() / "camera.yaml");
+  EXPECT_EQ(r.image_width, 640);
+  EXPECT_LT((r.camera_matrix - c.camera_matrix).norm(), 1e-12);
+  EXPECT_LT((r.T_camera_world.matrix() - c.T_camera_world.matrix()).norm(), 1e-12);
+
+  auto p = dir.write("bad.yaml",
+                     "%YAML:1.0\n---\nimage_width: 640\nimage_height: 480\ncamera_matrix: !!opencv-matrix\n"
+                     "  rows: 2\n  cols: 3\n  dt: d\n  data: [1,0,0,0,1,0]\n");
+  test::expectError<InputError>([&] { readCamera(p); }, p.string() + ": camera_matrix: must be 3x3, got 2x3");
+}
+
+TEST(Calibration, AppliesRadiiAndScalesLayout) {
+  test::TempDir dir;
+  auto path = dir.write("calib.yaml", "%YAML:1.0\n---\nwheel_radii: [0.1, 0.11, 0.12, 0.13]\nhalf_base: 0.5\n");
+  const Calibration c = readCalibration(path);
+  Platform p;
+  p.wheel_radius_m = 0.1;
+  p.half_base_m = 0.25;
+  const Platform q = applyCalibration(p, c);
+  ASSERT_EQ(q.wheels.size(), 4u);
+  EXPECT_DOUBLE_EQ(q.wheels[1].radius_m, 0.11);
+  EXPECT_DOUBLE_EQ(q.wheels[1].p_body_m.y(), -0.5);
+  const Platform paper_equivalent = [&] {
+    Platform e = p;
+    e.wheels = paperLayout(0.1, 0.5);
+    return e;
+  }();
+  EXPECT_NEAR(wheelJacobian(q.wheels)(0, 2), wheelJacobian(paper_equivalent.wheels)(0, 2), 1e-12);
+
+  auto bad = dir.write("bad.yaml", "%YAML:1.0\n---\nwheel_radii: [0.1, 0.11, 0.12]\nhalf_base: 0.5\n");
+  test::expectError<InputError>([&] { applyCalibration(p, readCalibration(bad), bad.string()); },
+                                bad.string() + ": wheel_radii: has 3 radii but the platform has 4 wheels");
+}
+
+TEST(Dataset, ChecksWheelCount) {
+  test::TempDir dir;
+  dir.write("platform.yaml",
+            "%YAML:1.0\n---\nwheel_radius: 0.1\nhalf_base: 0.25\ngear_ratio: 1\n"
+            "encoder_counts_per_rev: 1000\nencoder_bits: 0\n");
+  dir.write("encoders.csv", "t,enc1,enc2,enc3\n0,0,0,0\n");
+  test::expectError<InputError>([&] { loadDataset(dir.path()); },
+                                (dir.path() / "encoders.csv").string() +
+                                    ":1: header: 3 encoder columns but platform.yaml describes 4 wheels");
+}
+
+TEST(OptiOdom, RejectsFractionalCounts) {
+  test::TempDir dir;
+  // 1/11520 rev = 8.68e-5; 0.0001 rev is 1.152 counts.
+  auto path = dir.write("run.csv", "0,0,0,0,-0,-0,-0,-0\n0.01,0,0,0,8.68055555555556e-05,0.0001,0,0\n");
+  test::expectError<InputError>([&] { readOptiOdomRun(path, 4); },
+                                path.string() + ":2: w2: 0.0001 rev is not a whole number of 1/11520 rev (off by 0.152 counts)");
+  auto good = dir.write("good.csv", "0,0,0,0,-0,-0,-0,-0\n0.01,0,0,0,8.68055555555556e-05,-0.000173611111111111,0,0\n");
+  const OptiOdomRun run = readOptiOdomRun(good, 4);
+  EXPECT_EQ(run.encoders.at(1, 0), 1);
+  EXPECT_EQ(run.encoders.at(1, 1), -2);
+}
+
+}  // namespace
+}  // namespace omniloc::data

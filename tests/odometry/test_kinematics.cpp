@@ -1,0 +1,89 @@
+#include <omniloc/data/optiodom.h>
+#include <omniloc/odometry/encoder_decoder.h>
+#include <omniloc/odometry/kinematics.h>
+
+#include <random>
+
+#include <Eigen/SVD>
+#include <gtest/gtest.h>
+
+namespace omniloc::odometry {
+namespace {
+
+std::vector<std::vector<data::WheelGeometry>> layouts() {
+  return {data::paperLayout(0.1, 0.25),
+          data::optiOdomPlatform({"omni4", {0.2, 0.2}, {0.06, 0.061, 0.059, 0.0605}}).layout(),
+          // A three-wheel (kiwi) layout with unequal radii.
+          {{Eigen::Vector2d(0.2, 0), M_PI / 2, 0, 0.05},
+           {Eigen::Vector2d(-0.1, 0.17), M_PI / 2 + 2 * M_PI / 3, 0, 0.051},
+           {Eigen::Vector2d(-0.1, -0.17), M_PI / 2 + 4 * M_PI / 3, 0, 0.049}}};
+}
+
+// The least-squares increment minimises |dtheta - J xi|^2: central differences of the cost
+// vanish at xi, its Jacobian J^+ matches numeric differences of an SVD solve, and it agrees
+// with the SVD solution.
+TEST(Kinematics, LeastSquaresIncrementMatchesNumericDifferences) {
+  std::mt19937 rng(3);
+  std::normal_distribution<double> n(0.0, 1.0);
+  for (const auto& wheels : layouts()) {
+    const LeastSquaresKinematics kin(wheels);
+    const Eigen::MatrixX3d& J = kin.J_wheels_twist();
+    auto svdSolve = [&](const Eigen::VectorXd& d) -> Eigen::Vector3d {
+      return J.jacobiSvd(Eigen::ComputeThinU | Eigen::ComputeThinV).solve(d);
+    };
+    for (int trial = 0; trial < 10; ++trial) {
+      Eigen::VectorXd dtheta(J.rows());
+      for (int i = 0; i < dtheta.size(); ++i) dtheta(i) = n(rng);
+      const Eigen::Vector3d xi = kin.bodyIncrement(dtheta);
+      EXPECT_LT((xi - svdSolve(dtheta)).norm(), 1e-10);
+      const double h = 1e-6;
+      for (int a = 0; a < 3; ++a) {
+        Eigen::Vector3d e = Eigen::Vector3d::Zero();
+        e(a) = h;
+        const double grad = ((dtheta - J * (xi + e)).squaredNorm() - (dtheta - J * (xi - e)).squaredNorm()) / (2 * h);
+        EXPECT_NEAR(grad, 0.0, 1e-6 * (1 + dtheta.squaredNorm()));
+      }
+      Eigen::Matrix3Xd J_num(3, J.rows());
+      for (int i = 0; i < J.rows(); ++i) {
+        Eigen::VectorXd e = Eigen::VectorXd::Zero(J.rows());
+        e(i) = h;
+        J_num.col(i) = (svdSolve(dtheta + e) - svdSolve(dtheta - e)) / (2 * h);
+      }
+      EXPECT_LT((J_num - kin.J_twist_wheels()).norm(), 1e-6);
+    }
+  }
+}
+
+TEST(Kinematics, ResidualVanishesForRigidMotionAndLiesInNullSpace) {
+  std::mt19937 rng(5);
+  std::normal_distribution<double> n(0.0, 1.0);
+  for (const auto& wheels : layouts()) {
+    const LeastSquaresKinematics kin(wheels);
+    const Eigen::MatrixX3d& J = kin.J_wheels_twist();
+    for (int trial = 0; trial < 20; ++trial) {
+      const Eigen::Vector3d xi(n(rng), n(rng), n(rng));
+      EXPECT_LT(kin.residual(J * xi).norm(), 1e-12 * (J * xi).norm());
+      Eigen::VectorXd dtheta(J.rows());
+      for (int i = 0; i < dtheta.size(); ++i) dtheta(i) = n(rng);
+      EXPECT_LT((J.transpose() * kin.residual(dtheta)).norm(), 1e-10);
+    }
+  }
+  // Paper layout: the residual is along n = [1,-1,1,-1]/2.
+  const LeastSquaresKinematics paper(data::paperLayout(0.1, 0.25));
+  const Eigen::Vector4d slip(0.3, 0, 0, 0);
+  const Eigen::VectorXd e = paper.residual(slip);
+  const Eigen::Vector4d nvec(0.5, -0.5, 0.5, -0.5);
+  EXPECT_LT((e - nvec * nvec.dot(slip)).norm(), 1e-12);
+}
+
+TEST(EncoderDecoder, CountDeltaWrapsAt16Bits) {
+  EXPECT_EQ(countDelta(65530, 4, 16), 10);
+  EXPECT_EQ(countDelta(4, 65530, 16), -10);
+  EXPECT_EQ(countDelta(100, 40, 16), -60);
+  EXPECT_EQ(countDelta(-5, 7, 0), 12);
+  EXPECT_EQ(countDelta(0, 32767, 16), 32767);
+  EXPECT_EQ(countDelta(0, 32768, 16), -32768);
+}
+
+}  // namespace
+}  // namespace omniloc::odometry

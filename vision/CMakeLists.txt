@@ -1,0 +1,1 @@
+omniloc_module(vision PUBLIC_DEPS omniloc::data)
