@@ -2,6 +2,8 @@
 
 #include <omniloc/data/error.h>
 
+#include <cmath>
+
 #include <fmt/format.h>
 
 #include "yaml_fields.h"
@@ -22,6 +24,8 @@ Calibration readCalibration(const std::filesystem::path& path) {
       yaml.fail("wheel_radii_sigma", "must have one entry per wheel radius");
   }
   if (yaml.has("half_base_sigma")) c.half_base_sigma_m = yaml.number("half_base_sigma");
+  if (yaml.has("roller_angle_scale")) c.roller_angle_scale = yaml.positive("roller_angle_scale");
+  if (yaml.has("roller_angle_scale_sigma")) c.roller_angle_scale_sigma = yaml.number("roller_angle_scale_sigma");
   if (yaml.has("camera_time_offset")) c.camera_time_offset_s = yaml.number("camera_time_offset");
   if (yaml.has("camera_time_offset_sigma"))
     c.camera_time_offset_sigma_s = yaml.number("camera_time_offset_sigma");
@@ -35,6 +39,8 @@ void writeCalibration(const Calibration& c, const std::filesystem::path& path) {
   if (!c.wheel_radii_sigma_m.empty()) fs << "wheel_radii_sigma" << c.wheel_radii_sigma_m;
   fs << "half_base" << c.half_base_m;
   if (c.half_base_sigma_m) fs << "half_base_sigma" << *c.half_base_sigma_m;
+  if (c.roller_angle_scale) fs << "roller_angle_scale" << *c.roller_angle_scale;
+  if (c.roller_angle_scale_sigma) fs << "roller_angle_scale_sigma" << *c.roller_angle_scale_sigma;
   if (c.camera_time_offset_s) fs << "camera_time_offset" << *c.camera_time_offset_s;
   if (c.camera_time_offset_sigma_s) fs << "camera_time_offset_sigma" << *c.camera_time_offset_sigma_s;
 }
@@ -50,6 +56,8 @@ Platform applyCalibration(const Platform& platform, const Calibration& calib,
   for (size_t i = 0; i < wheels.size(); ++i) {
     wheels[i].radius_m = calib.wheel_radii_m[i];
     wheels[i].p_body_m *= scale;
+    if (calib.roller_angle_scale)
+      wheels[i].roller_angle_rad = std::atan(*calib.roller_angle_scale * std::tan(wheels[i].roller_angle_rad));
   }
   Platform out = platform;
   out.wheels = wheels;

@@ -1,8 +1,9 @@
 #pragma once
 // `calib.yaml` (OpenCV FileStorage): calibrated wheel radii [m] (one per wheel), half base
 // [m], camera time offset [s] (t_encoder = t_camera + offset), each with its 1-sigma.
-// Applied to a platform, the radii replace the per-wheel radii and every wheel position is
-// scaled by half_base / platform.half_base (for the paper's layout that is L itself).
+// Applied to a platform, the radii replace the per-wheel radii, every wheel position is
+// scaled by half_base / platform.half_base (for the paper's layout that is L itself) and,
+// for mecanum wheels, the roller angles become atan(roller_angle_scale * tan(gamma_i)).
 
 #include <omniloc/data/platform.h>
 
@@ -17,6 +18,8 @@ struct Calibration {
   std::vector<double> wheel_radii_sigma_m;    // empty when unknown
   double half_base_m = 0.0;
   std::optional<double> half_base_sigma_m;
+  std::optional<double> roller_angle_scale;     // effective / nominal tan(roller angle)
+  std::optional<double> roller_angle_scale_sigma;
   std::optional<double> camera_time_offset_s;
   std::optional<double> camera_time_offset_sigma_s;
 };

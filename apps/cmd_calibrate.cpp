@@ -1,0 +1,118 @@
+#include <omniloc/data/calibration.h>
+#include <omniloc/data/dataset.h>
+#include <omniloc/data/error.h>
+#include <omniloc/data/metrics.h>
+#include <omniloc/fusion/calibration.h>
+#include <omniloc/odometry/integrator.h>
+
+#include <filesystem>
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include "commands.h"
+
+namespace omniloc::apps {
+
+Command addCalibrateCommand(CLI::App& app) {
+  CLI::App* cmd = app.add_subcommand(
+      "calibrate",
+      "Calibrate wheel radii, half base and the camera clock offset (Ceres) from one or more\n"
+      "recordings of the same platform, with 1-sigma uncertainties. Residuals compare the\n"
+      "reference motion between poses about --segment seconds apart with the wheel odometry\n"
+      "pre-integrated over the same interval; a Cauchy loss keeps slip from biasing the result.\n"
+      "Pose sources: 'camera' (DATASET/camera.tum from 'omniloc track', camera clock, offset\n"
+      "estimated) or 'groundtruth' (DATASET/groundtruth.tum, encoder clock); ground truth is only\n"
+      "used when asked for. Parameters the recordings cannot determine (no rotation: no half\n"
+      "base; a wheel that barely rolls: no radius) are held at nominal with a warning, and\n"
+      "written with sigma 0.\n"
+      "Example: omniloc calibrate runs/run-01 runs/run-02 --pose-source groundtruth --out calib.yaml");
+  auto datasets = std::make_shared<std::vector<std::string>>();
+  auto out = std::make_shared<std::string>();
+  auto source = std::make_shared<std::string>("camera");
+  auto opts = std::make_shared<fusion::CalibrationOptions>();
+  auto no_half_base = std::make_shared<bool>(false);
+  auto gt_offset = std::make_shared<bool>(false);
+  auto objective = std::make_shared<std::string>("segments");
+  cmd->add_option("DATASET", *datasets, "Dataset folders (calibrated jointly: one set of radii and half base)")
+      ->required()->check(CLI::ExistingDirectory);
+  cmd->add_option("--out", *out, "Output calib.yaml")->required();
+  cmd->add_option("--pose-source", *source, "camera | groundtruth")->capture_default_str()
+      ->check(CLI::IsMember({"camera", "groundtruth"}));
+  cmd->add_option("--objective", *objective,
+                  "segments: relative motion over --segment seconds (robust to slip, honest sigmas);\n"
+                  "trajectory: dead-reckoning error from each recording's first pose, poses --segment apart")
+      ->capture_default_str()->check(CLI::IsMember({"segments", "trajectory"}));
+  cmd->add_option("--segment", opts->segment_s, "Length of one relative-motion residual [s]")
+      ->capture_default_str()->check(CLI::PositiveNumber);
+  cmd->add_option("--stride", opts->stride_s, "Start of one segment to the next [s]; 0 = --segment (no overlap)")
+      ->capture_default_str()->check(CLI::NonNegativeNumber);
+  cmd->add_option("--robust-scale", opts->robust_scale, "Cauchy loss scale in noise sigmas (0 = plain least squares)")
+      ->capture_default_str()->check(CLI::NonNegativeNumber);
+  cmd->add_option("--max-time-offset", opts->max_time_offset_s, "Search range of the camera clock offset [s]")
+      ->capture_default_str()->check(CLI::PositiveNumber);
+  cmd->add_flag("--estimate-groundtruth-offset", *gt_offset,
+               "Also estimate a clock offset of groundtruth.tum (normally on the encoder clock)");
+  cmd->add_flag("--fix-half-base", *no_half_base, "Keep the half base at its nominal value");
+  auto fix_roller = std::make_shared<bool>(false);
+  cmd->add_flag("--fix-roller-angle", *fix_roller,
+                "Mecanum layouts: keep the roller angles nominal (else their tangent is scaled by a fitted factor)");
+  cmd->add_flag("--verbose-solver", opts->verbose, "Print Ceres iterations");
+  return {cmd, [=]() {
+    std::vector<data::Dataset> sets;
+    for (const std::string& d : *datasets) sets.push_back(data::loadDataset(d));
+    for (size_t k = 1; k < sets.size(); ++k)
+      if (sets[k].platform.wheelCount() != sets[0].platform.wheelCount() ||
+          sets[k].platform.half_base_m != sets[0].platform.half_base_m)
+        throw data::InputError((sets[k].folder / "platform.yaml").string(), 0, "",
+                               "differs from " + (sets[0].folder / "platform.yaml").string() +
+                                   ": joint calibration needs one platform");
+    std::vector<fusion::CalibrationRecording> recs;
+    for (const data::Dataset& d : sets) {
+      fusion::CalibrationRecording r;
+      r.name = d.folder.string();
+      r.encoders = &d.encoders;
+      if (*source == "groundtruth") {
+        if (!d.groundtruth) throw data::InputError((d.folder / "groundtruth.tum").string(), 0, "", "missing (--pose-source groundtruth)");
+        r.reference = *d.groundtruth;
+        r.estimate_time_offset = *gt_offset;
+      } else {
+        const auto cam = d.folder / "camera.tum";
+        if (!std::filesystem::exists(cam))
+          throw data::InputError(cam.string(), 0, "", "missing: run 'omniloc track' on the dataset first, or use --pose-source groundtruth");
+        r.reference = data::readTum(cam);
+        r.estimate_time_offset = true;
+      }
+      recs.push_back(std::move(r));
+    }
+    opts->estimate_half_base = !*no_half_base;
+    opts->estimate_roller_angle = !*fix_roller;
+    opts->objective = *objective == "trajectory" ? fusion::Objective::kTrajectory : fusion::Objective::kSegments;
+    const fusion::CalibrationResult res = fusion::calibrate(sets[0].platform, recs, *opts);
+    fmt::print("{}", fusion::formatSummary(sets[0].platform, res));
+    // Dead reckoning from the first ground-truth pose, before and after, where there is ground truth.
+    const data::Platform calibrated = data::applyCalibration(sets[0].platform, res.calibration);
+    bool header = false;
+    for (const data::Dataset& d : sets) {
+      if (!d.groundtruth) continue;
+      if (!header) fmt::print("\ndead reckoning vs ground truth   max position [m]  max heading [deg]\n");
+      header = true;
+      auto score = [&](const data::Platform& p) {
+        const data::Trajectory odo = odometry::anchorAt(odometry::deadReckon(p, d.encoders), d.groundtruth->t_s.front(),
+                                                        d.groundtruth->T_world_body.front());
+        return data::evaluate(*d.groundtruth, odo, {data::Alignment::kNone, 0.02, 1.0});
+      };
+      const data::EvaluationResult before = score(sets[0].platform), after = score(calibrated);
+      fmt::print("  {:<30} {:>8.4f} -> {:.4f}  {:>8.3f} -> {:.3f}\n", d.folder.filename().string(), before.ate_m.max,
+                 after.ate_m.max, before.heading_deg.max, after.heading_deg.max);
+    }
+    for (const std::string& w : res.warnings) spdlog::warn("{}", w);
+    const std::filesystem::path path(*out);
+    if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
+    data::writeCalibration(res.calibration, path);
+    fmt::print("wrote {}\n", path.string());
+    return 0;
+  }};
+}
+
+}  // namespace omniloc::apps

@@ -1,0 +1,392 @@
+#include <omniloc/fusion/calibration.h>
+
+#include <omniloc/odometry/encoder_decoder.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <type_traits>
+#include <stdexcept>
+
+#include <ceres/ceres.h>
+#include <ceres/normal_prior.h>
+#include <fmt/format.h>
+
+#include "segment_cost.h"
+
+namespace omniloc::fusion {
+namespace {
+
+struct Segment {
+  size_t recording;
+  bool chained;            // kTrajectory: z is relative to the recording's first pose
+  double t_a, t_b;         // reference clock
+  Eigen::Vector3d z;       // reference motion a -> b in frame a
+};
+
+struct RecordingData {
+  Eigen::MatrixXd dtheta;
+  const std::vector<double>* t_enc;
+  double offset;           // parameter value (estimated or fixed)
+};
+
+double robustSigma(std::vector<double> v) {
+  if (v.empty()) return 1.0;
+  for (double& x : v) x = std::abs(x);
+  std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
+  return 1.4826 * v[v.size() / 2];
+}
+
+}  // namespace
+
+CalibrationResult calibrate(const data::Platform& platform,
+                            const std::vector<CalibrationRecording>& recordings,
+                            const CalibrationOptions& options) {
+  if (recordings.empty()) throw std::invalid_argument("calibration needs at least one recording");
+  const std::vector<data::WheelGeometry> wheels = platform.layout();
+  const int n = static_cast<int>(wheels.size());
+  detail::WheelModel model;
+  std::vector<double> radii(static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i) {
+    const data::WheelGeometry& w = wheels[static_cast<size_t>(i)];
+    model.dx.push_back(std::cos(w.drive_angle_rad));
+    model.dy.push_back(std::sin(w.drive_angle_rad));
+    model.px.push_back(w.p_body_m.x());
+    model.py.push_back(w.p_body_m.y());
+    model.tan_roller.push_back(std::tan(w.roller_angle_rad));
+    radii[static_cast<size_t>(i)] = w.radius_m;
+  }
+  double geometry[2] = {1.0, 1.0};  // wheel-position scale s, roller-angle scale rho
+  double& scale = geometry[0];
+
+  CalibrationResult result;
+  std::vector<RecordingData> rec(recordings.size());
+  std::vector<Segment> segments;
+  double total_rotation = 0;
+  std::vector<double> wheel_travel(static_cast<size_t>(n), 0.0);
+  for (size_t r = 0; r < recordings.size(); ++r) {
+    const CalibrationRecording& in = recordings[r];
+    if (in.encoders->wheel_count != n)
+      throw std::invalid_argument(fmt::format("{}: {} encoder columns, platform has {} wheels", in.name,
+                                              in.encoders->wheel_count, n));
+    rec[r].dtheta = odometry::wheelIncrements(*in.encoders, platform);
+    rec[r].t_enc = &in.encoders->t_encoder_s;
+    rec[r].offset = in.estimate_time_offset ? in.initial_time_offset_s : in.initial_time_offset_s;
+    for (int i = 0; i < n; ++i)
+      wheel_travel[static_cast<size_t>(i)] += rec[r].dtheta.row(i).cwiseAbs().sum() * radii[static_cast<size_t>(i)];
+    const double margin = in.estimate_time_offset ? options.max_time_offset_s : 0.0;
+    const double t_lo = in.encoders->t_encoder_s.front() + margin, t_hi = in.encoders->t_encoder_s.back() - margin;
+    const data::Trajectory& ref = in.reference;
+    for (size_t k = 1; k < ref.size(); ++k)
+      total_rotation += std::abs(std::remainder(ref.T_world_body[k].phi - ref.T_world_body[k - 1].phi, 2 * M_PI));
+    // Unwrapped reference heading, so that segments may turn by more than pi.
+    std::vector<double> heading(ref.size(), 0.0);
+    for (size_t k = 1; k < ref.size(); ++k)
+      heading[k] = heading[k - 1] + std::remainder(ref.T_world_body[k].phi - ref.T_world_body[k - 1].phi, 2 * M_PI);
+    const double stride = options.stride_s > 0 && options.objective == Objective::kSegments ? options.stride_s : options.segment_s;
+    int excluded = 0;
+    double next_start = -std::numeric_limits<double>::infinity();
+    size_t b = 0;
+    for (size_t a = 0; a < ref.size(); ++a) {
+      if (ref.t_s[a] + rec[r].offset <= t_lo || ref.t_s[a] < next_start - 1e-9) continue;
+      b = std::max(b, a + 1);
+      while (b < ref.size() && ref.t_s[b] - ref.t_s[a] < options.segment_s - 1e-9) ++b;
+      if (b >= ref.size() || ref.t_s[b] + rec[r].offset >= t_hi) break;
+      next_start = ref.t_s[a] + stride;
+      const double ea = ref.t_s[a] + rec[r].offset, eb = ref.t_s[b] + rec[r].offset;
+      const bool slip = std::any_of(in.excluded.begin(), in.excluded.end(), [&](const TimeInterval& iv) {
+        return iv.t_start_s < eb && iv.t_end_s > ea;
+      });
+      if (slip) {
+        ++excluded;
+        continue;
+      }
+      const mrpt::math::TPose2D& pa = ref.T_world_body[a];
+      const mrpt::math::TPose2D& pb = ref.T_world_body[b];
+      const double c = std::cos(pa.phi), s = std::sin(pa.phi);
+      const double dx = pb.x - pa.x, dy = pb.y - pa.y;
+      segments.push_back({r, false, ref.t_s[a], ref.t_s[b],
+                          Eigen::Vector3d(c * dx + s * dy, -s * dx + c * dy,
+                                          heading[b] - heading[a])});
+    }
+    result.segments_excluded += excluded;
+  }
+  result.segments = static_cast<int>(segments.size());
+
+  // Observability from the excitation of the recordings: held parameters stay at nominal.
+  std::vector<int> held_radii;
+  bool hold_scale = !options.estimate_half_base;
+  bool hold_rho = !options.estimate_roller_angle ||
+                        std::all_of(wheels.begin(), wheels.end(), [](const data::WheelGeometry& w) {
+                          return std::abs(w.roller_angle_rad) < 1e-9;
+                        });
+  if (options.estimate_half_base && total_rotation < 0.5) {
+    hold_scale = true;
+    result.warnings.push_back(fmt::format(
+        "half base not observable: the reference turns only {:.2f} rad in all (need > 0.5 rad); held at nominal",
+        total_rotation));
+  }
+  for (int i = 0; i < n; ++i) {
+    if (!options.estimate_radii) {
+      held_radii.push_back(i);
+    } else if (wheel_travel[static_cast<size_t>(i)] < 0.5) {
+      held_radii.push_back(i);
+      result.warnings.push_back(fmt::format(
+          "radius of wheel {} not observable: it rolls only {:.3f} m (need > 0.5 m); held at nominal", i + 1,
+          wheel_travel[static_cast<size_t>(i)]));
+    }
+  }
+  const int free_params = (n - static_cast<int>(held_radii.size())) + (hold_scale ? 0 : 1) + (hold_rho ? 0 : 1) +
+                          static_cast<int>(std::count_if(recordings.begin(), recordings.end(),
+                                                         [](const auto& r) { return r.estimate_time_offset; }));
+  if (result.segments < 3 * free_params)
+    throw std::invalid_argument(fmt::format(
+        "only {} usable segments of {} s for {} parameters: the reference and the encoders overlap too little",
+        result.segments, options.segment_s, free_params));
+
+  std::vector<double> offsets(recordings.size());
+  for (size_t r = 0; r < recordings.size(); ++r) offsets[r] = rec[r].offset;
+  double sigma_xy = options.sigma_xy_m, sigma_phi = options.sigma_phi_rad;
+
+  auto solve = [&](bool robust, int max_iterations, ceres::Solver::Summary& summary,
+                   std::vector<double>* residuals, std::unique_ptr<ceres::Problem>* keep) {
+    auto problem = std::make_unique<ceres::Problem>();
+    std::vector<ceres::ResidualBlockId> data_blocks;
+    auto add = [&](auto* functor, int residual_count, size_t r, bool robust_block) {
+      using Functor = std::remove_pointer_t<decltype(functor)>;
+      auto* cost = new ceres::DynamicAutoDiffCostFunction<Functor, 8>(functor);
+      cost->AddParameterBlock(n);
+      cost->AddParameterBlock(2);
+      std::vector<double*> blocks = {radii.data(), geometry};
+      if (recordings[r].estimate_time_offset) {
+        cost->AddParameterBlock(1);
+        blocks.push_back(&offsets[r]);
+      }
+      cost->SetNumResiduals(residual_count);
+      ceres::LossFunction* loss =
+          robust_block && options.robust_scale > 0 ? new ceres::CauchyLoss(options.robust_scale) : nullptr;
+      data_blocks.push_back(problem->AddResidualBlock(cost, loss, blocks));
+    };
+    if (options.objective == Objective::kSegments) {
+      for (const Segment& s : segments)
+        add(new detail::SegmentCost(&model, &rec[s.recording].dtheta, rec[s.recording].t_enc, s.t_a, s.t_b, s.z,
+                                    sigma_xy, sigma_phi, recordings[s.recording].estimate_time_offset,
+                                    offsets[s.recording]),
+            3, s.recording, robust);
+    } else {
+      // Chain consecutive segments of each recording from its first one.
+      for (size_t r = 0; r < recordings.size(); ++r) {
+        std::vector<double> t_ref;
+        std::vector<Eigen::Vector3d> z;
+        Eigen::Vector3d pose = Eigen::Vector3d::Zero();
+        for (const Segment& s : segments) {
+          if (s.recording != r) continue;
+          if (t_ref.empty()) t_ref.push_back(s.t_a);
+          if (std::abs(s.t_a - t_ref.back()) > 1e-9) break;  // a gap ends the chain
+          const double c = std::cos(pose.z()), sn = std::sin(pose.z());
+          pose += Eigen::Vector3d(c * s.z.x() - sn * s.z.y(), sn * s.z.x() + c * s.z.y(), s.z.z());
+          t_ref.push_back(s.t_b);
+          z.push_back(pose);
+        }
+        if (z.empty()) continue;
+        auto* f = new detail::TrajectoryCost(&model, &rec[r].dtheta, rec[r].t_enc, t_ref, z, sigma_xy, sigma_phi,
+                                             recordings[r].estimate_time_offset, offsets[r]);
+        add(f, f->numResiduals(), r, false);
+      }
+    }
+    {
+      Eigen::MatrixXd A = Eigen::MatrixXd::Zero(n, n);
+      Eigen::VectorXd b(n);
+      for (int i = 0; i < n; ++i) {
+        b(i) = wheels[static_cast<size_t>(i)].radius_m;
+        A(i, i) = 1.0 / (options.prior_radius * b(i));
+      }
+      problem->AddResidualBlock(new ceres::NormalPrior(A, b), nullptr, radii.data());
+      Eigen::Matrix2d Ag = Eigen::Vector2d(1.0 / options.prior_half_base, 1.0 / options.prior_roller_angle).asDiagonal();
+      problem->AddResidualBlock(new ceres::NormalPrior(Ag, Eigen::Vector2d(1.0, 1.0)), nullptr, geometry);
+    }
+    for (int i = 0; i < n; ++i) {
+      problem->SetParameterLowerBound(radii.data(), i, 0.5 * wheels[static_cast<size_t>(i)].radius_m);
+      problem->SetParameterUpperBound(radii.data(), i, 1.5 * wheels[static_cast<size_t>(i)].radius_m);
+    }
+    if (static_cast<int>(held_radii.size()) == n) {
+      problem->SetParameterBlockConstant(radii.data());
+    } else if (!held_radii.empty()) {
+      problem->SetManifold(radii.data(), new ceres::SubsetManifold(n, held_radii));
+    }
+    {
+      std::vector<int> held;
+      if (hold_scale) held.push_back(0);
+      if (hold_rho) held.push_back(1);
+      if (held.size() == 2) problem->SetParameterBlockConstant(geometry);
+      else if (held.size() == 1) problem->SetManifold(geometry, new ceres::SubsetManifold(2, held));
+    }
+    for (size_t r = 0; r < recordings.size(); ++r) {
+      if (!recordings[r].estimate_time_offset || !problem->HasParameterBlock(&offsets[r])) continue;
+      problem->SetParameterLowerBound(&offsets[r], 0, recordings[r].initial_time_offset_s - options.max_time_offset_s);
+      problem->SetParameterUpperBound(&offsets[r], 0, recordings[r].initial_time_offset_s + options.max_time_offset_s);
+    }
+    ceres::Solver::Options so;
+    so.linear_solver_type = ceres::DENSE_QR;
+    so.max_num_iterations = max_iterations;
+    so.num_threads = 2;
+    so.minimizer_progress_to_stdout = options.verbose;
+    so.function_tolerance = 1e-10;
+    so.parameter_tolerance = 1e-10;
+    ceres::Solve(so, problem.get(), &summary);
+    if (residuals) {
+      ceres::Problem::EvaluateOptions eo;
+      eo.apply_loss_function = false;
+      eo.residual_blocks = data_blocks;
+      problem->Evaluate(eo, nullptr, residuals, nullptr, nullptr);
+    }
+    if (keep) *keep = std::move(problem);
+  };
+
+  // Stage 1: plain least squares from nominal, then noise levels from the residuals' robust
+  // spread; stage 2: Cauchy loss in units of those levels, so that slip that was not excluded
+  // cannot pull the parameters.
+  ceres::Solver::Summary s1, s2;
+  std::vector<double> res;
+  solve(false, options.max_iterations, s1, &res, nullptr);
+  result.rms_before = std::sqrt(2 * s1.initial_cost / static_cast<double>(res.size()));
+  std::vector<double> rxy, rphi;
+  for (size_t k = 0; k + 2 < res.size(); k += 3) {
+    rxy.push_back(res[k]);
+    rxy.push_back(res[k + 1]);
+    rphi.push_back(res[k + 2]);
+  }
+  sigma_xy *= std::max(robustSigma(rxy), 1e-6);
+  sigma_phi *= std::max(robustSigma(rphi), 1e-6);
+  // Stage 2, then covariance; a parameter whose posterior sigma exceeds half its prior sigma is
+  // determined mostly by the prior, not the data: it is held at nominal (with a warning) and
+  // stage 2 runs again.
+  data::Calibration& c = result.calibration;
+  for (int pass = 0; pass < 2; ++pass) {
+    std::unique_ptr<ceres::Problem> problem;
+    solve(true, options.max_iterations, s2, &res, &problem);
+    result.iterations = static_cast<int>(s1.iterations.size() + s2.iterations.size());
+    result.converged = s2.termination_type == ceres::CONVERGENCE;
+    double sum2 = 0;
+    for (double v : res) sum2 += v * v;
+    const double dof = static_cast<double>(res.size()) - free_params;
+    result.rms_after = std::sqrt(sum2 / static_cast<double>(res.size()));
+    result.sigma0 = std::sqrt(2 * s2.final_cost / dof);
+
+    c.wheel_radii_m = radii;
+    c.half_base_m = scale * platform.half_base_m;
+    c.roller_angle_scale.reset();
+    c.roller_angle_scale_sigma.reset();
+    if (!hold_rho) {
+      c.roller_angle_scale = geometry[1];
+      c.roller_angle_scale_sigma = 0.0;
+    }
+    c.wheel_radii_sigma_m.assign(static_cast<size_t>(n), 0.0);
+    c.half_base_sigma_m = 0.0;
+    result.time_offsets_s = offsets;
+    result.time_offset_sigmas_s.assign(recordings.size(), 0.0);
+    ceres::Covariance::Options co;
+    co.algorithm_type = ceres::DENSE_SVD;
+    co.null_space_rank = -1;
+    co.min_reciprocal_condition_number = 1e-14;
+    ceres::Covariance cov(co);
+    std::vector<const double*> blocks;
+    if (!problem->IsParameterBlockConstant(radii.data())) blocks.push_back(radii.data());
+    if (!problem->IsParameterBlockConstant(geometry)) blocks.push_back(geometry);
+    for (size_t r = 0; r < recordings.size(); ++r)
+      if (recordings[r].estimate_time_offset) blocks.push_back(&offsets[r]);
+    std::vector<std::pair<const double*, const double*>> pairs;
+    for (const double* b : blocks) pairs.emplace_back(b, b);
+    if (blocks.empty()) break;
+    if (!cov.Compute(pairs, problem.get())) {
+      result.warnings.push_back("covariance is rank deficient: the recordings do not determine all parameters together");
+      break;
+    }
+    // Scaled by the a-posteriori variance of unit weight.
+    const double f = result.sigma0 * result.sigma0;
+    bool held_more = false;
+    if (!problem->IsParameterBlockConstant(radii.data())) {
+      std::vector<double> m(static_cast<size_t>(n * n));
+      cov.GetCovarianceBlock(radii.data(), radii.data(), m.data());
+      for (int i = 0; i < n; ++i) {
+        const size_t u = static_cast<size_t>(i);
+        if (std::find(held_radii.begin(), held_radii.end(), i) != held_radii.end()) continue;
+        c.wheel_radii_sigma_m[u] = std::sqrt(f * m[static_cast<size_t>(i * n + i)]);
+        if (c.wheel_radii_sigma_m[u] > 0.5 * options.prior_radius * wheels[u].radius_m) {
+          result.warnings.push_back(fmt::format(
+              "radius of wheel {} poorly determined (sigma {:.2g} m, mostly prior); held at nominal", i + 1,
+              c.wheel_radii_sigma_m[u]));
+          held_radii.push_back(i);
+          held_more = true;
+        }
+      }
+    }
+    if (!problem->IsParameterBlockConstant(geometry)) {
+      double v[4] = {0, 0, 0, 0};
+      cov.GetCovarianceBlock(geometry, geometry, v);
+      if (!hold_scale) {
+        c.half_base_sigma_m = std::sqrt(f * v[0]) * platform.half_base_m;
+        if (std::sqrt(f * v[0]) > 0.5 * options.prior_half_base) {
+          result.warnings.push_back(fmt::format(
+              "half base poorly determined (sigma {:.2g} m, mostly prior); held at nominal", *c.half_base_sigma_m));
+          hold_scale = held_more = true;
+        }
+      }
+      if (!hold_rho) {
+        c.roller_angle_scale_sigma = std::sqrt(f * v[3]);
+        if (*c.roller_angle_scale_sigma > 0.5 * options.prior_roller_angle) {
+          result.warnings.push_back(fmt::format(
+              "roller angle poorly determined (tan scale {:.3f} +- {:.3f}, mostly prior); held at nominal",
+              geometry[1], *c.roller_angle_scale_sigma));
+          hold_rho = held_more = true;
+        }
+      }
+    }
+    for (size_t r = 0; r < recordings.size(); ++r) {
+      if (!recordings[r].estimate_time_offset) continue;
+      double v = 0;
+      cov.GetCovarianceBlock(&offsets[r], &offsets[r], &v);
+      result.time_offset_sigmas_s[r] = std::sqrt(f * v);
+    }
+    if (!held_more) break;
+    for (int i : held_radii) radii[static_cast<size_t>(i)] = wheels[static_cast<size_t>(i)].radius_m;
+    if (hold_scale) geometry[0] = 1.0;
+    if (hold_rho) geometry[1] = 1.0;
+  }
+  if (!result.converged)
+    result.warnings.push_back(fmt::format("solver did not converge: {}", s2.message));
+  if (recordings.front().estimate_time_offset) {
+    c.camera_time_offset_s = offsets.front();
+    c.camera_time_offset_sigma_s = result.time_offset_sigmas_s.front();
+  }
+  return result;
+}
+
+std::string formatSummary(const data::Platform& platform, const CalibrationResult& r) {
+  const std::vector<data::WheelGeometry> wheels = platform.layout();
+  std::string out = fmt::format("{:<22} {:>12} {:>12} {:>12} {:>9}\n", "parameter", "nominal", "calibrated",
+                                "sigma", "change");
+  for (size_t i = 0; i < wheels.size(); ++i)
+    out += fmt::format("{:<22} {:>12.6f} {:>12.6f} {:>12.2e} {:>8.3f}%\n", fmt::format("wheel {} radius [m]", i + 1),
+                       wheels[i].radius_m, r.calibration.wheel_radii_m[i], r.calibration.wheel_radii_sigma_m[i],
+                       100 * (r.calibration.wheel_radii_m[i] / wheels[i].radius_m - 1));
+  out += fmt::format("{:<22} {:>12.6f} {:>12.6f} {:>12.2e} {:>8.3f}%\n", "half base [m]", platform.half_base_m,
+                     r.calibration.half_base_m, r.calibration.half_base_sigma_m.value_or(0),
+                     100 * (r.calibration.half_base_m / platform.half_base_m - 1));
+  if (r.calibration.roller_angle_scale)
+    out += fmt::format("{:<22} {:>12.6f} {:>12.6f} {:>12.2e} {:>8.3f}%\n", "roller tan scale", 1.0,
+                       *r.calibration.roller_angle_scale, r.calibration.roller_angle_scale_sigma.value_or(0),
+                       100 * (*r.calibration.roller_angle_scale - 1));
+  for (size_t k = 0; k < r.time_offsets_s.size(); ++k)
+    if (r.time_offset_sigmas_s[k] > 0)
+      out += fmt::format("{:<22} {:>12} {:>12.6f} {:>12.2e}\n", fmt::format("time offset {} [s]", k + 1), "",
+                         r.time_offsets_s[k], r.time_offset_sigmas_s[k]);
+  out += fmt::format("{} segments ({} excluded as slip), normalised rms {:.3f} -> {:.3f}, sigma0 {:.3f}, {} iterations{}\n",
+                     r.segments, r.segments_excluded, r.rms_before, r.rms_after, r.sigma0, r.iterations,
+                     r.converged ? "" : " (NOT converged)");
+  for (const std::string& w : r.warnings) out += "warning: " + w + "\n";
+  return out;
+}
+
+}  // namespace omniloc::fusion

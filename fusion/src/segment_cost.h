@@ -1,0 +1,187 @@
+#pragma once
+// Private: the relative-pose residual of the calibration (see calibration.h for the maths).
+
+#include <Eigen/Core>
+#include <Eigen/LU>
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include <ceres/jet.h>
+
+namespace omniloc::fusion::detail {
+
+inline double scalarOf(double x) { return x; }
+template <typename T, int N>
+double scalarOf(const ceres::Jet<T, N>& j) { return j.a; }
+
+// Nominal geometry of the wheels that the parameters act on.
+// Row i of J_wheels_twist is [a_eff, s * (p_i x a_eff)] / r_i with a_eff = d_i + rho tan(gamma_i) d_i^perp
+// (d_i the drive direction): rho scales the effective roller angle (mecanum rollers carry less
+// than their nominal share of lateral motion), s the wheel positions.
+struct WheelModel {
+  std::vector<double> dx, dy, px, py, tan_roller;
+};
+
+// T_a_b <- T_a_b * exp(u * xi), exact arc.
+template <typename T>
+void composeArc(T& x, T& y, T& phi, const T& dx, const T& dy, const T& dphi) {
+  T s_over_a, one_minus_c_over_a;
+  if (std::abs(scalarOf(dphi)) < 1e-4) {
+    const T a2 = dphi * dphi;
+    s_over_a = T(1.0) - a2 / 6.0 + a2 * a2 / 120.0;
+    one_minus_c_over_a = dphi / 2.0 - dphi * a2 / 24.0;
+  } else {
+    using std::cos;
+    using std::sin;
+    s_over_a = sin(dphi) / dphi;
+    one_minus_c_over_a = (T(1.0) - cos(dphi)) / dphi;
+  }
+  const T bx = s_over_a * dx - one_minus_c_over_a * dy;
+  const T by = one_minus_c_over_a * dx + s_over_a * dy;
+  using std::cos;
+  using std::sin;
+  const T c = cos(phi), s = sin(phi);
+  x += c * bx - s * by;
+  y += s * bx + c * by;
+  phi += dphi;
+}
+
+// J_twist_wheels = J^+ for the parametrised wheel rows [a_x, a_y, s * moment] / (r_i cos gamma_i).
+template <typename T>
+Eigen::Matrix<T, 3, Eigen::Dynamic> leastSquaresMap(const WheelModel& model, const T* radii, const T* geometry) {
+  const int n = static_cast<int>(model.dx.size());
+  Eigen::Matrix<T, Eigen::Dynamic, 3> J(n, 3);
+  const T& scale = geometry[0];
+  const T& rho = geometry[1];
+  for (int i = 0; i < n; ++i) {
+    const size_t u = static_cast<size_t>(i);
+    const T inv = T(1.0) / radii[i];
+    const T t = rho * model.tan_roller[u];
+    const T ax = model.dx[u] - t * model.dy[u], ay = model.dy[u] + t * model.dx[u];
+    J(i, 0) = ax * inv;
+    J(i, 1) = ay * inv;
+    J(i, 2) = scale * (model.px[u] * ay - model.py[u] * ax) * inv;
+  }
+  const Eigen::Matrix<T, 3, 3> JtJ = J.transpose() * J;
+  return JtJ.inverse() * J.transpose();
+}
+
+// Odometry motion (x, y, phi) from encoder time ta to tb (ta < tb, both inside the log):
+// sample k covers (t[k-1], t[k]] with a constant twist, so partial samples are partial arcs.
+// Returns false when [ta, tb] leaves the log.
+template <typename T>
+bool odometryMotion(const Eigen::Matrix<T, 3, Eigen::Dynamic>& J_twist_wheels, const Eigen::MatrixXd& dtheta,
+                    const std::vector<double>& t, const T& ta, const T& tb, T& x, T& y, T& phi) {
+  const double ta_d = scalarOf(ta), tb_d = scalarOf(tb);
+  if (!(ta_d > t.front() && tb_d <= t.back() && ta_d < tb_d)) return false;
+  const size_t j = static_cast<size_t>(std::upper_bound(t.begin(), t.end(), ta_d) - t.begin());
+  x = T(0.0), y = T(0.0), phi = T(0.0);
+  auto step = [&](size_t k, const T& u) {
+    Eigen::Matrix<T, 3, 1> xi = J_twist_wheels * dtheta.col(static_cast<Eigen::Index>(k)).template cast<T>();
+    xi *= u;
+    composeArc(x, y, phi, xi(0), xi(1), xi(2));
+  };
+  if (t[j] >= tb_d) {  // both ends inside one sample
+    step(j, (tb - ta) / (t[j] - t[j - 1]));
+    return true;
+  }
+  step(j, (T(t[j]) - ta) / (t[j] - t[j - 1]));
+  size_t k = j + 1;
+  for (; k < t.size() && t[k] <= tb_d; ++k) step(k, T(1.0));
+  if (k < t.size() && t[k - 1] < tb_d) step(k, (tb - T(t[k - 1])) / (t[k] - t[k - 1]));
+  return true;
+}
+
+// Parameter blocks: [0] radii (N), [1] wheel-position scale (1), [2] time offset (1, optional).
+class SegmentCost {
+ public:
+  SegmentCost(const WheelModel* model, const Eigen::MatrixXd* dtheta, const std::vector<double>* t_enc,
+              double t_a, double t_b, const Eigen::Vector3d& z, double sigma_xy, double sigma_phi,
+              bool has_offset, double fixed_offset)
+      : model_(model), dtheta_(dtheta), t_enc_(t_enc), t_a_(t_a), t_b_(t_b), z_(z),
+        inv_sigma_xy_(1.0 / sigma_xy), inv_sigma_phi_(1.0 / sigma_phi), has_offset_(has_offset),
+        fixed_offset_(fixed_offset) {}
+
+  template <typename T>
+  bool operator()(T const* const* p, T* residual) const {
+    const Eigen::Matrix<T, 3, Eigen::Dynamic> J_twist_wheels = leastSquaresMap(*model_, p[0], p[1]);
+    const T offset = has_offset_ ? p[2][0] : T(fixed_offset_);
+    T x, y, phi;
+    if (!odometryMotion(J_twist_wheels, *dtheta_, *t_enc_, T(t_a_) + offset, T(t_b_) + offset, x, y, phi))
+      return false;
+    residual[0] = (x - z_(0)) * inv_sigma_xy_;
+    residual[1] = (y - z_(1)) * inv_sigma_xy_;
+    residual[2] = (phi - z_(2)) * inv_sigma_phi_;
+    return true;
+  }
+
+  void setSigmas(double sigma_xy, double sigma_phi) {
+    inv_sigma_xy_ = 1.0 / sigma_xy;
+    inv_sigma_phi_ = 1.0 / sigma_phi;
+  }
+
+ private:
+  const WheelModel* model_;
+  const Eigen::MatrixXd* dtheta_;
+  const std::vector<double>* t_enc_;
+  double t_a_, t_b_;
+  Eigen::Vector3d z_;  // reference motion a -> b in frame a
+  double inv_sigma_xy_, inv_sigma_phi_;
+  bool has_offset_;
+  double fixed_offset_;
+};
+
+}  // namespace omniloc::fusion::detail
+
+namespace omniloc::fusion::detail {
+
+// Dead-reckoning residuals of a whole recording: odometry started at reference pose 0 is
+// compared with every later reference pose k (z_k = T_ref_0^-1 T_ref_k, unwrapped heading).
+// Same parameter blocks as SegmentCost; 3 residuals per pose after the first.
+class TrajectoryCost {
+ public:
+  TrajectoryCost(const WheelModel* model, const Eigen::MatrixXd* dtheta, const std::vector<double>* t_enc,
+                 std::vector<double> t_ref, std::vector<Eigen::Vector3d> z, double sigma_xy, double sigma_phi,
+                 bool has_offset, double fixed_offset)
+      : model_(model), dtheta_(dtheta), t_enc_(t_enc), t_ref_(std::move(t_ref)), z_(std::move(z)),
+        inv_sigma_xy_(1.0 / sigma_xy), inv_sigma_phi_(1.0 / sigma_phi), has_offset_(has_offset),
+        fixed_offset_(fixed_offset) {}
+
+  int numResiduals() const { return 3 * static_cast<int>(z_.size()); }
+
+  template <typename T>
+  bool operator()(T const* const* p, T* residual) const {
+    const Eigen::Matrix<T, 3, Eigen::Dynamic> J_twist_wheels = leastSquaresMap(*model_, p[0], p[1]);
+    const T offset = has_offset_ ? p[2][0] : T(fixed_offset_);
+    T x(0.0), y(0.0), phi(0.0);
+    for (size_t k = 0; k < z_.size(); ++k) {
+      T dx, dy, dphi;
+      if (!odometryMotion(J_twist_wheels, *dtheta_, *t_enc_, T(t_ref_[k]) + offset, T(t_ref_[k + 1]) + offset, dx,
+                          dy, dphi))
+        return false;
+      using std::cos;
+      using std::sin;
+      const T c = cos(phi), s = sin(phi);
+      x += c * dx - s * dy;
+      y += s * dx + c * dy;
+      phi += dphi;
+      residual[3 * k] = (x - z_[k](0)) * inv_sigma_xy_;
+      residual[3 * k + 1] = (y - z_[k](1)) * inv_sigma_xy_;
+      residual[3 * k + 2] = (phi - z_[k](2)) * inv_sigma_phi_;
+    }
+    return true;
+  }
+
+ private:
+  const WheelModel* model_;
+  const Eigen::MatrixXd* dtheta_;
+  const std::vector<double>* t_enc_;
+  std::vector<double> t_ref_;            // reference times, t_ref_[0] the anchor
+  std::vector<Eigen::Vector3d> z_;       // z_[k]: pose k + 1 in the anchor frame
+  double inv_sigma_xy_, inv_sigma_phi_;
+  bool has_offset_;
+  double fixed_offset_;
+};
+
+}  // namespace omniloc::fusion::detail
