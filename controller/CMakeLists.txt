@@ -1,1 +1,4 @@
-omniloc_module(controller PUBLIC_DEPS omniloc::fusion)
+omniloc_module(controller
+  SOURCES src/pid.cpp src/trajectory.cpp src/position_control.cpp
+  PUBLIC_DEPS omniloc::fusion omniloc::data
+  PRIVATE_DEPS fmt::fmt)

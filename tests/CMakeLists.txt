@@ -26,3 +26,9 @@ foreach(cmd "" import "import optiodom" evaluate replay)
   separate_arguments(args UNIX_COMMAND "${cmd}")
   add_test(NAME cli.${tname} COMMAND omniloc ${args} --help)
 endforeach()
+
+# controller (issue 7)
+omniloc_test(test_controller
+  SOURCES controller/test_pid.cpp controller/test_trajectory.cpp
+          controller/test_position_control.cpp
+  LIBS omniloc::controller)
