@@ -30,5 +30,5 @@ endforeach()
 # controller (issue 7)
 omniloc_test(test_controller
   SOURCES controller/test_pid.cpp controller/test_trajectory.cpp
-          controller/test_position_control.cpp
+          controller/test_position_control.cpp controller/test_allocation.cpp
   LIBS omniloc::controller)

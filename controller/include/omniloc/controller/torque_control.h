@@ -1,0 +1,53 @@
+#pragma once
+// Torque control, Eq. (6)-(7) and (11)-(13), in the world frame.
+// Eq. (6): f_d = M xdd_d + Kv (xd_d - xd) + Kp (x_d - x), M = diag(m, m, I_z), Kv, Kp
+// diagonal; x = (x [m], y [m], phi [rad]), the heading error wrapped to (-pi, pi];
+// f_d = (fx [N], fy [N], mz [N m]).
+// One control step: reference sample and estimate in, f_d, then the wheel torques of the
+// chosen allocation (allocation.h) out.
+
+#include <omniloc/controller/allocation.h>
+#include <omniloc/controller/trajectory.h>
+
+#include <Eigen/Core>
+
+namespace omniloc::controller {
+
+struct ForceGains {
+  Eigen::Vector3d inertia = Eigen::Vector3d::Zero();  // (m [kg], m [kg], I_z [kg m^2])
+  Eigen::Vector3d kp = Eigen::Vector3d::Zero();       // [N/m, N/m, N m/rad]
+  Eigen::Vector3d kv = Eigen::Vector3d::Zero();       // [N s/m, N s/m, N m s/rad]
+};
+
+// Eq. (6).
+Eigen::Vector3d forceCommand(const ForceGains& gains, const ReferenceSample& reference,
+                             const Eigen::Vector3d& x_world, const Eigen::Vector3d& xd_world);
+
+struct TorqueControlConfig {
+  ForceGains gains;
+  Allocation allocation = Allocation::kLeastNorm;
+  double mu = 0.5;                 // friction coefficient (minmax)
+  double alpha_limit_Nm = 1.0;     // bound on the paper's alpha
+};
+
+class TorqueController {
+ public:
+  // Throws std::invalid_argument for negative or non-finite gains, mu <= 0, alpha limit <= 0
+  // or a layout TorqueAllocator rejects.
+  TorqueController(const std::vector<data::WheelGeometry>& wheels,
+                   const TorqueControlConfig& config);
+
+  // Wheel normal loads [N] used by paper and minmax, all > 0 (see statics.h).
+  void setNormalLoads(const Eigen::Vector4d& normal_N);
+  // Eq. (6) then Eq. (11)/(13): wheel torques for the estimate (x_world, xd_world).
+  AllocationResult step(const ReferenceSample& reference, const Eigen::Vector3d& x_world,
+                        const Eigen::Vector3d& xd_world) const;
+  const TorqueAllocator& allocator() const { return allocator_; }
+
+ private:
+  TorqueAllocator allocator_;
+  TorqueControlConfig config_;
+  Eigen::Vector4d normal_N_;
+};
+
+}  // namespace omniloc::controller

@@ -1,0 +1,45 @@
+#include <omniloc/controller/position_control.h>
+#include <omniloc/controller/torque_control.h>
+
+#include <cmath>
+#include <stdexcept>
+
+#include <fmt/format.h>
+
+namespace omniloc::controller {
+
+Eigen::Vector3d forceCommand(const ForceGains& g, const ReferenceSample& ref,
+                             const Eigen::Vector3d& x_world, const Eigen::Vector3d& xd_world) {
+  // Eq. (6): f_d = M xdd_d + kv (xd_d - xd) + kp (x_d - x).
+  return g.inertia.cwiseProduct(ref.xdd_world) + g.kv.cwiseProduct(ref.xd_world - xd_world) +
+         g.kp.cwiseProduct(poseError(ref.x_world, x_world));
+}
+
+TorqueController::TorqueController(const std::vector<data::WheelGeometry>& wheels,
+                                   const TorqueControlConfig& config)
+    : allocator_(wheels), config_(config), normal_N_(Eigen::Vector4d::Ones()) {
+  const ForceGains& g = config.gains;
+  for (const Eigen::Vector3d* v : {&g.inertia, &g.kp, &g.kv})
+    if (!v->allFinite() || v->minCoeff() < 0)
+      throw std::invalid_argument("TorqueController: gains and inertia must be finite and >= 0");
+  if (!std::isfinite(config.mu) || !(config.mu > 0))
+    throw std::invalid_argument(fmt::format("TorqueController: mu must be > 0, got {}", config.mu));
+  if (!std::isfinite(config.alpha_limit_Nm) || !(config.alpha_limit_Nm > 0))
+    throw std::invalid_argument(fmt::format("TorqueController: alpha limit must be > 0, got {}",
+                                            config.alpha_limit_Nm));
+}
+
+void TorqueController::setNormalLoads(const Eigen::Vector4d& normal_N) {
+  allocator_.frictionCapacity(normal_N, config_.mu);  // validates
+  normal_N_ = normal_N;
+}
+
+AllocationResult TorqueController::step(const ReferenceSample& reference,
+                                        const Eigen::Vector3d& x_world,
+                                        const Eigen::Vector3d& xd_world) const {
+  const Eigen::Vector3d f_d = forceCommand(config_.gains, reference, x_world, xd_world);
+  return allocator_.allocate(config_.allocation, f_d, x_world.z(), normal_N_, config_.mu,
+                             config_.alpha_limit_Nm);
+}
+
+}  // namespace omniloc::controller
