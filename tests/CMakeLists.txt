@@ -31,4 +31,5 @@ endforeach()
 omniloc_test(test_controller
   SOURCES controller/test_pid.cpp controller/test_trajectory.cpp
           controller/test_position_control.cpp controller/test_allocation.cpp
+          controller/test_closed_loop.cpp
   LIBS omniloc::controller)
