@@ -5,3 +5,4 @@ omniloc_module(data
     src/metrics.cpp src/optiodom.cpp
   PUBLIC_DEPS Eigen3::Eigen mrpt::poses
   PRIVATE_DEPS opencv_core fmt::fmt nlohmann_json::nlohmann_json)
+add_subdirectory(render)

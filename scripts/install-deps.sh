@@ -10,6 +10,7 @@ packages=(
   libmrpt-poses-dev
   libcli11-dev nlohmann-json3-dev libspdlog-dev libfmt-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  libapriltag-dev
 )
 
 missing=()

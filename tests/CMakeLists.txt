@@ -26,3 +26,6 @@ foreach(cmd "" import "import optiodom" evaluate replay)
   separate_arguments(args UNIX_COMMAND "${cmd}")
   add_test(NAME cli.${tname} COMMAND omniloc ${args} --help)
 endforeach()
+omniloc_test(test_render
+  SOURCES render/test_camera_render.cpp
+  LIBS omniloc::render opencv_calib3d)

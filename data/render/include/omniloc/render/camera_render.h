@@ -1,0 +1,76 @@
+#pragma once
+// Synthetic ceiling-camera frames of the platform's three LEDs.
+//
+// Frames: world = floor (z = 0, z up); LED i sits at T_world_body * led_positions row i,
+// z = led_height; p_camera = T_camera_world * p_world; pixels follow OpenCV (pinhole, 5-coefficient
+// distortion k1 k2 p1 p2 k3, pixel (c, r) centred at u = c, v = r, covering [c-0.5, c+0.5]).
+//
+// Image model (DN on the 8-bit scale): I = gain * (background + sum of spots) + N(0, noise_sigma),
+// rounded and saturated (8-bit: [0, 255]; 16-bit: x256, [0, 65535]). A spot is an isotropic
+// Gaussian of peak `peak` and sigma `spot_sigma_px` centred at the projected point, integrated
+// exactly over each pixel's area (erf), so that its intensity centroid is the projection. Motion
+// blur: the spot is averaged over `exposure_samples` sub-poses spread evenly (mid-sample times)
+// along the piecewise-linear SE(2) path through T_world_body_exposure.
+
+#include <omniloc/data/camera.h>
+#include <omniloc/data/platform.h>
+
+#include <Eigen/Core>
+#include <array>
+#include <random>
+#include <vector>
+
+#include <mrpt/math/TPose2D.h>
+#include <opencv2/core/mat.hpp>
+
+namespace omniloc::render {
+
+struct CameraEffects {            // defaults: a realistic 640x480 ceiling camera
+  double spot_sigma_px = 1.3;     // Gaussian LED spot (before motion blur)
+  double led_peak = 180;          // peak DN at gain 1 (8-bit scale)
+  double background = 15;         // DN
+  double noise_sigma = 2.0;       // DN, Gaussian sensor noise (0 = none)
+  double gain = 1.0;
+  int exposure_samples = 8;       // sub-poses integrated over the exposure (motion blur)
+  bool sixteen_bit = false;       // CV_16UC1 (DN scaled x256) instead of CV_8UC1
+  bool colour = false;            // 3-channel BGR (gray replicated) instead of one channel
+  std::vector<Eigen::Vector3d> reflections_world;  // static bright spots, world frame [m]
+  double reflection_peak = 150;
+  double distractor_peak = 180;   // DN of FrameScene::distractors_world spots
+};
+
+struct FrameScene {
+  std::vector<mrpt::math::TPose2D> T_world_body_exposure;  // >= 1 poses spanning the exposure
+  std::array<bool, 3> led_visible{true, true, true};       // false = occluded
+  std::vector<Eigen::Vector3d> distractors_world;          // moving bright spots this frame [m]
+};
+
+// LED i's centre in the world: T_world_body * led_positions row i, at z = led_height.
+// Throws std::invalid_argument if the platform has no led_positions or i is not 0..2.
+Eigen::Vector3d ledWorld(const data::Platform&, const mrpt::math::TPose2D& T_world_body, int led);
+
+// Pixel of a world point through T_camera_world, pinhole and OpenCV distortion.
+// Throws std::invalid_argument for a point at or behind the camera plane.
+Eigen::Vector2d projectWorldPoint(const data::CameraModel&, const Eigen::Vector3d& p_world);
+
+// The sub-poses at which the exposure is sampled (mid-sample times along the path).
+std::vector<mrpt::math::TPose2D> exposureSubPoses(
+    const std::vector<mrpt::math::TPose2D>& T_world_body_exposure, int samples);
+
+// The frame: CV_8UC1 (or CV_16UC1 / CV_8UC3 / CV_16UC3 per effects). Throws
+// std::invalid_argument for an empty exposure or non-positive samples or sigma.
+cv::Mat renderFrame(const data::CameraModel&, const data::Platform&, const FrameScene&,
+                    const CameraEffects&, std::mt19937& rng);
+
+// Adds one pixel-integrated Gaussian spot to a CV_32FC1 image (cost ~ spot area).
+void addSpot(cv::Mat& image_f32, const Eigen::Vector2d& centre_px, double sigma_px, double peak);
+
+// A 640x480 ceiling camera about 3 m above the LED plane (led_height_m), looking down, tilted
+// by a few degrees, with mild barrel distortion; a platform centred within +-0.9 m of the origin
+// keeps its LEDs (defaultLedPositions) inside the frame.
+data::CameraModel defaultCeilingCamera(double led_height_m = 0.3);
+
+// A clearly scalene LED triangle in the body frame [m] (rows: LED 1..3).
+Eigen::Matrix<double, 3, 2> defaultLedPositions();
+
+}  // namespace omniloc::render

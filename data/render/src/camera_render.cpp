@@ -1,0 +1,149 @@
+#include <omniloc/render/camera_render.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <stdexcept>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+namespace omniloc::render {
+
+Eigen::Vector3d ledWorld(const data::Platform& platform, const mrpt::math::TPose2D& T_world_body,
+                         int led) {
+  if (!platform.led_positions_body_m) throw std::invalid_argument("ledWorld: platform has no led_positions");
+  if (led < 0 || led > 2) throw std::invalid_argument("ledWorld: led must be 0, 1 or 2");
+  const Eigen::Vector2d p_body = platform.led_positions_body_m->row(led).transpose();
+  const double c = std::cos(T_world_body.phi), s = std::sin(T_world_body.phi);
+  return {T_world_body.x + c * p_body.x() - s * p_body.y(),
+          T_world_body.y + s * p_body.x() + c * p_body.y(), platform.led_height_m};
+}
+
+Eigen::Vector2d projectWorldPoint(const data::CameraModel& camera, const Eigen::Vector3d& p_world) {
+  const Eigen::Vector3d p_camera = camera.T_camera_world * p_world;
+  if (!(p_camera.z() > 1e-9)) throw std::invalid_argument("projectWorldPoint: point behind the camera");
+  const double x = p_camera.x() / p_camera.z(), y = p_camera.y() / p_camera.z();
+  const auto& d = camera.distortion;  // k1 k2 p1 p2 k3
+  const double r2 = x * x + y * y;
+  const double radial = 1 + r2 * (d[0] + r2 * (d[1] + r2 * d[4]));
+  const double xd = x * radial + 2 * d[2] * x * y + d[3] * (r2 + 2 * x * x);
+  const double yd = y * radial + d[2] * (r2 + 2 * y * y) + 2 * d[3] * x * y;
+  const Eigen::Matrix3d& K = camera.camera_matrix;
+  return {K(0, 0) * xd + K(0, 1) * yd + K(0, 2), K(1, 1) * yd + K(1, 2)};
+}
+
+std::vector<mrpt::math::TPose2D> exposureSubPoses(
+    const std::vector<mrpt::math::TPose2D>& path, int samples) {
+  if (path.empty()) throw std::invalid_argument("renderFrame: empty T_world_body_exposure");
+  if (samples < 1) throw std::invalid_argument("renderFrame: exposure_samples must be >= 1");
+  if (path.size() == 1) return {path.front()};
+  std::vector<mrpt::math::TPose2D> out;
+  out.reserve(static_cast<size_t>(samples));
+  const double segments = static_cast<double>(path.size() - 1);
+  for (int k = 0; k < samples; ++k) {
+    const double s = (k + 0.5) / samples * segments;
+    const size_t i = std::min(static_cast<size_t>(s), path.size() - 2);
+    const double a = s - static_cast<double>(i);
+    const mrpt::math::TPose2D& p0 = path[i];
+    const mrpt::math::TPose2D& p1 = path[i + 1];
+    double dphi = std::remainder(p1.phi - p0.phi, 2 * std::numbers::pi);
+    out.emplace_back(p0.x + a * (p1.x - p0.x), p0.y + a * (p1.y - p0.y), p0.phi + a * dphi);
+  }
+  return out;
+}
+
+void addSpot(cv::Mat& image, const Eigen::Vector2d& centre_px, double sigma_px, double peak) {
+  CV_Assert(image.type() == CV_32FC1);
+  const int radius = static_cast<int>(std::ceil(5.0 * sigma_px));
+  const int c0 = std::max(0, static_cast<int>(std::lround(centre_px.x())) - radius);
+  const int c1 = std::min(image.cols - 1, static_cast<int>(std::lround(centre_px.x())) + radius);
+  const int r0 = std::max(0, static_cast<int>(std::lround(centre_px.y())) - radius);
+  const int r1 = std::min(image.rows - 1, static_cast<int>(std::lround(centre_px.y())) + radius);
+  if (c0 > c1 || r0 > r1) return;
+  // Fraction of a unit-mass 1-D Gaussian falling in [k - 0.5, k + 0.5].
+  const double k = 1.0 / (std::numbers::sqrt2 * sigma_px);
+  auto mass = [&](int lo, int hi, double mu, std::vector<double>& m) {
+    m.resize(static_cast<size_t>(hi - lo + 1));
+    double e0 = std::erf((lo - 0.5 - mu) * k);
+    for (int i = lo; i <= hi; ++i) {
+      const double e1 = std::erf((i + 0.5 - mu) * k);
+      m[static_cast<size_t>(i - lo)] = 0.5 * (e1 - e0);
+      e0 = e1;
+    }
+  };
+  thread_local std::vector<double> mx, my;
+  mass(c0, c1, centre_px.x(), mx);
+  mass(r0, r1, centre_px.y(), my);
+  const double flux = peak * 2 * std::numbers::pi * sigma_px * sigma_px;
+  for (int r = r0; r <= r1; ++r) {
+    float* row = image.ptr<float>(r);
+    const double fy = flux * my[static_cast<size_t>(r - r0)];
+    for (int c = c0; c <= c1; ++c) row[c] += static_cast<float>(fy * mx[static_cast<size_t>(c - c0)]);
+  }
+}
+
+cv::Mat renderFrame(const data::CameraModel& camera, const data::Platform& platform,
+                    const FrameScene& scene, const CameraEffects& fx, std::mt19937& rng) {
+  if (!(fx.spot_sigma_px > 0)) throw std::invalid_argument("renderFrame: spot_sigma_px must be > 0");
+  if (camera.image_width <= 0 || camera.image_height <= 0)
+    throw std::invalid_argument("renderFrame: camera has no image size");
+  const std::vector<mrpt::math::TPose2D> poses =
+      exposureSubPoses(scene.T_world_body_exposure, fx.exposure_samples);
+  cv::Mat image(camera.image_height, camera.image_width, CV_32FC1, cv::Scalar(fx.background));
+  const double weight = 1.0 / static_cast<double>(poses.size());
+  for (int led = 0; led < 3; ++led) {
+    if (!scene.led_visible[static_cast<size_t>(led)]) continue;
+    for (const mrpt::math::TPose2D& T_world_body : poses)
+      addSpot(image, projectWorldPoint(camera, ledWorld(platform, T_world_body, led)),
+              fx.spot_sigma_px, fx.led_peak * weight);
+  }
+  for (const Eigen::Vector3d& p : fx.reflections_world)
+    addSpot(image, projectWorldPoint(camera, p), fx.spot_sigma_px, fx.reflection_peak);
+  for (const Eigen::Vector3d& p : scene.distractors_world)
+    addSpot(image, projectWorldPoint(camera, p), fx.spot_sigma_px, fx.distractor_peak);
+  if (fx.gain != 1.0) image *= fx.gain;
+  if (fx.noise_sigma > 0) {
+    cv::RNG cv_rng((static_cast<uint64_t>(rng()) << 32) | rng());
+    cv::Mat noise(image.size(), CV_32FC1);
+    cv_rng.fill(noise, cv::RNG::NORMAL, 0.0, fx.noise_sigma);
+    image += noise;
+  }
+  cv::Mat out;
+  if (fx.sixteen_bit)
+    image.convertTo(out, CV_16UC1, 256.0);  // rounds and saturates
+  else
+    image.convertTo(out, CV_8UC1);
+  if (fx.colour) cv::cvtColor(out, out, cv::COLOR_GRAY2BGR);
+  return out;
+}
+
+data::CameraModel defaultCeilingCamera(double led_height_m) {
+  data::CameraModel camera;
+  camera.image_width = 640;
+  camera.image_height = 480;
+  camera.camera_matrix << 525.0, 0.0, 322.5, 0.0, 523.0, 238.0, 0.0, 0.0, 1.0;
+  camera.distortion << -0.08, 0.03, 0.0005, -0.0003, 0.0;
+  // Looking straight down: camera x = world x, camera y = world -y, optical axis = world -z;
+  // then tilted by 3 deg about the camera x axis and 2 deg about its y axis.
+  Eigen::Matrix3d R_world_camera_down;
+  R_world_camera_down << 1, 0, 0, 0, -1, 0, 0, 0, -1;
+  const double deg = std::numbers::pi / 180;
+  const Eigen::Matrix3d R_down_camera =
+      (Eigen::AngleAxisd(3 * deg, Eigen::Vector3d::UnitX()) *
+       Eigen::AngleAxisd(2 * deg, Eigen::Vector3d::UnitY()))
+          .toRotationMatrix();
+  Eigen::Isometry3d T_world_camera = Eigen::Isometry3d::Identity();
+  T_world_camera.linear() = R_world_camera_down * R_down_camera;
+  T_world_camera.translation() = Eigen::Vector3d(0.05, -0.03, led_height_m + 3.0);
+  camera.T_camera_world = T_world_camera.inverse();
+  return camera;
+}
+
+Eigen::Matrix<double, 3, 2> defaultLedPositions() {
+  Eigen::Matrix<double, 3, 2> p;
+  p << 0.22, 0.00, -0.08, 0.14, -0.12, -0.12;  // sides 0.331, 0.263, 0.361 m
+  return p;
+}
+
+}  // namespace omniloc::render
