@@ -1,0 +1,93 @@
+#pragma once
+// Three-LED ceiling tracker: detection, identification by the scalene triangle, pose, track.
+//
+// Identification: candidates are cast onto the LED plane (PlaneCamera) and an assignment of
+// candidates to LEDs 1..3 is accepted when the fitted pose explains them (chi2 of the fit,
+// 2 n - 3 dof, below the 99.99 % quantile with pixel noise plus led_model_sigma_m); SE(2)
+// excludes the mirrored triangle. A mirrored, permuted or partial triangle of distractors or
+// reflections therefore fails on geometry; what passes must also be consistent with motion:
+// with a track, the pose must lie within the bounds that max_speed / max_accel allow since the
+// last pose (plus 5 sigma of both poses). Ambiguity (two passing hypotheses that disagree) gives
+// no pose.
+// Modes: tracking (windows around the predicted LED pixels) when the track is fresh; full
+// search otherwise or when tracking fails. Two LEDs give a pose only with a fresh track (their
+// identities from continuity); fewer give none. A track older than max_coast_s is dropped and
+// re-acquired by a full search with all three LEDs.
+
+#include <omniloc/data/camera.h>
+#include <omniloc/data/platform.h>
+#include <omniloc/vision/detector.h>
+#include <omniloc/vision/led_pose.h>
+
+#include <array>
+#include <optional>
+#include <string>
+
+#include <mrpt/math/TPose2D.h>
+#include <opencv2/core/mat.hpp>
+
+namespace omniloc::vision {
+
+struct TrackerOptions {
+  DetectorOptions detector;
+  int window_half_px = 10;        // tracking window half size around a predicted LED (+ motion bound)
+  int max_window_half_px = 40;    // larger predicted windows fall back to a full search
+  double max_speed_mps = 2.0;     // platform limits, for the motion-consistency bounds
+  double max_yaw_rate_radps = 8.0;
+  double max_accel_mps2 = 5.0;
+  double max_yaw_accel_radps2 = 30.0;
+  double led_model_sigma_m = 0.5e-3;  // LED position / calibration error allowed by the gate
+  double gate_sigmas = 5.0;           // pose-noise margin of the motion bounds
+  double max_coast_s = 0.5;           // track age beyond which it is dropped
+};
+
+enum class TrackStatus {
+  kThreeLeds,   // pose from all three LEDs
+  kTwoLeds,     // pose from two LEDs and the track
+  kNoPose,      // see TrackResult::reason
+};
+
+struct TrackResult {
+  TrackStatus status = TrackStatus::kNoPose;
+  bool has_pose() const { return status != TrackStatus::kNoPose; }
+  mrpt::math::TPose2D T_world_body;
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Identity();  // (x, y, phi)
+  std::array<bool, 3> led_used{false, false, false};
+  std::array<Eigen::Vector2d, 3> led_px;  // centres of the used LEDs
+  bool full_search = false;               // a full-frame search ran for this frame
+  std::string reason;                     // why there is no pose
+};
+
+class LedTracker {
+ public:
+  // Throws std::invalid_argument when the platform has no led_positions.
+  LedTracker(const data::CameraModel& camera, const data::Platform& platform,
+             const TrackerOptions& options = {});
+
+  // Frames in time order (t_s strictly increasing; a gap = dropped frames).
+  TrackResult track(const cv::Mat& frame, double t_s);
+  void reset() { track_valid_ = false, have_velocity_ = false; }
+
+  const PlaneCamera& camera() const { return camera_; }
+
+ private:
+  struct Hypothesis;
+  std::optional<Hypothesis> evaluate(const std::array<const Spot*, 3>& assignment, double t_s) const;
+  bool motionConsistent(const PoseFit& fit, double t_s) const;
+  std::optional<TrackResult> trackWindows(const cv::Mat& frame, double t_s);
+  std::optional<TrackResult> fullSearch(const cv::Mat& frame, double t_s, std::string& reason);
+  std::optional<TrackResult> choose(std::vector<Hypothesis>& hyps, bool allow_two, std::string& reason) const;
+  void update(const TrackResult& r, double t_s);
+  mrpt::math::TPose2D predict(double t_s) const;
+
+  PlaneCamera camera_;
+  Eigen::Matrix<double, 3, 2> leds_body_m_;
+  TrackerOptions options_;
+  bool track_valid_ = false, have_velocity_ = false;
+  double last_t_s_ = 0, prev_dt_s_ = 0;
+  mrpt::math::TPose2D last_pose_;
+  Eigen::Matrix3d last_cov_ = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d velocity_ = Eigen::Vector3d::Zero();  // (vx, vy, omega), world frame
+};
+
+}  // namespace omniloc::vision
