@@ -30,5 +30,5 @@ omniloc_test(test_render
   SOURCES render/test_camera_render.cpp
   LIBS omniloc::render opencv_calib3d)
 omniloc_test(test_vision
-  SOURCES vision/test_detector.cpp vision/test_led_pose.cpp
+  SOURCES vision/test_detector.cpp vision/test_led_pose.cpp vision/test_tracker.cpp
   LIBS omniloc::vision omniloc::render opencv_imgproc opencv_calib3d fmt::fmt Ceres::ceres)

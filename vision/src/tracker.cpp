@@ -4,6 +4,7 @@
 #include <Eigen/LU>
 #include <cmath>
 #include <stdexcept>
+#include <tuple>
 
 namespace omniloc::vision {
 namespace {
@@ -20,6 +21,7 @@ struct LedTracker::Hypothesis {
   PoseFit fit;
   std::array<const Spot*, 3> spots{nullptr, nullptr, nullptr};
   int count = 0;
+  double motion = 0;  // deviation from the prediction / its bound (<= 1; 0 without track)
 };
 
 LedTracker::LedTracker(const data::CameraModel& camera, const data::Platform& platform,
@@ -45,7 +47,7 @@ static std::pair<double, double> motionBounds(const TrackerOptions& o, bool have
           std::min(o.max_yaw_accel_radps2 * k, 2 * o.max_yaw_rate_radps * dt)};
 }
 
-bool LedTracker::motionConsistent(const PoseFit& fit, double t_s) const {
+double LedTracker::motionScore(const PoseFit& fit, double t_s) const {
   const double dt = t_s - last_t_s_;
   const auto [bound_m, bound_rad] = motionBounds(options_, have_velocity_, dt, prev_dt_s_);
   const mrpt::math::TPose2D pred = predict(t_s);
@@ -59,7 +61,7 @@ bool LedTracker::motionConsistent(const PoseFit& fit, double t_s) const {
                             s * options_.led_model_sigma_m / leds_body_m_.rowwise().norm().maxCoeff();
   const double dp = std::hypot(fit.T_world_body.x - pred.x, fit.T_world_body.y - pred.y);
   const double dphi = std::abs(wrapAngle(fit.T_world_body.phi - pred.phi));
-  return dp <= bound_m + margin_m && dphi <= bound_rad + margin_rad;
+  return std::max(dp / (bound_m + margin_m), dphi / (bound_rad + margin_rad));
 }
 
 std::optional<LedTracker::Hypothesis> LedTracker::evaluate(const std::array<const Spot*, 3>& a,
@@ -79,8 +81,9 @@ std::optional<LedTracker::Hypothesis> LedTracker::evaluate(const std::array<cons
   if (obs.size() < 3 && !fresh) return std::nullopt;
   std::optional<PoseFit> fit = fitPose(leds_body_m_, obs, 0.0);
   if (!fit) return std::nullopt;
-  if (fresh && !motionConsistent(*fit, t_s)) return std::nullopt;
-  return Hypothesis{*fit, a, static_cast<int>(obs.size())};
+  const double motion = fresh ? motionScore(*fit, t_s) : 0.0;
+  if (motion > 1) return std::nullopt;
+  return Hypothesis{*fit, a, static_cast<int>(obs.size()), motion};
 }
 
 std::optional<TrackResult> LedTracker::choose(std::vector<Hypothesis>& hyps, bool allow_two,
@@ -91,10 +94,14 @@ std::optional<TrackResult> LedTracker::choose(std::vector<Hypothesis>& hyps, boo
     reason = best_count == 0 ? "no LED triangle or pair fits" : "only two LEDs and no fresh track";
     return std::nullopt;
   }
+  // Best: closest to the prediction with a track, else smallest chi2.
   const Hypothesis* best = nullptr;
   for (const Hypothesis& h : hyps)
-    if (h.count == best_count && (!best || h.fit.chi2 < best->fit.chi2)) best = &h;
-  // Every other passing hypothesis with as many LEDs must agree with the best one.
+    if (h.count == best_count &&
+        (!best || std::tie(h.motion, h.fit.chi2) < std::tie(best->motion, best->fit.chi2)))
+      best = &h;
+  // Every other passing hypothesis with as many LEDs must agree with the best one, or be
+  // ambiguity_ratio times farther from the predicted motion.
   const double s = options_.gate_sigmas;
   for (const Hypothesis& h : hyps) {
     if (h.count != best_count || &h == best) continue;
@@ -102,7 +109,8 @@ std::optional<TrackResult> LedTracker::choose(std::vector<Hypothesis>& hyps, boo
                                        best->fit.covariance.topLeftCorner<2, 2>().trace()) +
                          s * options_.led_model_sigma_m;
     if (std::hypot(h.fit.T_world_body.x - best->fit.T_world_body.x,
-                   h.fit.T_world_body.y - best->fit.T_world_body.y) > tol_m) {
+                   h.fit.T_world_body.y - best->fit.T_world_body.y) > tol_m &&
+        !(h.motion > options_.ambiguity_ratio * best->motion)) {
       reason = "ambiguous: two LED assignments fit";
       return std::nullopt;
     }

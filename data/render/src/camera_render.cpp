@@ -90,7 +90,10 @@ cv::Mat renderFrame(const data::CameraModel& camera, const data::Platform& platf
     throw std::invalid_argument("renderFrame: camera has no image size");
   const std::vector<mrpt::math::TPose2D> poses =
       exposureSubPoses(scene.T_world_body_exposure, fx.exposure_samples);
-  cv::Mat image(camera.image_height, camera.image_width, CV_32FC1, cv::Scalar(fx.background));
+  // Reused buffers: page faults on fresh megabyte buffers cost more than the rendering.
+  thread_local cv::Mat image, noise;
+  image.create(camera.image_height, camera.image_width, CV_32FC1);
+  image.setTo(cv::Scalar(fx.background));
   const double weight = 1.0 / static_cast<double>(poses.size());
   for (int led = 0; led < 3; ++led) {
     if (!scene.led_visible[static_cast<size_t>(led)]) continue;
@@ -102,12 +105,12 @@ cv::Mat renderFrame(const data::CameraModel& camera, const data::Platform& platf
     addSpot(image, projectWorldPoint(camera, p), fx.spot_sigma_px, fx.reflection_peak);
   for (const Eigen::Vector3d& p : scene.distractors_world)
     addSpot(image, projectWorldPoint(camera, p), fx.spot_sigma_px, fx.distractor_peak);
-  if (fx.gain != 1.0) image *= fx.gain;
+  if (fx.gain != 1.0) cv::multiply(image, cv::Scalar(fx.gain), image);
   if (fx.noise_sigma > 0) {
     cv::RNG cv_rng((static_cast<uint64_t>(rng()) << 32) | rng());
-    cv::Mat noise(image.size(), CV_32FC1);
+    noise.create(image.size(), CV_32FC1);
     cv_rng.fill(noise, cv::RNG::NORMAL, 0.0, fx.noise_sigma);
-    image += noise;
+    cv::add(image, noise, image);
   }
   cv::Mat out;
   if (fx.sixteen_bit)

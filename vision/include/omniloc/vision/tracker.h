@@ -7,8 +7,8 @@
 // excludes the mirrored triangle. A mirrored, permuted or partial triangle of distractors or
 // reflections therefore fails on geometry; what passes must also be consistent with motion:
 // with a track, the pose must lie within the bounds that max_speed / max_accel allow since the
-// last pose (plus 5 sigma of both poses). Ambiguity (two passing hypotheses that disagree) gives
-// no pose.
+// last pose (plus 5 sigma of both poses). Of several passing hypotheses that disagree, the one
+// closest to the prediction wins if every rival is ambiguity_ratio times farther; else no pose.
 // Modes: tracking (windows around the predicted LED pixels) when the track is fresh; full
 // search otherwise or when tracking fails. Two LEDs give a pose only with a fresh track (their
 // identities from continuity); fewer give none. A track older than max_coast_s is dropped and
@@ -39,6 +39,7 @@ struct TrackerOptions {
   double led_model_sigma_m = 0.5e-3;  // LED position / calibration error allowed by the gate
   double gate_sigmas = 5.0;           // pose-noise margin of the motion bounds
   double max_coast_s = 0.5;           // track age beyond which it is dropped
+  double ambiguity_ratio = 4.0;       // a rival this many times farther from the prediction loses
 };
 
 enum class TrackStatus {
@@ -73,7 +74,7 @@ class LedTracker {
  private:
   struct Hypothesis;
   std::optional<Hypothesis> evaluate(const std::array<const Spot*, 3>& assignment, double t_s) const;
-  bool motionConsistent(const PoseFit& fit, double t_s) const;
+  double motionScore(const PoseFit& fit, double t_s) const;
   std::optional<TrackResult> trackWindows(const cv::Mat& frame, double t_s);
   std::optional<TrackResult> fullSearch(const cv::Mat& frame, double t_s, std::string& reason);
   std::optional<TrackResult> choose(std::vector<Hypothesis>& hyps, bool allow_two, std::string& reason) const;

@@ -1,0 +1,251 @@
+#include <omniloc/render/camera_render.h>
+#include <omniloc/vision/tracker.h>
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+
+#include <fmt/format.h>
+#include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+
+#include "sequence.h"
+
+namespace omniloc::vision {
+namespace {
+
+using test::ledPlatform;
+using test::sceneAt;
+using test::truthAt;
+
+double headingErrorDeg(const mrpt::math::TPose2D& a, const mrpt::math::TPose2D& b) {
+  return std::abs(std::remainder(a.phi - b.phi, 2 * M_PI)) * 180 / M_PI;
+}
+double positionError(const mrpt::math::TPose2D& a, const mrpt::math::TPose2D& b) {
+  return std::hypot(a.x - b.x, a.y - b.y);
+}
+
+// Every heading and every brightness order of the LEDs (so every detection order): a fresh
+// tracker identifies the triangle and recovers the pose from one frame.
+TEST(Tracker, IdentifiesEveryRotationAndPermutation) {
+  const data::CameraModel camera = render::defaultCeilingCamera(test::kLedHeight);
+  data::Platform platform = ledPlatform();
+  const Eigen::Matrix<double, 3, 2> leds = *platform.led_positions_body_m;
+  std::array<int, 3> order{0, 1, 2};
+  std::mt19937 rng(4);
+  std::uniform_real_distribution<double> u(-0.6, 0.6);
+  int frames = 0;
+  do {
+    for (int k = 0; k < 24; ++k) {
+      // brightness of LED i set by its rank in `order`: render each LED with its own peak
+      const mrpt::math::TPose2D truth(u(rng), u(rng), std::remainder(k * M_PI / 12 + 0.1, 2 * M_PI));
+      cv::Mat img(camera.image_height, camera.image_width, CV_32F, cv::Scalar(15));
+      for (int led = 0; led < 3; ++led)
+        render::addSpot(img, render::projectWorldPoint(camera, render::ledWorld(platform, truth, led)), 1.3,
+                        120 + 40 * order[static_cast<size_t>(led)]);
+      cv::Mat noise(img.size(), CV_32F);
+      cv::RNG(static_cast<uint64_t>(frames) + 1).fill(noise, cv::RNG::NORMAL, 0, 2.0);
+      img += noise;
+      cv::Mat frame;
+      img.convertTo(frame, CV_8U);
+      LedTracker tracker(camera, platform);
+      const TrackResult r = tracker.track(frame, 0.0);
+      ++frames;
+      ASSERT_EQ(r.status, TrackStatus::kThreeLeds) << r.reason;
+      EXPECT_LT(positionError(r.T_world_body, truth), 2e-4);
+      EXPECT_LT(headingErrorDeg(r.T_world_body, truth), 0.05);
+      for (int led = 0; led < 3; ++led)
+        EXPECT_LT((r.led_px[static_cast<size_t>(led)] -
+                   render::projectWorldPoint(camera, render::ledWorld(platform, truth, led))).norm(), 0.1);
+    }
+  } while (std::next_permutation(order.begin(), order.end()));
+  EXPECT_EQ(frames, 6 * 24);
+  (void)leds;
+}
+
+// A mirrored copy of the triangle (distractors) gives no pose; so does a second, congruent
+// triangle without a track (ambiguous); with a track, motion consistency picks the platform.
+TEST(Tracker, MirroredAndDuplicateTrianglesGiveNoWrongPose) {
+  const data::CameraModel camera = render::defaultCeilingCamera(test::kLedHeight);
+  const data::Platform platform = ledPlatform();
+  render::CameraEffects fx;
+  std::mt19937 rng(6);
+  const mrpt::math::TPose2D truth(0.3, 0.2, 0.5), other(-0.4, -0.3, 2.0);
+  {
+    render::FrameScene s;
+    s.T_world_body_exposure = {truth};
+    s.led_visible = {false, false, false};
+    for (int led = 0; led < 3; ++led) {
+      Eigen::Vector3d p = render::ledWorld(platform, truth, led);
+      p.y() = -p.y();  // mirror image
+      s.distractors_world.push_back(p);
+    }
+    LedTracker tracker(camera, platform);
+    const TrackResult r = tracker.track(render::renderFrame(camera, platform, s, fx, rng), 0.0);
+    EXPECT_FALSE(r.has_pose());
+    EXPECT_FALSE(r.reason.empty());
+  }
+  render::FrameScene s;
+  s.T_world_body_exposure = {truth};
+  for (int led = 0; led < 3; ++led) s.distractors_world.push_back(render::ledWorld(platform, other, led));
+  LedTracker fresh(camera, platform);
+  const TrackResult r0 = fresh.track(render::renderFrame(camera, platform, s, fx, rng), 0.0);
+  EXPECT_FALSE(r0.has_pose());
+  EXPECT_EQ(r0.reason, "ambiguous: two LED assignments fit");
+  // Establish the track, then let the copy appear: the tracker stays on the platform.
+  LedTracker tracker(camera, platform);
+  render::FrameScene clean;
+  clean.T_world_body_exposure = {truth};
+  ASSERT_TRUE(tracker.track(render::renderFrame(camera, platform, clean, fx, rng), 0.0).has_pose());
+  for (int i = 1; i < 5; ++i) {
+    const TrackResult r = tracker.track(render::renderFrame(camera, platform, s, fx, rng), i / 30.0);
+    ASSERT_TRUE(r.has_pose()) << r.reason;
+    EXPECT_LT(positionError(r.T_world_body, truth), 2e-4);
+  }
+  // Even a full search (track older than the window allows) keeps to the platform.
+  const TrackResult far = tracker.track(render::renderFrame(camera, platform, s, fx, rng), 0.4);
+  ASSERT_TRUE(far.has_pose()) << far.reason;
+  EXPECT_TRUE(far.full_search);
+  EXPECT_LT(positionError(far.T_world_body, truth), 2e-4);
+}
+
+struct SequenceReport {
+  int delivered = 0, poses = 0, two_led = 0, full_searches = 0, one_hidden = 0, one_hidden_posed = 0;
+  double ate_rmse_m = 0, heading_rmse_deg = 0, max_error_m = 0, max_heading_deg = 0;
+};
+
+// 20 s at 30 fps with noise, 8 ms motion blur, distortion and a tilted camera; one LED occluded
+// for two episodes, 15 frames dropped, two static reflections and a wandering distractor.
+SequenceReport runSequence(bool sixteen_bit, uint32_t seed) {
+  const data::CameraModel camera = render::defaultCeilingCamera(test::kLedHeight);
+  const data::Platform platform = ledPlatform();
+  render::CameraEffects fx;
+  fx.sixteen_bit = sixteen_bit;
+  fx.reflections_world = {{0.9, 0.7, 0.0}, {-0.8, 0.2, 1.0}};
+  std::mt19937 rng(seed);
+  LedTracker tracker(camera, platform);
+  SequenceReport rep;
+  double se = 0, sh = 0;
+  for (int k = 0; k < 600; ++k) {
+    if (k >= 200 && k < 215) continue;  // dropped
+    const double t = k / 30.0;
+    render::FrameScene s = sceneAt(t);
+    if (k >= 100 && k < 130) s.led_visible[1] = false;
+    if (k >= 300 && k < 320) s.led_visible[2] = false;
+    if (k >= 400 && k < 440) {
+      const double a = 0.2 * (k - 400);
+      s.distractors_world.push_back({0.8 * std::cos(a), 0.6 * std::sin(a), 0.3});
+    }
+    const cv::Mat frame = render::renderFrame(camera, platform, s, fx, rng);
+    const TrackResult r = tracker.track(frame, t);
+    ++rep.delivered;
+    const bool hidden = !(s.led_visible[0] && s.led_visible[1] && s.led_visible[2]);
+    rep.one_hidden += hidden;
+    rep.full_searches += r.full_search;
+    if (!r.has_pose()) continue;
+    ++rep.poses;
+    rep.one_hidden_posed += hidden;
+    rep.two_led += r.status == TrackStatus::kTwoLeds;
+    const double e = positionError(r.T_world_body, truthAt(t)), h = headingErrorDeg(r.T_world_body, truthAt(t));
+    se += e * e, sh += h * h;
+    rep.max_error_m = std::max(rep.max_error_m, e);
+    rep.max_heading_deg = std::max(rep.max_heading_deg, h);
+  }
+  rep.ate_rmse_m = std::sqrt(se / rep.poses);
+  rep.heading_rmse_deg = std::sqrt(sh / rep.poses);
+  fmt::print("{}-bit: {}/{} frames posed ({:.2f} %), {} from two LEDs, {}/{} one-hidden posed, "
+             "{} full searches; ATE rmse {:.4f} mm (max {:.4f}), heading rmse {:.4f} deg (max {:.4f})\n",
+             sixteen_bit ? 16 : 8, rep.poses, rep.delivered, 100.0 * rep.poses / rep.delivered,
+             rep.two_led, rep.one_hidden_posed, rep.one_hidden, rep.full_searches,
+             rep.ate_rmse_m * 1e3, rep.max_error_m * 1e3, rep.heading_rmse_deg, rep.max_heading_deg);
+  return rep;
+}
+
+TEST(Tracker, RenderedSequenceMeetsAcceptance) {
+  for (bool sixteen : {false, true}) {
+    const SequenceReport r = runSequence(sixteen, sixteen ? 22 : 21);
+    EXPECT_GE(r.poses, 0.995 * r.delivered);
+    EXPECT_EQ(r.one_hidden_posed, r.one_hidden);
+    EXPECT_LT(r.ate_rmse_m, 1e-4);
+    EXPECT_LT(r.heading_rmse_deg, 0.02);
+    EXPECT_LT(r.max_error_m, 1e-3);  // no pose from a distractor or a reflection
+  }
+}
+
+// Two LEDs hidden: no pose; the tracker recovers by full search when they come back, also after
+// a blackout long enough to drop the track.
+TEST(Tracker, TwoHiddenGiveNoPoseAndTheTrackRecovers) {
+  const data::CameraModel camera = render::defaultCeilingCamera(test::kLedHeight);
+  const data::Platform platform = ledPlatform();
+  render::CameraEffects fx;
+  std::mt19937 rng(12);
+  LedTracker tracker(camera, platform);
+  int k = 0;
+  auto frameAt = [&](int i, std::array<bool, 3> visible) {
+    render::FrameScene s = sceneAt(i / 30.0);
+    s.led_visible = visible;
+    return tracker.track(render::renderFrame(camera, platform, s, fx, rng), i / 30.0);
+  };
+  for (; k < 10; ++k) ASSERT_TRUE(frameAt(k, {true, true, true}).has_pose());
+  for (; k < 15; ++k) {
+    const TrackResult r = frameAt(k, {false, true, false});
+    EXPECT_FALSE(r.has_pose());
+    EXPECT_FALSE(r.reason.empty());
+  }
+  for (; k < 20; ++k) {
+    const TrackResult r = frameAt(k, {true, true, true});
+    ASSERT_TRUE(r.has_pose()) << k << " " << r.reason;
+    EXPECT_LT(positionError(r.T_world_body, truthAt(k / 30.0)), 2e-4);
+  }
+  for (; k < 60; ++k) EXPECT_FALSE(frameAt(k, {false, false, false}).has_pose());  // 1.3 s dark
+  // One LED hidden right after the blackout: identities unknown, no pose...
+  EXPECT_FALSE(frameAt(k++, {true, false, true}).has_pose());
+  // ...until all three are seen again.
+  const TrackResult back = frameAt(k++, {true, true, true});
+  ASSERT_TRUE(back.has_pose()) << back.reason;
+  EXPECT_TRUE(back.full_search);
+  const TrackResult two = frameAt(k++, {true, false, true});
+  ASSERT_EQ(two.status, TrackStatus::kTwoLeds) << two.reason;
+  EXPECT_LT(positionError(two.T_world_body, truthAt((k - 1) / 30.0)), 3e-4);
+}
+
+// Random distractors anywhere (1-4 a frame) and random single-LED occlusion: every pose is the
+// platform's (checked against truth), and most frames still get one.
+TEST(Tracker, DistractorsNeverProduceAPose) {
+  const data::CameraModel camera = render::defaultCeilingCamera(test::kLedHeight);
+  const data::Platform platform = ledPlatform();
+  render::CameraEffects fx;
+  std::mt19937 rng(31);
+  std::uniform_real_distribution<double> ux(-1.2, 1.2), uy(-0.9, 0.9), uz(0.0, 0.6);
+  std::uniform_int_distribution<int> count(1, 4), which(0, 5);
+  LedTracker tracker(camera, platform);
+  int posed = 0, frames = 0;
+  double worst = 0;
+  for (int k = 0; k < 300; ++k) {
+    const double t = k / 30.0;
+    render::FrameScene s = sceneAt(t);
+    const int w = which(rng);
+    if (w < 3 && k > 5) {
+      s.led_visible[static_cast<size_t>(w)] = false;
+      // and a spot 1-4 cm from the hidden LED, inside its tracking window
+      const double a = 2 * M_PI * ux(rng), d = 0.01 + 0.0125 * (ux(rng) + 1.2);
+      s.distractors_world.push_back(render::ledWorld(platform, truthAt(t), w) +
+                                    Eigen::Vector3d(d * std::cos(a), d * std::sin(a), 0));
+    }
+    for (int i = count(rng); i > 0; --i) s.distractors_world.push_back({ux(rng), uy(rng), uz(rng)});
+    const TrackResult r = tracker.track(render::renderFrame(camera, platform, s, fx, rng), t);
+    ++frames;
+    if (!r.has_pose()) {
+      fmt::print("frame {}: no pose ({}{})\n", k, r.reason, r.full_search ? ", full search" : "");
+      continue;
+    }
+    ++posed;
+    worst = std::max(worst, positionError(r.T_world_body, truthAt(t)));
+  }
+  fmt::print("distractors: {}/{} frames posed, worst position error {:.4f} mm\n", posed, frames, worst * 1e3);
+  EXPECT_LT(worst, 1e-3);
+  EXPECT_GT(posed, 0.9 * frames);
+}
+
+}  // namespace
+}  // namespace omniloc::vision
