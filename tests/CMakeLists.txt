@@ -21,7 +21,7 @@ omniloc_test(test_odometry
 add_dependencies(test_odometry omniloc)
 
 # Every command answers --help.
-foreach(cmd "" import "import optiodom" evaluate replay)
+foreach(cmd "" import "import optiodom" evaluate replay track)
   string(REPLACE " " "_" tname "help_${cmd}")
   separate_arguments(args UNIX_COMMAND "${cmd}")
   add_test(NAME cli.${tname} COMMAND omniloc ${args} --help)
@@ -32,3 +32,7 @@ omniloc_test(test_render
 omniloc_test(test_vision
   SOURCES vision/test_detector.cpp vision/test_led_pose.cpp vision/test_tracker.cpp
   LIBS omniloc::vision omniloc::render opencv_imgproc opencv_calib3d fmt::fmt Ceres::ceres)
+omniloc_test(test_track_command
+  SOURCES vision/test_track_command.cpp
+  LIBS omniloc::render opencv_videoio)
+add_dependencies(test_track_command omniloc)

@@ -1,0 +1,98 @@
+#include <omniloc/data/calibration.h>
+#include <omniloc/data/camera.h>
+#include <omniloc/data/error.h>
+#include <omniloc/data/frames.h>
+#include <omniloc/data/platform.h>
+#include <omniloc/vision/track_video.h>
+
+#include <filesystem>
+#include <fstream>
+#include <optional>
+
+#include <fmt/format.h>
+#include <fmt/os.h>
+#include <spdlog/spdlog.h>
+
+#include "commands.h"
+
+namespace omniloc::apps {
+
+Command addTrackCommand(CLI::App& app) {
+  CLI::App* cmd = app.add_subcommand(
+      "track",
+      "Track the platform's three LEDs in a dataset's ceiling video (video.*, frames.csv,\n"
+      "camera.yaml, platform.yaml with led_positions and led_height) and write one pose per\n"
+      "frame that has one to --out (TUM). Times are on the camera clock unless --time-offset\n"
+      "(or --calib with camera_time_offset) moves them to the encoder clock. Frames with fewer\n"
+      "than two identified LEDs, or two without a track, get no pose (see --log).\n"
+      "Example: omniloc track runs/sim-01 --out out/camera.tum --log out/track.csv");
+  auto dataset = std::make_shared<std::string>();
+  auto out = std::make_shared<std::string>();
+  auto log = std::make_shared<std::string>();
+  auto calib = std::make_shared<std::string>();
+  auto offset = std::make_shared<std::optional<double>>();
+  cmd->add_option("DATASET", *dataset, "Dataset folder (docs/dataset.md)")->required()->check(CLI::ExistingDirectory);
+  cmd->add_option("--out", *out, "Output trajectory (TUM), e.g. camera.tum")->required();
+  cmd->add_option("--time-offset", *offset, "t_encoder - t_camera [s]; poses on the encoder clock");
+  cmd->add_option("--calib", *calib, "calib.yaml whose camera_time_offset to apply")->check(CLI::ExistingFile);
+  cmd->add_option("--log", *log, "Per-frame CSV: status, pose, covariance, LEDs used, reason");
+  return {cmd, [=]() {
+    namespace fs = std::filesystem;
+    const fs::path folder = *dataset;
+    const data::Platform platform = data::readPlatform(folder / "platform.yaml");
+    if (!platform.led_positions_body_m)
+      throw data::InputError((folder / "platform.yaml").string(), 0, "led_positions", "missing: needed to track the LEDs");
+    const fs::path camera_file = folder / "camera.yaml", frames_file = folder / "frames.csv";
+    if (!fs::exists(camera_file)) throw data::InputError(camera_file.string(), 0, "", "missing");
+    if (!fs::exists(frames_file)) throw data::InputError(frames_file.string(), 0, "", "missing");
+    const data::CameraModel camera = data::readCamera(camera_file);
+    const data::FrameLog frames = data::readFrames(frames_file);
+    std::optional<fs::path> video;
+    for (const fs::directory_entry& e : fs::directory_iterator(folder))
+      if (e.is_regular_file() && e.path().stem() == "video") video = e.path();
+    if (!video) throw data::InputError((folder / "video.*").string(), 0, "", "no video file in the dataset");
+    if (offset->has_value() && !calib->empty())
+      throw std::invalid_argument("--time-offset and --calib both give the time offset: pass one");
+    double time_offset = offset->value_or(0.0);
+    if (!calib->empty()) {
+      const data::Calibration c = data::readCalibration(*calib);
+      if (!c.camera_time_offset_s) throw data::InputError(*calib, 0, "camera_time_offset", "missing");
+      time_offset = *c.camera_time_offset_s;
+    }
+    vision::TrackSummary summary;
+    const data::Trajectory trajectory = vision::trackVideo(*video, frames, frames_file, camera, camera_file,
+                                                           platform, time_offset, {}, &summary);
+    if (fs::path(*out).has_parent_path()) fs::create_directories(fs::path(*out).parent_path());
+    data::writeTum(trajectory, *out);
+    if (!log->empty()) {
+      auto f = fmt::output_file(*log);
+      f.print("frame,t_camera,status,x,y,phi,var_x,var_y,var_phi,led1,led2,led3,full_search,reason\n");
+      for (size_t k = 0; k < summary.results.size(); ++k) {
+        const vision::TrackResult& r = summary.results[k];
+        const char* status = r.status == vision::TrackStatus::kThreeLeds ? "three_leds"
+                             : r.status == vision::TrackStatus::kTwoLeds ? "two_leds" : "no_pose";
+        if (r.has_pose())
+          f.print("{},{:.6f},{},{:.7f},{:.7f},{:.7f},{:.4e},{:.4e},{:.4e},{:d},{:d},{:d},{:d},\n", frames.frame[k],
+                  frames.t_camera_s[k], status, r.T_world_body.x, r.T_world_body.y, r.T_world_body.phi,
+                  r.covariance(0, 0), r.covariance(1, 1), r.covariance(2, 2), r.led_used[0], r.led_used[1],
+                  r.led_used[2], r.full_search);
+        else
+          f.print("{},{:.6f},{},,,,,,,0,0,0,{:d},\"{}\"\n", frames.frame[k], frames.t_camera_s[k], status,
+                  r.full_search, r.reason);
+      }
+    }
+    const double n = static_cast<double>(std::max<size_t>(summary.frames, 1));
+    fmt::print("tracked {} frames: {} poses ({:.2f} %; {} from three LEDs, {} from two), {} without, "
+               "{} full searches\n",
+               summary.frames, summary.three_leds + summary.two_leds,
+               100.0 * static_cast<double>(summary.three_leds + summary.two_leds) / n, summary.three_leds,
+               summary.two_leds, summary.no_pose, summary.full_searches);
+    fmt::print("time per frame: decode {:.3f} ms, track {:.3f} ms\n", 1e3 * summary.decode_s / n,
+               1e3 * summary.track_s / n);
+    fmt::print("wrote {} ({} poses, {} clock)\n", *out, trajectory.size(),
+               offset->has_value() || !calib->empty() ? "encoder" : "camera");
+    return 0;
+  }};
+}
+
+}  // namespace omniloc::apps

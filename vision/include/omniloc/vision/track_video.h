@@ -1,0 +1,31 @@
+#pragma once
+// Tracks a dataset's ceiling video: frame k of the video file is row k of frames.csv (dropped
+// frames are gaps in its frame column, not in the file); poses come out on the camera clock
+// plus time_offset_s (t_encoder = t_camera + camera_time_offset, docs/dataset.md).
+
+#include <omniloc/data/camera.h>
+#include <omniloc/data/frames.h>
+#include <omniloc/data/platform.h>
+#include <omniloc/data/trajectory.h>
+#include <omniloc/vision/tracker.h>
+
+#include <filesystem>
+#include <vector>
+
+namespace omniloc::vision {
+
+struct TrackSummary {
+  size_t frames = 0, three_leds = 0, two_leds = 0, no_pose = 0, full_searches = 0;
+  double decode_s = 0, track_s = 0;  // wall time spent decoding and tracking
+  std::vector<TrackResult> results;  // one per frame, in file order
+};
+
+// Throws data::InputError naming the file: video unreadable, frame count or size different
+// from frames.csv / camera.yaml.
+data::Trajectory trackVideo(const std::filesystem::path& video, const data::FrameLog& frames,
+                            const std::filesystem::path& frames_file, const data::CameraModel& camera,
+                            const std::filesystem::path& camera_file, const data::Platform& platform,
+                            double time_offset_s, const TrackerOptions& options,
+                            TrackSummary* summary = nullptr);
+
+}  // namespace omniloc::vision

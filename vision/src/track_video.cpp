@@ -1,0 +1,61 @@
+#include <omniloc/vision/track_video.h>
+
+#include <omniloc/data/error.h>
+
+#include <chrono>
+
+#include <fmt/format.h>
+#include <opencv2/videoio.hpp>
+
+namespace omniloc::vision {
+
+data::Trajectory trackVideo(const std::filesystem::path& video, const data::FrameLog& frames,
+                            const std::filesystem::path& frames_file, const data::CameraModel& camera,
+                            const std::filesystem::path& camera_file, const data::Platform& platform,
+                            double time_offset_s, const TrackerOptions& options, TrackSummary* summary) {
+  if (!platform.led_positions_body_m)
+    throw data::InputError("platform.yaml", 0, "led_positions", "needed to track the LEDs");
+  cv::VideoCapture capture(video.string(), cv::CAP_FFMPEG);
+  if (!capture.isOpened()) capture.open(video.string());
+  if (!capture.isOpened()) throw data::InputError(video.string(), 0, "", "cannot open video");
+  LedTracker tracker(camera, platform, options);
+  TrackSummary local;
+  TrackSummary& s = summary ? *summary : local;
+  s = {};
+  data::Trajectory out;
+  cv::Mat frame;
+  using clock = std::chrono::steady_clock;
+  for (size_t k = 0;; ++k) {
+    const auto t0 = clock::now();
+    const bool ok = capture.read(frame);
+    const auto t1 = clock::now();
+    s.decode_s += std::chrono::duration<double>(t1 - t0).count();
+    if (!ok) {
+      if (k < frames.size())
+        throw data::InputError(video.string(), 0, "",
+                               fmt::format("video ends after {} frames but {} lists {}", k,
+                                           frames_file.filename().string(), frames.size()));
+      break;
+    }
+    if (k >= frames.size())
+      throw data::InputError(frames_file.string(), static_cast<int>(frames.size()) + 1, "frame",
+                             fmt::format("{} has more frames than the {} listed", video.filename().string(), frames.size()));
+    if (frame.cols != camera.image_width || frame.rows != camera.image_height)
+      throw data::InputError(camera_file.string(), 0, "image_width",
+                             fmt::format("{}x{} but {} frame {} is {}x{}", camera.image_width, camera.image_height,
+                                         video.filename().string(), k, frame.cols, frame.rows));
+    const double t = frames.t_camera_s[k];
+    TrackResult r = tracker.track(frame, t);
+    s.track_s += std::chrono::duration<double>(clock::now() - t1).count();
+    ++s.frames;
+    s.full_searches += r.full_search;
+    if (r.status == TrackStatus::kThreeLeds) ++s.three_leds;
+    else if (r.status == TrackStatus::kTwoLeds) ++s.two_leds;
+    else ++s.no_pose;
+    if (r.has_pose()) out.push_back(t + time_offset_s, r.T_world_body);
+    s.results.push_back(std::move(r));
+  }
+  return out;
+}
+
+}  // namespace omniloc::vision
