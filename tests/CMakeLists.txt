@@ -26,3 +26,7 @@ foreach(cmd "" import "import optiodom" evaluate replay)
   separate_arguments(args UNIX_COMMAND "${cmd}")
   add_test(NAME cli.${tname} COMMAND omniloc ${args} --help)
 endforeach()
+
+omniloc_test(test_odometry_robust
+  SOURCES odometry/test_slip.cpp
+  LIBS omniloc::odometry mrpt::poses)

@@ -6,13 +6,13 @@
 
 namespace omniloc::data {
 
-Dataset loadDataset(const std::filesystem::path& folder) {
+Dataset loadDataset(const std::filesystem::path& folder, const EncoderReadOptions& encoder_options) {
   namespace fs = std::filesystem;
   if (!fs::is_directory(folder)) throw InputError(folder.string(), 0, "", "not a dataset folder");
   Dataset d;
   d.folder = folder;
   d.platform = readPlatform(folder / "platform.yaml");
-  d.encoders = readEncoders(folder / "encoders.csv");
+  d.encoders = readEncoders(folder / "encoders.csv", encoder_options);
   if (d.encoders.wheel_count != d.platform.wheelCount())
     throw InputError((folder / "encoders.csv").string(), 1, "header",
                      fmt::format("{} encoder columns but platform.yaml describes {} wheels",

@@ -9,7 +9,7 @@
 
 namespace omniloc::data {
 
-EncoderLog readEncoders(const std::filesystem::path& path) {
+EncoderLog readEncoders(const std::filesystem::path& path, const EncoderReadOptions& options) {
   detail::LineReader reader(path);
   std::string_view line;
   if (!reader.next(line)) reader.fail("header", "empty file (expected header t,enc1,...,encN)");
@@ -30,7 +30,7 @@ EncoderLog readEncoders(const std::filesystem::path& path) {
     if (f.size() != header.size())
       reader.fail("", fmt::format("expected {} columns, got {}", header.size(), f.size()));
     const double t = reader.parseDouble(f[0], "t");
-    if (!log.t_encoder_s.empty() && !(t > log.t_encoder_s.back()))
+    if (!options.allow_non_increasing_time && !log.t_encoder_s.empty() && !(t > log.t_encoder_s.back()))
       reader.fail("t", fmt::format("time does not increase ({} after {})", t, log.t_encoder_s.back()));
     log.t_encoder_s.push_back(t);
     for (size_t i = 1; i < f.size(); ++i) log.ticks.push_back(reader.parseInt(f[i], names[i - 1]));

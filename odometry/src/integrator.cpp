@@ -31,6 +31,36 @@ TPose2D composeArc(const TPose2D& T_world_body, const Eigen::Vector3d& xi_body) 
                  T_world_body.phi + a);
 }
 
+void composeArcJacobians(const TPose2D& T_world_body, const Eigen::Vector3d& xi_body,
+                         Eigen::Matrix3d& J_out_pose, Eigen::Matrix3d& J_out_xi) {
+  const double a = xi_body.z(), u = xi_body.x(), v = xi_body.y();
+  double S, C, dS, dC;  // sin(a)/a, (1-cos(a))/a and their derivatives
+  if (std::abs(a) < 1e-3) {
+    const double a2 = a * a;
+    S = 1.0 - a2 / 6.0 + a2 * a2 / 120.0;
+    C = a / 2.0 - a * a2 / 24.0 + a * a2 * a2 / 720.0;
+    dS = -a / 3.0 + a * a2 / 30.0;
+    dC = 0.5 - a2 / 8.0 + a2 * a2 / 144.0;
+  } else {
+    const double sa = std::sin(a), ca = std::cos(a);
+    S = sa / a;
+    C = (1.0 - ca) / a;
+    dS = (a * ca - sa) / (a * a);
+    dC = (a * sa - (1.0 - ca)) / (a * a);
+  }
+  const double bx = S * u - C * v, by = C * u + S * v;
+  const double c = std::cos(T_world_body.phi), s = std::sin(T_world_body.phi);
+  J_out_pose << 1, 0, -(s * bx + c * by), 0, 1, c * bx - s * by, 0, 0, 1;
+  // d(b)/d(u, v, a), then rotate by R(phi).
+  const double bxa = dS * u - dC * v, bya = dC * u + dS * v;
+  J_out_xi << c * S - s * C, -c * C - s * S, c * bxa - s * bya,
+              s * S + c * C, -s * C + c * S, s * bxa + c * bya,
+              0, 0, 1;
+}
+
+ArcIntegrator::ArcIntegrator(const TPose2D& start)
+    : x_(start.x), y_(start.y), phi_(start.phi), c_(std::cos(start.phi)), s_(std::sin(start.phi)) {}
+
 data::Trajectory deadReckon(const data::Platform& platform, const data::EncoderLog& log) {
   const LeastSquaresKinematics kin(platform.layout());
   const Eigen::MatrixXd dtheta = wheelIncrements(log, platform);

@@ -25,6 +25,6 @@ struct Dataset {
 
 // Loads and cross-checks the folder (wheel count of encoders.csv against platform.yaml,
 // video without frames.csv); throws InputError naming the offending file.
-Dataset loadDataset(const std::filesystem::path& folder);
+Dataset loadDataset(const std::filesystem::path& folder, const EncoderReadOptions& encoder_options = {});
 
 }  // namespace omniloc::data

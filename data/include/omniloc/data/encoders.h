@@ -19,8 +19,14 @@ struct EncoderLog {
   }
 };
 
+struct EncoderReadOptions {
+  // Keep samples whose t does not exceed the previous one (odometry::decodeEncoders reports
+  // and drops them by its stated rule) instead of rejecting the file.
+  bool allow_non_increasing_time = false;
+};
+
 // Throws InputError (file:line: field: reason) on any malformed line.
-EncoderLog readEncoders(const std::filesystem::path& path);
+EncoderLog readEncoders(const std::filesystem::path& path, const EncoderReadOptions& options = {});
 void writeEncoders(const EncoderLog& log, const std::filesystem::path& path);
 
 }  // namespace omniloc::data

@@ -8,6 +8,8 @@
 #include <omniloc/data/platform.h>
 #include <omniloc/data/trajectory.h>
 
+#include <cmath>
+
 #include <Eigen/Core>
 #include <mrpt/math/TPose2D.h>
 
@@ -15,6 +17,43 @@ namespace omniloc::odometry {
 
 // T_world_body * exp(xi_body).
 mrpt::math::TPose2D composeArc(const mrpt::math::TPose2D& T_world_body, const Eigen::Vector3d& xi_body);
+
+// First-order Jacobians of composeArc at (T_world_body, xi_body):
+// J_out_pose = d(out)/d(x, y, phi), J_out_xi = d(out)/d(dx, dy, dphi).
+void composeArcJacobians(const mrpt::math::TPose2D& T_world_body, const Eigen::Vector3d& xi_body,
+                         Eigen::Matrix3d& J_out_pose, Eigen::Matrix3d& J_out_xi);
+
+// composeArc without per-sample trigonometry: the heading's (cos, sin) is carried and rotated
+// by each increment (series for |dphi| < 0.1, renormalised every step), phi is summed
+// unwrapped. Agrees with chained composeArc to rounding.
+class ArcIntegrator {
+ public:
+  explicit ArcIntegrator(const mrpt::math::TPose2D& start);
+  void step(double dx, double dy, double dphi) {
+    double s_a, c_a;  // sin(a)/a, (1 - cos(a))/a
+    const double a = dphi, a2 = a * a;
+    if (a2 < 1e-2) {  // truncation below 3e-18 (s_a) and 2e-20 (c_a)
+      s_a = 1.0 - a2 / 6.0 * (1.0 - a2 / 20.0 * (1.0 - a2 / 42.0 * (1.0 - a2 / 72.0)));
+      c_a = a / 2.0 * (1.0 - a2 / 12.0 * (1.0 - a2 / 30.0 * (1.0 - a2 / 56.0 * (1.0 - a2 / 90.0))));
+    } else {
+      s_a = std::sin(a) / a;
+      c_a = (1.0 - std::cos(a)) / a;
+    }
+    const double bx = s_a * dx - c_a * dy, by = c_a * dx + s_a * dy;
+    x_ += c_ * bx - s_ * by;
+    y_ += s_ * bx + c_ * by;
+    phi_ += a;
+    const double ca = 1.0 - a * c_a, sa = a * s_a;
+    const double c = c_ * ca - s_ * sa, s = s_ * ca + c_ * sa;
+    const double k = 1.5 - 0.5 * (c * c + s * s);
+    c_ = k * c;
+    s_ = k * s;
+  }
+  mrpt::math::TPose2D pose() const { return {x_, y_, phi_}; }
+
+ private:
+  double x_, y_, phi_, c_, s_;
+};
 
 // Least-squares dead reckoning of every encoder sample, starting at the identity at the
 // first sample (t on the encoder clock).

@@ -1,0 +1,59 @@
+#pragma once
+// Robust wheel odometry: decoding with glitch rules (encoder_decoder.h), slip detection
+// (slip.h), slip handling and first-order SE(2) covariance.
+//
+// Body increment per sample: xi = J_m^+ dtheta, the least-squares fit to the wheels not
+// excluded (mask m: decoding glitches, and the slipping wheel inside a slip interval when
+// exclude_slipping_wheel); with 3 of 4 wheels the fit is exact (still full rank). If the
+// remaining wheels do not determine the motion, the previous twist is held (counted in
+// held_samples). Poses follow composeArc (exact constant-twist arc), T_world_body(0) = I.
+//
+// Covariance (first order, pose relative to the first sample): state error (dp, eps), eps the
+// relative radius errors (systematic, eps ~ N(0, sigma_r^2 I)) and white per-increment wheel
+// noise w ~ N(0, q^2/6) (quantisation; conservative, the true errors telescope):
+//   xi = J_m^+ diag(1 + eps) (dtheta + w),  G = J_m^+ diag(dtheta),
+//   P' = A P A^T + A C (B G)^T + B G C^T A^T + sigma_r^2 B G (B G)^T + B (J_m^+ Q_w J_m^+T + Q_s) B^T,
+//   C' = A C + sigma_r^2 B G,
+// with A, B the composeArc Jacobians, C = cov(dp, eps). Inside a slip interval the wheel is
+// uncertain: Q_s = sum_h p_h (xi^(-h) - xi)(xi^(-h) - xi)^T, the spread of the leave-one-out
+// fits weighted by the interval's wheel probabilities (law of total variance).
+
+#include <omniloc/data/encoders.h>
+#include <omniloc/data/platform.h>
+#include <omniloc/data/trajectory.h>
+#include <omniloc/odometry/encoder_decoder.h>
+#include <omniloc/odometry/slip.h>
+
+#include <filesystem>
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace omniloc::odometry {
+
+struct OdometryOptions {
+  DecodeOptions decode;
+  SlipOptions slip;                   // slip.enabled = false: plain least squares
+  bool exclude_slipping_wheel = true; // re-fit from the other wheels inside slip intervals
+  bool covariance = true;
+};
+
+struct OdometryResult {
+  DecodedEncoders decoded;
+  std::vector<SlipInterval> slips;
+  data::Trajectory trajectory;          // one pose per decoded sample
+  std::vector<Eigen::Matrix3d> covariance;  // per pose, (x, y, phi) [m, m, rad]; empty if off
+  size_t held_samples = 0;
+};
+
+OdometryResult robustOdometry(const data::Platform& platform, const data::EncoderLog& log,
+                              const OdometryOptions& options = {});
+
+// odometry_cov.csv: header t,xx,xy,xphi,yy,yphi,phiphi (m^2, m rad, rad^2).
+void writeCovarianceCsv(const data::Trajectory& trajectory, const std::vector<Eigen::Matrix3d>& covariance,
+                        const std::filesystem::path& path);
+
+// Rotates the x, y block of each covariance by yaw_rad (the pose frame rotated by anchorAt).
+void rotateCovariance(std::vector<Eigen::Matrix3d>& covariance, double yaw_rad);
+
+}  // namespace omniloc::odometry

@@ -1,0 +1,170 @@
+#include <omniloc/odometry/odometry.h>
+
+#include <omniloc/odometry/integrator.h>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <fmt/format.h>
+#include <fmt/os.h>
+
+namespace omniloc::odometry {
+
+namespace {
+
+// Least-squares fit J_m^+ (3 x N, zero columns for the excluded wheels) per exclusion mask;
+// invalid when the remaining wheels do not see all three body velocities.
+class MaskedFits {
+ public:
+  explicit MaskedFits(const Eigen::MatrixX3d& J) : J_(J), n_(static_cast<int>(J.rows())) {
+    if (n_ <= 8) {
+      fits_.resize(size_t{1} << n_);
+      done_.assign(fits_.size(), 0);
+      valid_.assign(fits_.size(), 0);
+    }
+  }
+  // Row-major 3 x N coefficients, or nullptr when the masked wheels cannot determine the motion.
+  const double* get(uint32_t mask) {
+    if (fits_.empty()) {  // > 8 wheels: no cache
+      scratch_ = compute(mask, scratch_valid_);
+      return scratch_valid_ ? scratch_.data() : nullptr;
+    }
+    if (!done_[mask]) {
+      bool ok = false;
+      fits_[mask] = compute(mask, ok);
+      valid_[mask] = ok;
+      done_[mask] = 1;
+    }
+    return valid_[mask] ? fits_[mask].data() : nullptr;
+  }
+
+ private:
+  std::vector<double> compute(uint32_t mask, bool& ok) const {
+    Eigen::MatrixX3d Jm = J_;
+    for (int i = 0; i < n_; ++i)
+      if (mask & (1u << i)) Jm.row(i).setZero();
+    const Eigen::Matrix3d JtJ = Jm.transpose() * Jm;
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(JtJ);
+    const Eigen::Matrix3d Jfull = J_.transpose() * J_;
+    ok = eig.eigenvalues()(0) > 1e-9 * Jfull.trace();
+    std::vector<double> out(static_cast<size_t>(3 * n_), 0.0);
+    if (!ok) return out;
+    const Eigen::Matrix3Xd P = JtJ.ldlt().solve(Jm.transpose());
+    for (int r = 0; r < 3; ++r)
+      for (int i = 0; i < n_; ++i) out[static_cast<size_t>(r * n_ + i)] = P(r, i);
+    return out;
+  }
+
+  Eigen::MatrixX3d J_;
+  int n_;
+  std::vector<std::vector<double>> fits_;
+  std::vector<uint8_t> done_, valid_;
+  std::vector<double> scratch_;
+  bool scratch_valid_ = false;
+};
+
+}  // namespace
+
+OdometryResult robustOdometry(const data::Platform& platform, const data::EncoderLog& log,
+                              const OdometryOptions& opt) {
+  OdometryResult res;
+  res.decoded = decodeEncoders(log, platform, opt.decode);
+  const DecodedEncoders& dec = res.decoded;
+  const int n = log.wheel_count;
+  const size_t K = dec.size();
+  const Eigen::MatrixX3d J = data::wheelJacobian(platform.layout());
+  if (opt.slip.enabled && n == 4) res.slips = detectSlip(dec, platform, opt.slip);
+
+  std::vector<uint32_t> mask = dec.excluded;
+  std::vector<int> slip_of(opt.covariance ? K : 0, -1);
+  if (opt.exclude_slipping_wheel)
+    for (size_t s = 0; s < res.slips.size(); ++s)
+      for (size_t k = res.slips[s].first; k <= res.slips[s].last; ++k) {
+        mask[k] |= 1u << res.slips[s].wheel;
+        if (opt.covariance) slip_of[k] = static_cast<int>(s);
+      }
+
+  MaskedFits fits(J);
+  res.trajectory.t_s = dec.t_s;
+  res.trajectory.T_world_body.resize(K);
+  if (K == 0) return res;
+  if (opt.covariance) res.covariance.assign(K, Eigen::Matrix3d::Zero());
+
+  const double q = platform.radPerCount();
+  const double var_w = q * q / 6.0;
+  const double sr2 = opt.slip.radius_tolerance * opt.slip.radius_tolerance;
+  ArcIntegrator arc({0, 0, 0});
+  res.trajectory.T_world_body[0] = arc.pose();
+  Eigen::Matrix3d P = Eigen::Matrix3d::Zero();
+  Eigen::Matrix3Xd C = Eigen::Matrix3Xd::Zero(3, n);
+  double rate[3] = {0, 0, 0};  // last fitted body twist [m/s, m/s, rad/s]
+  const double* d = dec.dtheta.data();
+  for (size_t k = 1; k < K; ++k) {
+    const double* dk = d + static_cast<size_t>(n) * k;
+    const double dt = dec.t_s[k] - dec.t_s[k - 1];
+    const double* F = fits.get(mask[k]);
+    double xi[3];
+    if (F) {
+      for (int r = 0; r < 3; ++r) {
+        double acc = 0;
+        for (int i = 0; i < n; ++i) acc += F[r * n + i] * dk[i];
+        xi[r] = acc;
+        rate[r] = acc / dt;
+      }
+    } else {
+      for (int r = 0; r < 3; ++r) xi[r] = rate[r] * dt;
+      ++res.held_samples;
+    }
+    if (opt.covariance) {
+      Eigen::Matrix3d A, B;
+      composeArcJacobians(arc.pose(), Eigen::Vector3d(xi[0], xi[1], xi[2]), A, B);
+      if (F) {
+        const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> Fm(F, 3, n);
+        const Eigen::Map<const Eigen::VectorXd> dth(dk, n);
+        const Eigen::Matrix3Xd BG = B * (Fm * dth.asDiagonal());
+        Eigen::Matrix3d Qxi = var_w * Fm * Fm.transpose();
+        if (slip_of[k] >= 0) {
+          const SlipInterval& iv = res.slips[static_cast<size_t>(slip_of[k])];
+          const Eigen::Vector3d xi_used(xi[0], xi[1], xi[2]);
+          for (int h = 0; h < n; ++h) {
+            const double* Fh = fits.get(dec.excluded[k] | (1u << h));
+            if (!Fh) continue;
+            const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> Fhm(Fh, 3, n);
+            const Eigen::Vector3d diff = Fhm * dth - xi_used;
+            Qxi += iv.wheel_probability[static_cast<size_t>(h)] * diff * diff.transpose();
+          }
+        }
+        const Eigen::Matrix3d AC_BGt = A * C * BG.transpose();
+        P = A * P * A.transpose() + AC_BGt + AC_BGt.transpose() + sr2 * BG * BG.transpose() + B * Qxi * B.transpose();
+        C = A * C + sr2 * BG;
+      } else {
+        P = A * P * A.transpose();  // held twist: no wheel information (uncertainty not modelled)
+        C = A * C;
+      }
+      res.covariance[k] = P;
+    }
+    arc.step(xi[0], xi[1], xi[2]);
+    res.trajectory.T_world_body[k] = arc.pose();
+  }
+  return res;
+}
+
+void writeCovarianceCsv(const data::Trajectory& traj, const std::vector<Eigen::Matrix3d>& cov,
+                        const std::filesystem::path& path) {
+  auto f = fmt::output_file(path.string());
+  f.print("t,xx,xy,xphi,yy,yphi,phiphi\n");
+  for (size_t k = 0; k < cov.size() && k < traj.size(); ++k) {
+    const Eigen::Matrix3d& P = cov[k];
+    f.print("{:.6f},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g}\n", traj.t_s[k], P(0, 0), P(0, 1), P(0, 2),
+            P(1, 1), P(1, 2), P(2, 2));
+  }
+}
+
+void rotateCovariance(std::vector<Eigen::Matrix3d>& covariance, double yaw_rad) {
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+  R(0, 0) = R(1, 1) = std::cos(yaw_rad);
+  R(1, 0) = std::sin(yaw_rad);
+  R(0, 1) = -R(1, 0);
+  for (Eigen::Matrix3d& P : covariance) P = R * P * R.transpose();
+}
+
+}  // namespace omniloc::odometry

@@ -1,0 +1,166 @@
+#include <omniloc/odometry/slip.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include <Eigen/SVD>
+#include <fmt/format.h>
+#include <fmt/os.h>
+
+namespace omniloc::odometry {
+
+Eigen::VectorXd nullVector(const Eigen::MatrixX3d& J) {
+  if (J.rows() != 4) throw std::invalid_argument(fmt::format("slip detection needs 4 wheels, got {}", J.rows()));
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(J, Eigen::ComputeFullU);
+  Eigen::VectorXd n = svd.matrixU().col(3);
+  Eigen::Index imax;
+  n.cwiseAbs().maxCoeff(&imax);
+  return n(imax) < 0 ? Eigen::VectorXd(-n) : n;
+}
+
+double slipThreshold(double false_alarms_per_hour, double window_duration_s) {
+  if (!(false_alarms_per_hour > 0) || !(window_duration_s > 0))
+    throw std::invalid_argument("slip threshold: false-alarm rate and window must be positive");
+  const double alpha = std::min(1.0, false_alarms_per_hour * window_duration_s / 3600.0);
+  double lo = 0.0, hi = 40.0;  // erfc(z / sqrt 2) = alpha, decreasing in z
+  for (int it = 0; it < 100; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    (std::erfc(mid / std::sqrt(2.0)) > alpha ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
+std::vector<SlipInterval> detectSlip(const DecodedEncoders& dec, const data::Platform& platform,
+                                     const SlipOptions& opt) {
+  std::vector<SlipInterval> out;
+  const Eigen::MatrixX3d J = data::wheelJacobian(platform.layout());
+  const Eigen::VectorXd nv = nullVector(J);
+  const Eigen::Index K = static_cast<Eigen::Index>(dec.size());
+  if (!opt.enabled || K < 3) return out;
+  const double n[4] = {nv(0), nv(1), nv(2), nv(3)};
+  const double n2[4] = {n[0] * n[0], n[1] * n[1], n[2] * n[2], n[3] * n[3]};
+  const double q = platform.radPerCount();
+  const double var_q = q * q / 6.0;
+  const double sr2 = opt.radius_tolerance * opt.radius_tolerance;
+
+  std::vector<double> dts(static_cast<size_t>(K - 1));
+  for (Eigen::Index k = 1; k < K; ++k) dts[static_cast<size_t>(k - 1)] = dec.t_s[static_cast<size_t>(k)] - dec.t_s[static_cast<size_t>(k - 1)];
+  std::nth_element(dts.begin(), dts.begin() + static_cast<long>(dts.size() / 2), dts.end());
+  const double dt_med = dts[dts.size() / 2];
+  const Eigen::Index W = std::max<Eigen::Index>(1, std::lround(opt.window_s / dt_med));
+  const double z = slipThreshold(opt.false_alarms_per_hour, static_cast<double>(W) * dt_med);
+  const double z2 = z * z;
+
+  // Per-sample residual and window test.
+  const double* d = dec.dtheta.data();  // column-major, 4 per sample
+  std::vector<double> s(static_cast<size_t>(K), 0.0);
+  std::vector<uint8_t> flag(static_cast<size_t>(K), 0);
+  double S = 0, Th[4] = {0, 0, 0, 0};
+  for (Eigen::Index k = 1; k < K; ++k) {
+    const double* dk = d + 4 * k;
+    const double sk = dec.excluded[static_cast<size_t>(k)] ? 0.0 : n[0] * dk[0] + n[1] * dk[1] + n[2] * dk[2] + n[3] * dk[3];
+    s[static_cast<size_t>(k)] = sk;
+    S += sk;
+    for (int i = 0; i < 4; ++i) Th[i] += dk[i];
+    if (k > W) {
+      const double* dw = d + 4 * (k - W);
+      S -= s[static_cast<size_t>(k - W)];
+      for (int i = 0; i < 4; ++i) Th[i] -= dw[i];
+    }
+    const double var = var_q + sr2 * (n2[0] * Th[0] * Th[0] + n2[1] * Th[1] * Th[1] + n2[2] * Th[2] * Th[2] + n2[3] * Th[3] * Th[3]);
+    flag[static_cast<size_t>(k)] = S * S > z2 * var;
+  }
+
+  auto sampleSignificant = [&](Eigen::Index j) {
+    const double* dj = d + 4 * j;
+    const double var = var_q + sr2 * (n2[0] * dj[0] * dj[0] + n2[1] * dj[1] * dj[1] + n2[2] * dj[2] * dj[2] + n2[3] * dj[3] * dj[3]);
+    const double sj = s[static_cast<size_t>(j)];
+    return sj * sj > z2 * var;
+  };
+
+  // Runs of flagged windows, merged when closer than a window.
+  std::vector<std::pair<Eigen::Index, Eigen::Index>> runs;
+  for (Eigen::Index k = 1; k < K; ++k) {
+    if (!flag[static_cast<size_t>(k)]) continue;
+    Eigen::Index e = k;
+    while (e + 1 < K && flag[static_cast<size_t>(e + 1)]) ++e;
+    if (!runs.empty() && k - runs.back().second <= W) runs.back().second = e;
+    else runs.emplace_back(k, e);
+    k = e;
+  }
+
+  for (const auto& [k1, k2] : runs) {
+    Eigen::Index a = std::max<Eigen::Index>(1, k1 - W + 1), b = k2;
+    const Eigen::Index a0 = a, b0 = b;
+    while (a < b && !sampleSignificant(a)) ++a;
+    while (b > a && !sampleSignificant(b)) --b;
+    if (a == b && !sampleSignificant(a)) {  // spread-out slip: keep the hull
+      a = a0;
+      b = b0;
+    }
+    SlipInterval iv;
+    iv.first = static_cast<size_t>(a);
+    iv.last = static_cast<size_t>(b);
+    iv.t_start_s = dec.t_s[iv.first - 1];
+    iv.t_end_s = dec.t_s[iv.last];
+    for (Eigen::Index j = a; j <= b; ++j) iv.peak_rad = std::max(iv.peak_rad, std::abs(s[static_cast<size_t>(j)]));
+
+    // Leave-one-out roughness on wheel rates over [a - W, b + W].
+    const Eigen::Index lo = std::max<Eigen::Index>(1, a - W), hi = std::min<Eigen::Index>(K - 1, b + W);
+    double R[4] = {0, 0, 0, 0};
+    double prev_w[4] = {0, 0, 0, 0}, prev_sig = 0;
+    int m = 0;
+    for (Eigen::Index j = lo; j <= hi; ++j) {
+      const double dt = dec.t_s[static_cast<size_t>(j)] - dec.t_s[static_cast<size_t>(j - 1)];
+      const double* dj = d + 4 * j;
+      double w[4];
+      for (int i = 0; i < 4; ++i) w[i] = dj[i] / dt;
+      const double sig = s[static_cast<size_t>(j)] / dt;
+      if (j > lo) {
+        double common = 0, dw[4];
+        for (int i = 0; i < 4; ++i) {
+          dw[i] = w[i] - prev_w[i];
+          common += dw[i] * dw[i];
+        }
+        const double dsig = sig - prev_sig;
+        for (int i = 0; i < 4; ++i) {
+          const double r = dw[i] - dsig / n[i];
+          R[i] += common - dw[i] * dw[i] + r * r;
+        }
+        ++m;
+      }
+      for (int i = 0; i < 4; ++i) prev_w[i] = w[i];
+      prev_sig = sig;
+    }
+    // p_i ∝ R_i^(-m/2), in logs; a tiny floor keeps log finite for noiseless rates.
+    double logp[4], best = -std::numeric_limits<double>::infinity();
+    for (int i = 0; i < 4; ++i) {
+      logp[i] = std::abs(n[i]) < 1e-9 ? -std::numeric_limits<double>::infinity()
+                                       : -0.5 * std::max(m, 1) * std::log(R[i] + 1e-300);
+      best = std::max(best, logp[i]);
+    }
+    double sum = 0;
+    iv.wheel_probability.resize(4);
+    for (int i = 0; i < 4; ++i) sum += (iv.wheel_probability[static_cast<size_t>(i)] = std::exp(logp[i] - best));
+    for (int i = 0; i < 4; ++i) {
+      iv.wheel_probability[static_cast<size_t>(i)] /= sum;
+      if (iv.wheel_probability[static_cast<size_t>(i)] > iv.confidence) {
+        iv.confidence = iv.wheel_probability[static_cast<size_t>(i)];
+        iv.wheel = i;
+      }
+    }
+    out.push_back(std::move(iv));
+  }
+  return out;
+}
+
+void writeSlipCsv(const std::vector<SlipInterval>& slips, const std::filesystem::path& path) {
+  auto f = fmt::output_file(path.string());
+  f.print("t_start,t_end,wheel,peak,confidence\n");
+  for (const SlipInterval& s : slips)
+    f.print("{:.6f},{:.6f},{},{:.9g},{:.4f}\n", s.t_start_s, s.t_end_s, s.wheel + 1, s.peak_rad, s.confidence);
+}
+
+}  // namespace omniloc::odometry

@@ -1,0 +1,150 @@
+// Slip detection, wheel identification and slip handling on seeded simulated logs with
+// known slip (tests/support/slip_sim.h), and the decoding glitch rules.
+
+#include <omniloc/data/metrics.h>
+#include <omniloc/odometry/encoder_decoder.h>
+#include <omniloc/odometry/integrator.h>
+#include <omniloc/odometry/kinematics.h>
+#include <omniloc/odometry/odometry.h>
+#include <omniloc/odometry/slip.h>
+
+#include <algorithm>
+#include <cmath>
+#include <tuple>
+
+#include <gtest/gtest.h>
+
+#include "support/slip_sim.h"
+
+namespace omniloc::odometry {
+namespace {
+
+double maxPositionError(const data::Trajectory& truth, const data::Trajectory& est) {
+  double m = 0;
+  for (size_t k = 0; k < truth.size(); ++k)
+    m = std::max(m, std::hypot(truth.T_world_body[k].x - est.T_world_body[k].x,
+                               truth.T_world_body[k].y - est.T_world_body[k].y));
+  return m;
+}
+
+std::vector<test::SlipEvent> fourSlips() {
+  // spin, skid, reverse spin, strong skid; one per wheel.
+  return {{8.0, 9.5, 0, 1.0, 4.0}, {20.0, 21.0, 1, 0.4, 0.0}, {33.0, 35.0, 2, 1.0, -3.0}, {47.0, 47.8, 3, 0.2, 0.0}};
+}
+
+TEST(Slip, FindsInjectedIntervalsAndWheels) {
+  int right_wheel = 0, cases = 0;
+  for (unsigned seed : {1u, 2u, 3u}) {
+    SCOPED_TRACE("seed " + std::to_string(seed));
+    test::SimOptions o;
+    o.seed = seed;
+    o.slips = fourSlips();
+    const test::SimLog sim = test::simulate(test::simPlatform(), o);
+    const OdometryResult r = robustOdometry(test::simPlatform(), sim.log);
+    for (const auto& s : r.slips)
+      std::printf("seed %u slip %.3f %.3f wheel %d peak %.4f conf %.3f\n", seed, s.t_start_s, s.t_end_s, s.wheel + 1, s.peak_rad, s.confidence);
+    ASSERT_EQ(r.slips.size(), o.slips.size());
+    for (size_t e = 0; e < o.slips.size(); ++e) {
+      EXPECT_NEAR(r.slips[e].t_start_s, o.slips[e].t_start_s, 0.1);
+      EXPECT_NEAR(r.slips[e].t_end_s, o.slips[e].t_end_s, 0.1);
+      right_wheel += r.slips[e].wheel == o.slips[e].wheel;
+      ++cases;
+    }
+    OdometryOptions plain;
+    plain.slip.enabled = false;
+    const double e_plain = maxPositionError(sim.truth, robustOdometry(test::simPlatform(), sim.log, plain).trajectory);
+    const double e_robust = maxPositionError(sim.truth, r.trajectory);
+    std::printf("max pos error plain %.4f robust %.4f\n", e_plain, e_robust);
+    EXPECT_LE(e_robust, 0.5 * e_plain);
+  }
+  EXPECT_GE(4 * right_wheel, 3 * cases);
+}
+
+TEST(Slip, FalseAlarmsInSlipFreeDriving) {
+  size_t alarms = 0;
+  double minutes = 0;
+  for (unsigned seed : {11u, 12u}) {
+    test::SimOptions o;
+    o.seed = seed;
+    o.duration_s = 600;
+    const test::SimLog sim = test::simulate(test::simPlatform(), o);
+    OdometryOptions opt;
+    opt.covariance = false;
+    const OdometryResult r = robustOdometry(test::simPlatform(), sim.log, opt);
+    for (const auto& s : r.slips) std::printf("false %.3f %.3f wheel %d peak %.5f\n", s.t_start_s, s.t_end_s, s.wheel + 1, s.peak_rad);
+    alarms += r.slips.size();
+    minutes += 10;
+    EXPECT_LE(r.slips.size(), 1u);
+  }
+  std::printf("%zu false intervals in %.0f min\n", alarms, minutes);
+}
+
+// Counters wrap at 16 bits from arbitrary start values: decoding gives exactly the increments
+// of the same log without wrap.
+TEST(Decoding, WrapAt16BitsFromArbitraryStart) {
+  test::SimOptions o;
+  o.duration_s = 20;
+  o.seed = 5;
+  data::Platform p16 = test::simPlatform(), p0 = p16;
+  p0.encoder_bits = 0;
+  const test::SimLog a = test::simulate(p16, o), b = test::simulate(p0, o);
+  int wraps = 0;
+  for (size_t k = 1; k < a.log.size(); ++k)
+    for (int i = 0; i < 4; ++i) wraps += std::abs(a.log.at(k, i) - a.log.at(k - 1, i)) > 32768;
+  EXPECT_GT(wraps, 10);
+  const DecodedEncoders da = decodeEncoders(a.log, p16), db = decodeEncoders(b.log, p0);
+  EXPECT_TRUE(da.glitches.empty());
+  EXPECT_EQ((da.dtheta - db.dtheta).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_LT((da.dtheta - wheelIncrements(b.log, p0)).cwiseAbs().maxCoeff(), 1e-15);
+}
+
+// A counter spike, a stuck counter, a repeated and a backwards time stamp: each reported with
+// its sample index and handled by its rule, the odometry barely moves.
+TEST(Decoding, GlitchesReportedAndHandled) {
+  test::SimOptions o;
+  o.duration_s = 12;
+  o.seed = 7;
+  const data::Platform p = test::simPlatform();
+  const test::SimLog sim = test::simulate(p, o);
+  data::EncoderLog log = sim.log;
+  auto tick = [&](size_t k, int i) -> int64_t& { return log.ticks[k * 4 + static_cast<size_t>(i)]; };
+  tick(200, 1) = (tick(200, 1) + 20000) % 65536;                    // spike: jumps at 200 and 201
+  for (size_t k = 400; k < 450; ++k) tick(k, 2) = tick(399, 2);      // stuck, then resumes at 450
+  auto insertRow = [&](size_t at, double t, size_t counts_of) {
+    std::vector<int64_t> row(log.ticks.begin() + static_cast<long>(counts_of * 4),
+                             log.ticks.begin() + static_cast<long>(counts_of * 4 + 4));
+    log.ticks.insert(log.ticks.begin() + static_cast<long>(at * 4), row.begin(), row.end());
+    log.t_encoder_s.insert(log.t_encoder_s.begin() + static_cast<long>(at), t);
+  };
+  insertRow(801, log.t_encoder_s[800] - 0.005, 799);  // stale out-of-order sample at 801
+  insertRow(601, log.t_encoder_s[600], 600);          // duplicate of 600 at 601
+
+  const OdometryResult r = robustOdometry(p, log);
+  std::vector<std::tuple<GlitchKind, size_t, size_t, int>> got;
+  for (const Glitch& g : r.decoded.glitches) got.emplace_back(g.kind, g.sample, g.last_sample, g.wheel);
+  std::sort(got.begin(), got.end(), [](const auto& x, const auto& y) { return std::get<1>(x) < std::get<1>(y); });
+  const std::vector<std::tuple<GlitchKind, size_t, size_t, int>> want = {
+      {GlitchKind::kJump, 200, 200, 1}, {GlitchKind::kJump, 201, 201, 1}, {GlitchKind::kStuck, 400, 449, 2},
+      {GlitchKind::kJump, 450, 450, 2}, {GlitchKind::kTimeRepeat, 601, 601, -1},
+      {GlitchKind::kTimeBackwards, 802, 802, -1}};
+  EXPECT_EQ(got, want);
+  EXPECT_EQ(r.decoded.size(), sim.log.size());
+  EXPECT_TRUE(r.slips.empty());
+  const OdometryResult clean = robustOdometry(p, sim.log);
+  const auto& a = r.trajectory.T_world_body.back();
+  const auto& b = clean.trajectory.T_world_body.back();
+  EXPECT_LT(std::hypot(a.x - b.x, a.y - b.y), 0.005);
+  EXPECT_LT(std::abs(a.phi - b.phi), 0.005);
+  // Plain least squares through the same glitches (no rules, no slip test) is far off.
+  OdometryOptions no_rules;
+  no_rules.decode.max_wheel_rate_rad_s = 1e9;
+  no_rules.decode.stuck_min_counts = 1e9;
+  no_rules.slip.enabled = false;
+  const data::Trajectory c = robustOdometry(p, log, no_rules).trajectory;
+  ASSERT_EQ(c.size(), clean.trajectory.size());
+  EXPECT_GT(maxPositionError(clean.trajectory, c), 0.05);
+  EXPECT_LT(maxPositionError(clean.trajectory, r.trajectory), 0.005);
+}
+
+}  // namespace
+}  // namespace omniloc::odometry

@@ -1,0 +1,125 @@
+#pragma once
+// Seeded generator of encoder logs with known slip (until the simulator lands): a smooth body
+// twist (sums of sinusoids), the true trajectory integrated with 10 exact arcs per sample,
+// wheel angles of the *actual* wheels (radius r_i (1 + eps_i), eps_i ~ N(0, radius_sigma^2)),
+// floor-quantised to counts with a random phase, an arbitrary start value and wrap at
+// encoder_bits. Inside a slip event wheel `wheel` turns at rate_scale * rigid rate +
+// extra_rate_rad_s (spin: extra != 0; skid: rate_scale < 1) while the body follows the twist.
+// No gtest dependency (benchmarks use it too).
+
+#include <omniloc/data/encoders.h>
+#include <omniloc/data/platform.h>
+#include <omniloc/data/trajectory.h>
+#include <omniloc/odometry/integrator.h>
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace omniloc::test {
+
+struct SlipEvent {
+  double t_start_s = 0, t_end_s = 0;
+  int wheel = 0;  // 0-based
+  double rate_scale = 1.0;
+  double extra_rate_rad_s = 0.0;
+};
+
+struct SimOptions {
+  double duration_s = 60.0;
+  double rate_hz = 100.0;
+  int substeps = 10;
+  double radius_sigma = 0.01;  // actual radius deviation, 1 sigma (relative)
+  double speed_m_s = 0.4;      // amplitude scale of vx, vy
+  double yaw_rate_rad_s = 0.4; // amplitude scale of omega
+  unsigned seed = 1;
+  std::vector<SlipEvent> slips;
+};
+
+struct SimLog {
+  data::EncoderLog log;
+  data::Trajectory truth;            // T_world_body(0) = identity, encoder clock
+  std::vector<double> radius_m;      // actual wheel radii
+};
+
+// The 4-wheel platform of the tests: paper layout r = 0.05 m, L = 0.25 m, 1024 counts per
+// motor revolution, gear 10 (q = 0.61 mrad), 16-bit counters.
+inline data::Platform simPlatform() {
+  data::Platform p;
+  p.wheel_radius_m = 0.05;
+  p.half_base_m = 0.25;
+  p.gear_ratio = 10;
+  p.encoder_counts_per_rev = 1024;
+  p.encoder_bits = 16;
+  return p;
+}
+
+inline SimLog simulate(const data::Platform& nominal, const SimOptions& o) {
+  std::mt19937 rng(o.seed);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  std::normal_distribution<double> N(0.0, 1.0);
+  // Twist: two sinusoids per component, periods 4..30 s.
+  double amp[3][2], w[3][2], ph[3][2];
+  for (int c = 0; c < 3; ++c)
+    for (int h = 0; h < 2; ++h) {
+      amp[c][h] = (c < 2 ? o.speed_m_s : o.yaw_rate_rad_s) * (0.4 + 0.6 * U(rng));
+      w[c][h] = 2 * M_PI / (4.0 + 26.0 * U(rng));
+      ph[c][h] = 2 * M_PI * U(rng);
+    }
+  auto twist = [&](double t) {
+    Eigen::Vector3d v;
+    for (int c = 0; c < 3; ++c) v(c) = amp[c][0] * std::sin(w[c][0] * t + ph[c][0]) + amp[c][1] * std::sin(w[c][1] * t + ph[c][1]);
+    return v;
+  };
+  std::vector<data::WheelGeometry> actual = nominal.layout();
+  SimLog out;
+  for (auto& g : actual) {
+    g.radius_m *= 1.0 + o.radius_sigma * N(rng);
+    out.radius_m.push_back(g.radius_m);
+  }
+  const Eigen::MatrixX3d J = data::wheelJacobian(actual);
+  const int n = static_cast<int>(actual.size());
+  const double q = nominal.radPerCount();
+  std::vector<double> phase(n), start(n), theta(n, 0.0);
+  for (int i = 0; i < n; ++i) {
+    phase[i] = U(rng);
+    start[i] = std::floor(U(rng) * 65536.0);
+  }
+  const auto samples = static_cast<size_t>(std::llround(o.duration_s * o.rate_hz));
+  const double dt = 1.0 / o.rate_hz, h = dt / o.substeps;
+  out.log.wheel_count = n;
+  mrpt::math::TPose2D pose(0, 0, 0);
+  auto record = [&](double t) {
+    out.log.t_encoder_s.push_back(t);
+    for (int i = 0; i < n; ++i) {
+      auto c = static_cast<int64_t>(std::floor(theta[i] / q + phase[i]) + start[i]);
+      if (nominal.encoder_bits > 0) {
+        const int64_t m = int64_t{1} << nominal.encoder_bits;
+        c = ((c % m) + m) % m;
+      }
+      out.log.ticks.push_back(c);
+    }
+    out.truth.push_back(t, pose);
+  };
+  record(0.0);
+  for (size_t k = 1; k <= samples; ++k) {
+    for (int s = 0; s < o.substeps; ++s) {
+      const double tm = (static_cast<double>(k - 1) + (s + 0.5) / o.substeps) * dt;
+      const Eigen::Vector3d v = twist(tm);
+      pose = odometry::composeArc(pose, v * h);
+      const Eigen::VectorXd rates = J * v;
+      for (int i = 0; i < n; ++i) {
+        double r = rates(i);
+        for (const SlipEvent& e : o.slips)
+          if (e.wheel == i && tm >= e.t_start_s && tm < e.t_end_s) r = e.rate_scale * r + e.extra_rate_rad_s;
+        theta[i] += r * h;
+      }
+    }
+    record(static_cast<double>(k) * dt);
+  }
+  return out;
+}
+
+}  // namespace omniloc::test
