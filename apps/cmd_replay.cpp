@@ -1,7 +1,9 @@
 #include <omniloc/data/calibration.h>
 #include <omniloc/data/dataset.h>
 #include <omniloc/odometry/integrator.h>
+#include <omniloc/odometry/odometry.h>
 
+#include <cmath>
 #include <filesystem>
 
 #include <fmt/format.h>
@@ -40,7 +42,23 @@ Command addReplayCommand(CLI::App& app) {
       "OUT/odometry.tum (one pose per encoder sample, encoder clock). The odometry starts at\n"
       "--initial-pose if given, else at the first ground-truth pose (groundtruth.tum), else at\n"
       "the origin. --calib applies calibrated wheel radii and half base.\n"
-      "Example: omniloc replay runs/run-01 --out out/run-01");
+      "Also written (4-wheel platforms):\n"
+      "  OUT/slip.csv t_start,t_end,wheel,peak,confidence: intervals where the redundant wheel\n"
+      "    residual e = dtheta - J J^+ dtheta fails a chi-square test over --slip-window (noise:\n"
+      "    encoder quantisation q^2/6 plus --radius-tolerance; threshold set by\n"
+      "    --false-alarms-per-hour). wheel (1-based) is the wheel whose exclusion leaves the\n"
+      "    smoothest body twist around the interval; peak is the largest |e| [rad]; confidence\n"
+      "    is the probability of that wheel among all (profile likelihood R_i^(-m/2) of the\n"
+      "    leave-one-out roughness R_i, uniform prior): 1 = clear, 0.25 = cannot tell.\n"
+      "  OUT/odometry_cov.csv t,xx,xy,xphi,yy,yphi,phiphi: first-order pose covariance\n"
+      "    [m^2, m rad, rad^2] from quantisation and radius tolerance, relative to the first pose.\n"
+      "  OUT/glitches.csv sample,last_sample,kind,wheel,detail: decoding glitches (time going\n"
+      "    back or repeating: sample dropped; jump above --max-wheel-rate; counter stuck while\n"
+      "    the others move by more than --stuck-counts).\n"
+      "Without --robust, odometry.tum is plain least squares and glitches and slips are only\n"
+      "reported; with --robust, jumps and stuck runs are excluded and inside slip intervals the\n"
+      "twist is re-fitted from the other three wheels, with the covariance inflated.\n"
+      "Example: omniloc replay runs/run-01 --out out/run-01 --robust");
   auto dataset = std::make_shared<std::string>();
   auto out = std::make_shared<std::string>();
   auto calib = std::make_shared<std::string>();
@@ -49,25 +67,66 @@ Command addReplayCommand(CLI::App& app) {
   cmd->add_option("--out", *out, "Output folder (created if needed)")->required();
   cmd->add_option("--calib", *calib, "calib.yaml with wheel_radii and half_base")->check(CLI::ExistingFile);
   cmd->add_option("--initial-pose", *initial, "Start pose x,y,phi [m, m, rad] at the first encoder sample");
+  auto opt = std::make_shared<odometry::OdometryOptions>();
+  auto robust = std::make_shared<bool>(false);
+  auto lenient = std::make_shared<bool>(false);
+  cmd->add_flag("--robust", *robust, "Apply the glitch rules and exclude slipping wheels (see above)");
+  cmd->add_flag("--lenient-time", *lenient,
+                "Accept encoders.csv rows whose t does not increase (reported in glitches.csv, dropped)");
+  cmd->add_option("--radius-tolerance", opt->slip.radius_tolerance, "1-sigma relative wheel radius uncertainty")
+      ->capture_default_str()->check(CLI::NonNegativeNumber);
+  cmd->add_option("--slip-window", opt->slip.window_s, "Chi-square test window [s]")
+      ->capture_default_str()->check(CLI::PositiveNumber);
+  cmd->add_option("--false-alarms-per-hour", opt->slip.false_alarms_per_hour,
+                  "Slip-free false alarm rate that sets the test threshold")
+      ->capture_default_str()->check(CLI::PositiveNumber);
+  cmd->add_option("--max-wheel-rate", opt->decode.max_wheel_rate_rad_s, "Faster wheel increments are jumps [rad/s]")
+      ->capture_default_str()->check(CLI::PositiveNumber);
+  cmd->add_option("--stuck-counts", opt->decode.stuck_min_counts,
+                  "A counter unchanged while the others turn it by more counts is stuck")
+      ->capture_default_str()->check(CLI::PositiveNumber);
   return {cmd, [=]() {
-    const data::Dataset d = data::loadDataset(*dataset);
+    const data::Dataset d = data::loadDataset(*dataset, data::EncoderReadOptions{*lenient});
     data::Platform platform = d.platform;
     if (!calib->empty()) {
       platform = data::applyCalibration(platform, data::readCalibration(*calib), *calib);
       spdlog::info("applied calibration {}", *calib);
     }
     if (d.video) spdlog::warn("{}: video is not tracked yet; odometry is not anchored to the camera", d.video->string());
-    data::Trajectory odo = odometry::deadReckon(platform, d.encoders);
+    odometry::OdometryOptions o = *opt;
+    o.decode.report_only = !*robust;
+    o.exclude_slipping_wheel = *robust;
+    if (platform.wheelCount() != 4) {
+      o.slip.enabled = false;
+      spdlog::warn("slip detection needs 4 wheels; platform has {}: no slip.csv", platform.wheelCount());
+    }
+    odometry::OdometryResult r = odometry::robustOdometry(platform, d.encoders, o);
+    data::Trajectory odo = r.trajectory;
     if (!initial->empty()) {
       odo = odometry::anchorAt(odo, odo.t_s.front(), parsePose(*initial));
     } else if (d.groundtruth) {
       odo = odometry::anchorAt(odo, d.groundtruth->t_s.front(), d.groundtruth->T_world_body.front());
       spdlog::info("odometry starts at the first ground-truth pose (t = {:.3f} s)", d.groundtruth->t_s.front());
     }
+    odometry::rotateCovariance(r.covariance, odo.T_world_body.front().phi - r.trajectory.T_world_body.front().phi);
     std::filesystem::create_directories(*out);
-    const std::filesystem::path path = std::filesystem::path(*out) / "odometry.tum";
-    data::writeTum(odo, path);
-    fmt::print("wrote {} ({} poses, {:.1f} s)\n", path.string(), odo.size(), odo.t_s.back() - odo.t_s.front());
+    const std::filesystem::path dir(*out);
+    data::writeTum(odo, dir / "odometry.tum");
+    fmt::print("wrote {} ({} poses, {:.1f} s)\n", (dir / "odometry.tum").string(), odo.size(), odo.t_s.back() - odo.t_s.front());
+    odometry::writeCovarianceCsv(odo, r.covariance, dir / "odometry_cov.csv");
+    odometry::writeGlitchesCsv(r.decoded.glitches, dir / "glitches.csv");
+    for (const odometry::Glitch& g : r.decoded.glitches)
+      spdlog::warn("encoders.csv sample {} (line {}): {} wheel {}: {}", g.sample, g.sample + 2,
+                   odometry::toString(g.kind), g.wheel + 1, g.detail);
+    if (o.slip.enabled) {
+      odometry::writeSlipCsv(r.slips, dir / "slip.csv");
+      fmt::print("wrote {} ({} slip intervals{})\n", (dir / "slip.csv").string(), r.slips.size(),
+                 *robust ? ", slipping wheels excluded" : ", reported only (no --robust)");
+    }
+    if (r.held_samples) spdlog::warn("{} samples without enough wheels for a fit: previous twist held", r.held_samples);
+    const Eigen::Matrix3d& P = r.covariance.back();
+    fmt::print("final pose sigma: x {:.4f} m, y {:.4f} m, phi {:.3f} deg; {} glitches\n", std::sqrt(P(0, 0)),
+               std::sqrt(P(1, 1)), std::sqrt(P(2, 2)) * 180.0 / M_PI, r.decoded.glitches.size());
     return 0;
   }};
 }

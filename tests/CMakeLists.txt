@@ -28,5 +28,6 @@ foreach(cmd "" import "import optiodom" evaluate replay)
 endforeach()
 
 omniloc_test(test_odometry_robust
-  SOURCES odometry/test_slip.cpp
-  LIBS omniloc::odometry mrpt::poses)
+  SOURCES odometry/test_slip.cpp odometry/test_robust_real.cpp odometry/test_covariance.cpp
+  LIBS omniloc::odometry mrpt::poses fmt::fmt)
+add_dependencies(test_odometry_robust omniloc)

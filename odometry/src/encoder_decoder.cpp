@@ -6,6 +6,7 @@
 
 #include <Eigen/Cholesky>
 #include <fmt/format.h>
+#include <fmt/os.h>
 
 namespace omniloc::odometry {
 
@@ -35,6 +36,13 @@ const char* toString(GlitchKind kind) {
     case GlitchKind::kStuck: return "stuck";
   }
   return "?";
+}
+
+void writeGlitchesCsv(const std::vector<Glitch>& glitches, const std::filesystem::path& path) {
+  auto f = fmt::output_file(path.string());
+  f.print("sample,last_sample,kind,wheel,detail\n");
+  for (const Glitch& g : glitches)
+    f.print("{},{},{},{},\"{}\"\n", g.sample, g.last_sample, toString(g.kind), g.wheel + 1, g.detail);
 }
 
 namespace {
@@ -95,11 +103,12 @@ DecodedEncoders decodeEncoders(const data::EncoderLog& log, const data::Platform
   auto closeRun = [&](int i, Eigen::Index last) {
     const auto ui = static_cast<size_t>(i);
     if (run_start[ui] >= 0 && std::abs(run_predicted[ui]) > options.stuck_min_counts * q) {
-      for (Eigen::Index j = run_start[ui]; j <= last; ++j) out.excluded[static_cast<size_t>(j)] |= 1u << i;
+      for (Eigen::Index j = run_start[ui]; j <= last && !options.report_only; ++j)
+        out.excluded[static_cast<size_t>(j)] |= 1u << i;
       out.glitches.push_back({GlitchKind::kStuck, keep[static_cast<size_t>(run_start[ui])],
                               keep[static_cast<size_t>(last)], i,
-                              fmt::format("counter unchanged while the other wheels turn it by {:.1f} counts: "
-                                          "wheel excluded over the run", run_predicted[ui] / q)});
+                              fmt::format("counter unchanged while the other wheels turn it by {:.1f} counts{}",
+                                          run_predicted[ui] / q, options.report_only ? "" : ": wheel excluded over the run")});
     }
     run_start[ui] = -1;
     run_predicted[ui] = 0.0;
@@ -111,11 +120,14 @@ DecodedEncoders decodeEncoders(const data::EncoderLog& log, const data::Platform
     uint32_t& ex = out.excluded[static_cast<size_t>(j)];
     for (int i = 0; i < n; ++i) {
       const int64_t d = countDelta(log.at(a, i), log.at(b, i), platform.encoder_bits);
-      if (std::abs(static_cast<double>(d)) > max_counts) {
-        ex |= 1u << i;
+      const bool jump = std::abs(static_cast<double>(d)) > max_counts;
+      if (jump)
         out.glitches.push_back({GlitchKind::kJump, b, b, i,
-                                fmt::format("{} counts in {:.6f} s ({:.1f} rad/s > {} rad/s): increment excluded",
-                                            d, dt, static_cast<double>(d) * q / dt, options.max_wheel_rate_rad_s)});
+                                fmt::format("{} counts in {:.6f} s ({:.1f} rad/s > {} rad/s){}", d, dt,
+                                            static_cast<double>(d) * q / dt, options.max_wheel_rate_rad_s,
+                                            options.report_only ? "" : ": increment excluded")});
+      if (jump && !options.report_only) {
+        ex |= 1u << i;
       } else {
         out.dtheta(i, j) = q * static_cast<double>(d);
       }

@@ -35,12 +35,12 @@ void composeArcJacobians(const TPose2D& T_world_body, const Eigen::Vector3d& xi_
                          Eigen::Matrix3d& J_out_pose, Eigen::Matrix3d& J_out_xi) {
   const double a = xi_body.z(), u = xi_body.x(), v = xi_body.y();
   double S, C, dS, dC;  // sin(a)/a, (1-cos(a))/a and their derivatives
-  if (std::abs(a) < 1e-3) {
+  if (std::abs(a) < 1e-2) {  // series, truncation below 1e-18
     const double a2 = a * a;
-    S = 1.0 - a2 / 6.0 + a2 * a2 / 120.0;
-    C = a / 2.0 - a * a2 / 24.0 + a * a2 * a2 / 720.0;
-    dS = -a / 3.0 + a * a2 / 30.0;
-    dC = 0.5 - a2 / 8.0 + a2 * a2 / 144.0;
+    S = 1.0 - a2 / 6.0 * (1.0 - a2 / 20.0 * (1.0 - a2 / 42.0));
+    C = a / 2.0 * (1.0 - a2 / 12.0 * (1.0 - a2 / 30.0 * (1.0 - a2 / 56.0)));
+    dS = -a / 3.0 * (1.0 - a2 / 10.0 * (1.0 - a2 / 28.0));
+    dC = 0.5 * (1.0 - a2 / 4.0 * (1.0 - a2 / 18.0 * (1.0 - a2 / 40.0)));
   } else {
     const double sa = std::sin(a), ca = std::cos(a);
     S = sa / a;

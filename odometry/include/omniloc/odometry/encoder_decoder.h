@@ -8,6 +8,7 @@
 #include <omniloc/data/platform.h>
 
 #include <cstdint>
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -34,6 +35,7 @@ Eigen::MatrixXd wheelIncrements(const data::EncoderLog& log, const data::Platfor
 //   more than stuck_min_counts counts. That wheel is
 //   excluded over the run. Needs N >= 4 (a prediction from the other wheels).
 struct DecodeOptions {
+  bool report_only = false;  // report jumps and stuck runs but keep the increments as decoded
   double max_wheel_rate_rad_s = 100.0;
   double stuck_min_counts = 8.0;  // several counts above the +-3-count quantisation error
 };
@@ -57,6 +59,10 @@ struct DecodedEncoders {
   std::vector<Glitch> glitches;       // by sample index
   size_t size() const { return t_s.size(); }
 };
+
+// glitches.csv: header sample,last_sample,kind,wheel,detail (sample 0-based in the log,
+// wheel 1-based, 0 for time glitches).
+void writeGlitchesCsv(const std::vector<Glitch>& glitches, const std::filesystem::path& path);
 
 // Decodes with the rules above. At most 32 wheels.
 DecodedEncoders decodeEncoders(const data::EncoderLog& log, const data::Platform& platform,
