@@ -1,4 +1,5 @@
-add_executable(omniloc omniloc.cpp cmd_import.cpp cmd_evaluate.cpp cmd_replay.cpp)
-target_link_libraries(omniloc PRIVATE omniloc::data omniloc::odometry omniloc::controller
+add_executable(omniloc omniloc.cpp cmd_import.cpp cmd_evaluate.cpp cmd_replay.cpp
+  cmd_sim.cpp)
+target_link_libraries(omniloc PRIVATE omniloc::data omniloc::odometry omniloc::controller omniloc::sim
   CLI11::CLI11 fmt::fmt spdlog::spdlog)
 omniloc_warnings(omniloc)

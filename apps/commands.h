@@ -16,5 +16,6 @@ struct Command {
 Command addImportCommand(CLI::App& app);
 Command addEvaluateCommand(CLI::App& app);
 Command addReplayCommand(CLI::App& app);
+Command addSimCommand(CLI::App& app);
 
 }  // namespace omniloc::apps

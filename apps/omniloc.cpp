@@ -29,6 +29,7 @@ int main(int argc, char** argv) {
       omniloc::apps::addImportCommand(app),
       omniloc::apps::addReplayCommand(app),
       omniloc::apps::addEvaluateCommand(app),
+      omniloc::apps::addSimCommand(app),
   };
 
   try {

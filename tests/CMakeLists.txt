@@ -26,3 +26,9 @@ foreach(cmd "" import "import optiodom" evaluate replay)
   separate_arguments(args UNIX_COMMAND "${cmd}")
   add_test(NAME cli.${tname} COMMAND omniloc ${args} --help)
 endforeach()
+
+omniloc_test(test_sim
+  SOURCES sim/test_sim.cpp
+  LIBS omniloc::sim omniloc::odometry nlohmann_json::nlohmann_json)
+add_dependencies(test_sim omniloc)
+add_test(NAME cli.help_sim COMMAND omniloc sim --help)

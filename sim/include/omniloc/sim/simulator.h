@@ -1,0 +1,102 @@
+#pragma once
+// Scenario runner: the plant (plant.h) driven by per-wheel position servos (the paper's PID,
+// Eq. (4), at 1 kHz on the motor angle from the encoder) that track wheel-angle targets
+// integrated from the reference through the NOMINAL Jacobian, dtheta_target = g J(phi_d) dx_d
+// (Eq. (1)/(3) applied to the reference). Output: the dataset folder of docs/dataset.md plus
+// truth.json. Clocks: simulation time = encoder clock; t_camera = t_encoder - camera offset.
+
+#include <omniloc/data/encoders.h>
+#include <omniloc/data/frames.h>
+#include <omniloc/data/platform.h>
+#include <omniloc/data/trajectory.h>
+#include <omniloc/sim/plant.h>
+#include <omniloc/sim/reference.h>
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace omniloc::sim {
+
+struct ServoParams {
+  double kp_Nm_per_rad = 1.3;     // Eq. (4), motor side
+  double kv_Nms_per_rad = 0.04;
+  double ki_Nm_per_rad_s = 16.0;
+  double integral_limit_rad_s = 0.5;  // anti-windup: |integral of error| bound
+  bool ideal = false;              // wheels follow their targets exactly (no servo error)
+  std::array<bool, kWheels> powered{true, true, true, true};  // unpowered: free-rolling
+};
+
+struct EncoderSimParams {
+  double rate_hz = 200.0;           // logging rate (the servos run at 1 kHz)
+  double jitter_s = 2e-4;           // timestamp jitter, uniform +-jitter
+  bool random_start = true;         // counters start at a random value
+};
+
+struct Interval {
+  double t_start_s, t_end_s;
+  int index;                        // 1-based wheel or LED
+};
+
+struct CameraSimParams {
+  double fps = 30.0;
+  double exposure_s = 0.008;
+  double time_offset_s = 0.0375;    // t_encoder = t_camera + offset
+  double drop_probability = 0.01;
+  std::vector<Interval> occlusions;  // LED occlusions, encoder clock
+};
+
+struct ScenarioConfig {
+  std::string name;
+  uint64_t seed = 1;
+  double dt_s = 1e-3;
+  double duration_s = 0.0;           // 0 = reference duration + 1 s
+  PlantParams plant;
+  ServoParams servo;
+  data::Platform nominal;            // written to platform.yaml
+  Reference reference;
+  EncoderSimParams encoders;
+  CameraSimParams camera;
+};
+
+struct ScenarioInfo {
+  const char* name;
+  const char* summary;
+};
+const std::vector<ScenarioInfo>& scenarioCatalogue();
+
+// Defaults (the paper's platform, nominal 0.1 m radius, 0.25 m half base) with the named
+// scenario's reference and conditions; `seed` draws whatever the scenario randomises.
+// Throws std::invalid_argument for an unknown name.
+ScenarioConfig makeScenario(const std::string& name, uint64_t seed);
+
+// Applies a --config file of `key: value` lines ('#' comments); values are numbers or
+// comma-separated lists. Throws data::InputError (file:line: key: reason).
+void applyConfigFile(ScenarioConfig& config, const std::filesystem::path& path);
+std::string configKeysHelp();
+
+struct SimResult {
+  data::EncoderLog encoders;
+  data::Trajectory groundtruth;       // at the encoder samples' true instants, encoder clock
+  data::Trajectory truth_1khz;        // every physics step (for rendering and tests)
+  data::FrameLog frames;              // delivered frames, camera clock
+  std::vector<int64_t> dropped_frames;
+  std::vector<Interval> slips;        // [t_start, t_end, wheel]
+  WheelArray slip_distance_m{};       // integral of |u_i| dt
+  WheelArray mean_normal_load_N{};
+  std::array<int64_t, kWheels> start_counts{};
+  double duration_s = 0.0;
+};
+
+// `observer` (optional) sees the plant after every physics step, at the step's end time.
+using StepObserver = std::function<void(double t_s, const Plant& plant)>;
+SimResult simulate(const ScenarioConfig& config, const StepObserver& observer = {});
+
+// Writes platform.yaml, encoders.csv, frames.csv, groundtruth.tum and truth.json into `out`
+// (created if needed).
+void writeDataset(const ScenarioConfig& config, const SimResult& result, const std::filesystem::path& out);
+std::string truthJson(const ScenarioConfig& config, const SimResult& result);
+
+}  // namespace omniloc::sim

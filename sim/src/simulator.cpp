@@ -1,0 +1,156 @@
+#include <omniloc/sim/simulator.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <random>
+#include <stdexcept>
+
+namespace omniloc::sim {
+namespace {
+
+// Counter of `bits` bits holding `value` (two's complement wrap into [0, 2^bits)).
+int64_t wrapCounter(int64_t value, int bits) {
+  if (bits <= 0) return value;
+  const int64_t range = int64_t{1} << bits;
+  return ((value % range) + range) % range;
+}
+
+// Slip interval bookkeeping: opens when a wheel starts slipping, closes when it rolls again;
+// gaps shorter than kMergeGap_s are merged into one interval.
+constexpr double kMergeGap_s = 0.02;
+
+class SlipTracker {
+ public:
+  void update(double t, const std::array<bool, kWheels>& slipping, std::vector<Interval>& out) {
+    for (int i = 0; i < kWheels; ++i) {
+      const size_t w = static_cast<size_t>(i);
+      if (slipping[w] && !open_[w]) {
+        open_[w] = true;
+        if (last_[w] >= 0 && t - out[static_cast<size_t>(last_[w])].t_end_s < kMergeGap_s) {
+          current_[w] = last_[w];
+        } else {
+          out.push_back({t, t, i + 1});
+          current_[w] = static_cast<int>(out.size()) - 1;
+        }
+      }
+      if (open_[w]) out[static_cast<size_t>(current_[w])].t_end_s = t;
+      if (!slipping[w] && open_[w]) {
+        open_[w] = false;
+        last_[w] = current_[w];
+      }
+    }
+  }
+
+ private:
+  std::array<bool, kWheels> open_{};
+  std::array<int, kWheels> current_{-1, -1, -1, -1}, last_{-1, -1, -1, -1};
+};
+
+}  // namespace
+
+SimResult simulate(const ScenarioConfig& c, const StepObserver& observer) {
+  SimResult res;
+  std::mt19937_64 rng(c.seed);
+  const double dt = c.dt_s;
+  const double duration = c.duration_s > 0 ? c.duration_s : c.reference.duration() + 1.0;
+  const int64_t steps = static_cast<int64_t>(std::llround(duration / dt));
+  res.duration_s = static_cast<double>(steps) * dt;
+
+  const data::Platform& nom = c.nominal;
+  const double counts_per_motor_rad = nom.encoder_counts_per_rev / (2.0 * std::numbers::pi);
+  const double g = nom.gear_ratio;
+  std::uniform_int_distribution<int64_t> start_dist(0, nom.encoder_bits > 0 ? (int64_t{1} << nom.encoder_bits) - 1 : 0);
+  for (int i = 0; i < kWheels; ++i) res.start_counts[static_cast<size_t>(i)] = c.encoders.random_start ? start_dist(rng) : 0;
+
+  const ReferenceState ref0 = c.reference.at(0.0);
+  Plant plant(c.plant, ref0.pose_world);
+
+  // Servo state (motor side, rad). Eq. (4): tau = kp e + kv de/dt + ki int(e).
+  WheelArray target{}, err_prev{}, integral{};
+  const int64_t log_every = std::max<int64_t>(1, std::llround(1.0 / (c.encoders.rate_hz * dt)));
+  if (!(2.0 * c.encoders.jitter_s < static_cast<double>(log_every) * dt))
+    throw std::invalid_argument("simulate: encoder jitter must stay below half the logging period");
+  std::uniform_real_distribution<double> jitter(-c.encoders.jitter_s, c.encoders.jitter_s);
+  res.encoders.wheel_count = kWheels;
+  SlipTracker slips;
+  WheelArray load_sum{};
+
+  auto counts = [&](int i) {
+    return static_cast<int64_t>(std::floor(g * plant.wheelAngle()[static_cast<size_t>(i)] * counts_per_motor_rad));
+  };
+  auto log = [&](double t) {
+    const Eigen::Vector3d T = plant.T_world_body();
+    res.groundtruth.push_back(t, mrpt::math::TPose2D(T.x(), T.y(), T.z()));
+    res.encoders.t_encoder_s.push_back(t + jitter(rng));  // increasing: jitter < period / 2
+    for (int i = 0; i < kWheels; ++i)
+      res.encoders.ticks.push_back(wrapCounter(counts(i) + res.start_counts[static_cast<size_t>(i)], nom.encoder_bits));
+  };
+  auto truth = [&](double t) {
+    const Eigen::Vector3d T = plant.T_world_body();
+    res.truth_1khz.push_back(t, mrpt::math::TPose2D(T.x(), T.y(), T.z()));
+  };
+  log(0.0);
+  truth(0.0);
+
+  const double torque_limit = c.plant.motors[0].torque_limit_Nm;
+  for (int64_t k = 0; k < steps; ++k) {
+    const double t = static_cast<double>(k) * dt;
+    const ReferenceState ref = c.reference.at(t);
+    // Eq. (1): wheel rates of the reference motion through the nominal Jacobian.
+    const Eigen::Vector4d wheel_rate = data::paperJacobianWorld(nom.wheel_radius_m, nom.half_base_m, ref.pose_world.z()) * ref.rate_world;
+    DriveArray drive;
+    for (int i = 0; i < kWheels; ++i) {
+      const size_t w = static_cast<size_t>(i);
+      if (!c.servo.powered[w]) {
+        drive[w].motor_torque_Nm = 0.0;
+        continue;
+      }
+      if (c.servo.ideal) {
+        drive[w].mode = WheelDrive::Mode::kIdealRate;
+        drive[w].rate_radps = wheel_rate(i);
+        continue;
+      }
+      const double measured = static_cast<double>(counts(i)) / counts_per_motor_rad;
+      const double e = target[w] - measured;
+      const double de = k == 0 ? 0.0 : (e - err_prev[w]) / dt;
+      err_prev[w] = e;
+      double tau = c.servo.kp_Nm_per_rad * e + c.servo.kv_Nms_per_rad * de + c.servo.ki_Nm_per_rad_s * integral[w];
+      // Anti-windup: integrate only while the output is not saturated in the error's direction.
+      if (!(std::abs(tau) >= torque_limit && tau * e > 0))
+        integral[w] = std::clamp(integral[w] + e * dt, -c.servo.integral_limit_rad_s, c.servo.integral_limit_rad_s);
+      tau = std::clamp(tau, -torque_limit, torque_limit);
+      drive[w].motor_torque_Nm = tau;
+    }
+    plant.step(dt, drive);
+    for (int i = 0; i < kWheels; ++i) {
+      const size_t w = static_cast<size_t>(i);
+      target[w] += dt * g * wheel_rate(i);
+      res.slip_distance_m[w] += std::abs(plant.slipVelocity()[w]) * dt;
+      load_sum[w] += plant.normalLoad()[w];
+    }
+    const double t_next = static_cast<double>(k + 1) * dt;
+    slips.update(t_next, plant.slipping(), res.slips);
+    truth(t_next);
+    if (observer) observer(t_next, plant);
+    if ((k + 1) % log_every == 0) log(t_next);
+  }
+  for (int i = 0; i < kWheels; ++i) res.mean_normal_load_N[static_cast<size_t>(i)] = load_sum[static_cast<size_t>(i)] / static_cast<double>(std::max<int64_t>(steps, 1));
+
+  // Camera: frames every 1/fps on the encoder clock (stamp = exposure middle), some dropped.
+  std::bernoulli_distribution drop(c.camera.drop_probability);
+  const double half_exposure = 0.5 * c.camera.exposure_s;
+  int64_t index = 0;
+  for (double t = half_exposure + 0.05; t + half_exposure <= res.duration_s; t = half_exposure + 0.05 + static_cast<double>(index) / c.camera.fps) {
+    if (drop(rng)) {
+      res.dropped_frames.push_back(index);
+    } else {
+      res.frames.frame.push_back(index);
+      res.frames.t_camera_s.push_back(t - c.camera.time_offset_s);
+    }
+    ++index;
+  }
+  return res;
+}
+
+}  // namespace omniloc::sim

@@ -1,0 +1,214 @@
+#include <omniloc/data/encoders.h>
+#include <omniloc/data/error.h>
+#include <omniloc/odometry/encoder_decoder.h>
+#include <omniloc/sim/simulator.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "support/temp_dir.h"
+
+namespace omniloc::sim {
+namespace {
+
+std::string slurp(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+int runCli(const std::string& args) { return std::system((std::string(OMNILOC_BINARY) + " " + args + " > /dev/null 2>&1").c_str()); }
+
+// SE(2) log of T_a^-1 T_b: body increment (dx, dy, dphi) of a constant-twist arc.
+Eigen::Vector3d bodyIncrement(const mrpt::math::TPose2D& a, const mrpt::math::TPose2D& b) {
+  const double c = std::cos(a.phi), s = std::sin(a.phi);
+  const double dx = c * (b.x - a.x) + s * (b.y - a.y), dy = -s * (b.x - a.x) + c * (b.y - a.y);
+  const double th = std::remainder(b.phi - a.phi, 2.0 * M_PI);
+  if (std::abs(th) < 1e-9) return {dx, dy, th};
+  const double A = std::sin(th) / th, B = (1.0 - std::cos(th)) / th;
+  const double det = A * A + B * B;  // V^-1 of the exact arc
+  return {(A * dx + B * dy) / det, (-B * dx + A * dy) / det, th};
+}
+
+TEST(Sim, EncodersAreByteIdenticalForASeed) {
+  test::TempDir dir;
+  const auto a = dir.path() / "a", b = dir.path() / "b", c = dir.path() / "c";
+  ASSERT_EQ(runCli("sim --scenario random --seed 7 --duration 6 --no-video --out " + a.string()), 0);
+  ASSERT_EQ(runCli("sim --scenario random --seed 7 --duration 6 --no-video --out " + b.string()), 0);
+  ASSERT_EQ(runCli("sim --scenario random --seed 8 --duration 6 --no-video --out " + c.string()), 0);
+  const std::string ea = slurp(a / "encoders.csv");
+  EXPECT_GT(ea.size(), 1000u);
+  EXPECT_EQ(ea, slurp(b / "encoders.csv"));
+  EXPECT_EQ(slurp(a / "truth.json"), slurp(b / "truth.json"));
+  EXPECT_NE(ea, slurp(c / "encoders.csv"));
+  // The folder reads back with the dataset readers.
+  const data::EncoderLog log = data::readEncoders(a / "encoders.csv");
+  EXPECT_EQ(log.wheel_count, 4);
+}
+
+// High friction, equal loads, no ripple: every wheel rolls, so the encoder increments equal
+// the TRUE-geometry Jacobian applied to the true body motion, to the encoder quantisation.
+TEST(Sim, NoSlipEncodersMatchWheelJacobianKinematics) {
+  ScenarioConfig c = makeScenario("random", 3);
+  c.duration_s = 12.0;
+  c.plant.friction.mu_static = 5.0;
+  c.plant.friction.mu_kinetic = 5.0;
+  c.plant.chassis.arm_com_body_m.setZero();
+  for (WheelParams& w : c.plant.wheels) w.ripple = 0.0;
+  c.encoders.jitter_s = 0.0;
+  const WheelArray loads = normalLoads(c.plant, Eigen::Vector2d::Zero());
+  for (double n : loads) EXPECT_NEAR(n, loads[0], 1e-9);
+  const SimResult r = simulate(c);
+  EXPECT_TRUE(r.slips.empty());
+
+  const Eigen::MatrixX3d J = data::wheelJacobian(c.plant.trueLayout());
+  const Eigen::MatrixXd dtheta = odometry::wheelIncrements(r.encoders, c.nominal);
+  const double rad_per_count = c.nominal.radPerCount();
+  // Predicted wheel angles from the true motion of every 1 ms physics step (one arc each).
+  const size_t per_sample = (r.truth_1khz.size() - 1) / (r.groundtruth.size() - 1);
+  ASSERT_EQ(per_sample, 5u);
+  Eigen::Vector4d measured = Eigen::Vector4d::Zero(), predicted = Eigen::Vector4d::Zero();
+  double worst_counts = 0.0, travel = 0.0;
+  for (size_t k = 1; k < r.groundtruth.size(); ++k) {
+    for (size_t s = (k - 1) * per_sample; s < k * per_sample; ++s) {
+      const Eigen::Vector3d xi = bodyIncrement(r.truth_1khz.T_world_body[s], r.truth_1khz.T_world_body[s + 1]);
+      travel += xi.head<2>().norm();
+      predicted += J * xi;
+    }
+    measured += dtheta.col(static_cast<Eigen::Index>(k));
+    worst_counts = std::max(worst_counts, (measured - predicted).cwiseAbs().maxCoeff() / rad_per_count);
+  }
+  EXPECT_GT(travel, 2.0);
+  // Cumulative counts are floor(theta / count): off by less than one count.
+  EXPECT_LT(worst_counts, 1.0 + 1e-6) << "travel " << travel << " m";
+  std::printf("[sim] no-slip kinematics: worst cumulative encoder residual %.3f counts over %.2f m\n", worst_counts, travel);
+}
+
+// Low friction: slip starts exactly where the traction the same motion demands (with
+// friction ample, mu 5) first exceeds mu_static * N; truth.json lists it.
+TEST(Sim, LowFrictionSlipsWhereDemandExceedsMuN) {
+  // The first 1.2 s (one hard move): later moves unload a wheel to lift-off even on mu 5.
+  ScenarioConfig high = makeScenario("slippery", 1);
+  high.duration_s = 1.2;
+  const double mu_low = high.plant.friction.mu_static;
+  high.plant.friction.mu_static = high.plant.friction.mu_kinetic = 5.0;
+  double first_demand = -1;
+  int demand_wheel = 0;
+  const SimResult rh = simulate(high, [&](double t, const Plant& p) {
+    for (int i = 0; i < kWheels; ++i)
+      if (first_demand < 0 && std::abs(p.traction()[static_cast<size_t>(i)]) > mu_low * p.normalLoad()[static_cast<size_t>(i)]) {
+        first_demand = t;
+        demand_wheel = i + 1;
+      }
+  });
+  EXPECT_TRUE(rh.slips.empty());
+  ASSERT_GT(first_demand, 0);
+
+  ScenarioConfig low = makeScenario("slippery", 1);
+  low.duration_s = 1.2;
+  int clamped_not_at_limit = 0, slip_steps = 0;
+  const SimResult rl = simulate(low, [&](double, const Plant& p) {
+    for (size_t i = 0; i < kWheels; ++i)
+      if (p.slipping()[i]) {
+        ++slip_steps;
+        // A slipping wheel transmits exactly the friction limit (mu_static at onset, else mu_kinetic).
+        const double f = std::abs(p.traction()[i]), n = p.normalLoad()[i];
+        if (std::abs(f - low.plant.friction.mu_kinetic * n) > 1e-6 * n && std::abs(f - low.plant.friction.mu_static * n) > 1e-6 * n)
+          ++clamped_not_at_limit;
+      }
+  });
+  ASSERT_FALSE(rl.slips.empty());
+  EXPECT_GT(slip_steps, 50);
+  EXPECT_EQ(clamped_not_at_limit, 0);
+  const Interval& first = rl.slips.front();
+  EXPECT_NEAR(first.t_start_s, first_demand, 0.005);
+  EXPECT_EQ(first.index, demand_wheel);
+
+  test::TempDir dir;
+  writeDataset(low, rl, dir.path());
+  const nlohmann::json truth = nlohmann::json::parse(slurp(dir.path() / "truth.json"));
+  ASSERT_EQ(truth["slip_intervals"].size(), rl.slips.size());
+  EXPECT_DOUBLE_EQ(truth["slip_intervals"][0][0].get<double>(), first.t_start_s);
+  EXPECT_EQ(truth["slip_intervals"][0][2].get<int>(), first.index);
+  std::printf("[sim] slippery: demand exceeds mu N first at %.3f s (wheel %d); first slip %.3f s (wheel %d); %zu intervals\n",
+              first_demand, demand_wheel, first.t_start_s, first.index, rl.slips.size());
+}
+
+// Four springs over a floor with wheel 2 raised h: the twist (warp) mode k h / 4 moves load to
+// the 2-4 diagonal; a COM offset x_c loads wheel 1 by W x_c / (2 L) more than the mean.
+TEST(Sim, UnevenFloorLoadsMatchStatics) {
+  ScenarioConfig c = makeScenario("uneven-floor", 1);
+  c.plant.chassis.arm_com_body_m.setZero();
+  const double W = c.plant.totalMass() * c.plant.gravity_mps2, k = c.plant.wheels[0].spring_N_per_m;
+  const double h = c.plant.wheels[1].floor_height_m;
+  ASSERT_GT(h, 0.0);
+  const WheelArray N = normalLoads(c.plant, Eigen::Vector2d::Zero());
+  EXPECT_NEAR(N[0], W / 4 - k * h / 4, 1e-9);
+  EXPECT_NEAR(N[1], W / 4 + k * h / 4, 1e-9);
+  EXPECT_NEAR(N[2], W / 4 - k * h / 4, 1e-9);
+  EXPECT_NEAR(N[3], W / 4 + k * h / 4, 1e-9);
+
+  c.plant.wheels[1].floor_height_m = 0.0;
+  c.plant.chassis.arm_com_body_m = Eigen::Vector2d(0.06, 0.0);
+  const double xc = c.plant.comBody().x(), L = c.plant.half_base_m;
+  const WheelArray M = normalLoads(c.plant, Eigen::Vector2d::Zero());
+  EXPECT_NEAR(M[0], W / 4 + W * xc / (2 * L), 1e-9);
+  EXPECT_NEAR(M[2], W / 4 - W * xc / (2 * L), 1e-9);
+  EXPECT_NEAR(M[1], W / 4, 1e-9);
+  // Forward acceleration a moves m h_c a / (2 L) from the front wheel to the rear one.
+  const double a = 1.0, m = c.plant.totalMass(), hc = c.plant.comHeight();
+  const WheelArray A = normalLoads(c.plant, Eigen::Vector2d(a, 0.0));
+  EXPECT_NEAR(A[0] - M[0], -m * hc * a / (2 * L), 1e-9);
+  EXPECT_NEAR(A[2] - M[2], m * hc * a / (2 * L), 1e-9);
+
+  // A bump higher than the springs can take lifts the other diagonal off: three wheels carry all.
+  c.plant.chassis.arm_com_body_m.setZero();
+  c.plant.wheels[1].floor_height_m = 0.05;
+  const WheelArray B = normalLoads(c.plant, Eigen::Vector2d::Zero());
+  EXPECT_NEAR(B[0] + B[1] + B[2] + B[3], W, 1e-9);
+  EXPECT_TRUE(B[0] == 0.0 || B[2] == 0.0);
+
+  // The simulated run carries the loads of the statics while at rest.
+  c = makeScenario("uneven-floor", 1);
+  c.duration_s = 0.3;  // the scenario holds still for 0.5 s first
+  const SimResult r = simulate(c);
+  const WheelArray S = normalLoads(c.plant, Eigen::Vector2d::Zero());
+  for (size_t i = 0; i < kWheels; ++i) EXPECT_NEAR(r.mean_normal_load_N[i], S[i], 1e-6);
+  std::printf("[sim] uneven floor (wheel 2 +%.0f mm): loads %.1f %.1f %.1f %.1f N\n", h * 1e3, S[0], S[1], S[2], S[3]);
+}
+
+TEST(Sim, ConfigErrorsNameFileLineAndKey) {
+  test::TempDir dir;
+  ScenarioConfig c = makeScenario("square", 1);
+  const auto bad_number = dir.write("a.yaml", "# comment\nmu_static: 0.9\nwheel_radii: 0.1, 0.1, x, 0.1\n");
+  test::expectError<data::InputError>([&] { applyConfigFile(c, bad_number); },
+                                      bad_number.string() + ":3: wheel_radii: not a number: \"x\"");
+  const auto count = dir.write("b.yaml", "arm_com: 0.1\n");
+  test::expectError<data::InputError>([&] { applyConfigFile(c, count); },
+                                      count.string() + ":1: arm_com: expected 2 value(s), got 1");
+  const auto unknown = dir.write("c.yaml", "\nmu: 0.3\n");
+  test::expectError<data::InputError>([&] { applyConfigFile(c, unknown); },
+                                      unknown.string() + ":2: mu: unknown key (omniloc sim --help lists the keys)");
+  const auto range = dir.write("d.yaml", "drop_probability: 0.9\n");
+  test::expectError<data::InputError>([&] { applyConfigFile(c, range); },
+                                      range.string() + ":1: drop_probability: 0.9 outside [0, 0.5]");
+  const auto mu = dir.write("e.yaml", "mu_kinetic: 0.9\n");
+  c = makeScenario("square", 1);
+  test::expectError<data::InputError>([&] { applyConfigFile(c, mu); },
+                                      mu.string() + ":1: mu_kinetic: 0.9 exceeds mu_static 0.8");
+  const auto good = dir.write("f.yaml", "mu_static: 0.3 # low\nmu_kinetic: 0.25\nfloor_heights: 0, 0.01, 0, 0\n");
+  applyConfigFile(c, good);
+  EXPECT_EQ(c.plant.friction.mu_static, 0.3);
+  EXPECT_EQ(c.plant.wheels[1].floor_height_m, 0.01);
+  EXPECT_EQ(runCli("sim --scenario square --no-video --config " + bad_number.string() + " --out " + (dir.path() / "o").string()) >> 8, 2);
+  EXPECT_NE(runCli("sim --scenario nope --out " + (dir.path() / "o").string()), 0);
+}
+
+}  // namespace
+}  // namespace omniloc::sim
