@@ -1,6 +1,7 @@
-add_executable(omniloc omniloc.cpp cmd_import.cpp cmd_evaluate.cpp cmd_replay.cpp)
+add_executable(omniloc omniloc.cpp cmd_import.cpp cmd_evaluate.cpp cmd_replay.cpp
+  cmd_sim.cpp)
 target_sources(omniloc PRIVATE cmd_track.cpp)
-target_link_libraries(omniloc PRIVATE omniloc::data omniloc::odometry omniloc::controller
+target_link_libraries(omniloc PRIVATE omniloc::data omniloc::odometry omniloc::controller omniloc::sim
   CLI11::CLI11 fmt::fmt spdlog::spdlog)
 target_link_libraries(omniloc PRIVATE omniloc::vision)
 omniloc_warnings(omniloc)

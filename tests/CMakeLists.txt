@@ -47,3 +47,8 @@ omniloc_test(test_odometry_robust
   SOURCES odometry/test_slip.cpp odometry/test_robust_real.cpp odometry/test_covariance.cpp
   LIBS omniloc::odometry mrpt::poses fmt::fmt)
 add_dependencies(test_odometry_robust omniloc)
+omniloc_test(test_sim
+  SOURCES sim/test_sim.cpp
+  LIBS omniloc::sim omniloc::odometry nlohmann_json::nlohmann_json)
+add_dependencies(test_sim omniloc)
+add_test(NAME cli.help_sim COMMAND omniloc sim --help)
