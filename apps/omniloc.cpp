@@ -30,6 +30,8 @@ int main(int argc, char** argv) {
       omniloc::apps::addReplayCommand(app),
       omniloc::apps::addEvaluateCommand(app),
       omniloc::apps::addCalibrateCommand(app),
+      omniloc::apps::addTrackCommand(app),
+      omniloc::apps::addSimCommand(app),
   };
 
   try {
