@@ -4,6 +4,7 @@
 #include <omniloc/data/metrics.h>
 #include <omniloc/fusion/calibration.h>
 #include <omniloc/odometry/integrator.h>
+#include <omniloc/vision/track_video.h>
 
 #include <filesystem>
 
@@ -21,9 +22,9 @@ Command addCalibrateCommand(CLI::App& app) {
       "recordings of the same platform, with 1-sigma uncertainties. Residuals compare the\n"
       "reference motion between poses about --segment seconds apart with the wheel odometry\n"
       "pre-integrated over the same interval; a Cauchy loss keeps slip from biasing the result.\n"
-      "Pose sources: 'camera' (DATASET/camera.tum from 'omniloc track', camera clock, offset\n"
-      "estimated) or 'groundtruth' (DATASET/groundtruth.tum, encoder clock); ground truth is only\n"
-      "used when asked for. Parameters the recordings cannot determine (no rotation: no half\n"
+      "Pose sources: 'camera' (the dataset's video is tracked; camera clock, offset estimated) or\n"
+      "'groundtruth' (DATASET/groundtruth.tum, encoder clock); ground truth is only used when\n"
+      "asked for. Parameters the recordings cannot determine (no rotation: no half\n"
       "base; a wheel that barely rolls: no radius) are held at nominal with a warning, and\n"
       "written with sigma 0.\n"
       "Example: omniloc calibrate runs/run-01 runs/run-02 --pose-source groundtruth --out calib.yaml");
@@ -77,10 +78,15 @@ Command addCalibrateCommand(CLI::App& app) {
         r.reference = *d.groundtruth;
         r.estimate_time_offset = *gt_offset;
       } else {
-        const auto cam = d.folder / "camera.tum";
-        if (!std::filesystem::exists(cam))
-          throw data::InputError(cam.string(), 0, "", "missing: run 'omniloc track' on the dataset first, or use --pose-source groundtruth");
-        r.reference = data::readTum(cam);
+        if (!d.video || !d.camera)
+          throw data::InputError(d.folder.string(), 0, "",
+                                 "no video.* with camera.yaml to track (--pose-source camera); use --pose-source "
+                                 "groundtruth to calibrate against groundtruth.tum");
+        spdlog::info("tracking {} ...", d.video->string());
+        vision::TrackSummary summary;
+        r.reference = vision::trackVideo(*d.video, *d.frames, d.folder / "frames.csv", *d.camera,
+                                         d.folder / "camera.yaml", d.platform, 0.0, vision::TrackerOptions{}, &summary);
+        spdlog::info("{} frames, {} with a pose", summary.frames, r.reference.size());
         r.estimate_time_offset = true;
       }
       recs.push_back(std::move(r));

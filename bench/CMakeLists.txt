@@ -4,3 +4,9 @@
 add_executable(bench_controller bench_controller.cpp)
 target_link_libraries(bench_controller PRIVATE omniloc::controller benchmark::benchmark_main)
 omniloc_warnings(bench_controller)
+
+# fusion (issue 6): calibrating a 10-minute recording vs loading it.
+add_executable(bench_fusion bench_fusion.cpp)
+target_include_directories(bench_fusion PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(bench_fusion PRIVATE omniloc::fusion benchmark::benchmark_main)
+omniloc_warnings(bench_fusion)

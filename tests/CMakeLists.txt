@@ -52,3 +52,6 @@ omniloc_test(test_sim
   LIBS omniloc::sim omniloc::odometry nlohmann_json::nlohmann_json)
 add_dependencies(test_sim omniloc)
 add_test(NAME cli.help_sim COMMAND omniloc sim --help)
+omniloc_test(test_fusion
+  SOURCES fusion/test_calibration.cpp
+  LIBS omniloc::fusion mrpt::poses)
