@@ -233,13 +233,20 @@ std::vector<Spot> detectSpots(const cv::Mat& frame_in, const DetectorOptions& o,
   checkFrame(frame_in);
   const cv::Mat frame = frame_in.channels() == 3 ? brightestChannel(frame_in) : frame_in;
   const double scale = dnScale(frame);
-  // Background and noise from a sparse sample (every 8th row and column).
-  std::vector<float> sample;
-  sample.reserve(static_cast<size_t>((frame.rows / 8 + 1) * (frame.cols / 8 + 1)));
-  for (int r = 4; r < frame.rows; r += 8)
-    for (int c = 4; c < frame.cols; c += 8)
-      sample.push_back(static_cast<float>(
-          (frame.depth() == CV_8U ? frame.at<uint8_t>(r, c) : frame.at<uint16_t>(r, c)) * scale));
+  // Background and noise from a sparse sample of about 2000 pixels (every 12th row and
+  // column of a 640x480 frame).
+  thread_local std::vector<float> sample;
+  sample.clear();
+  const int step = std::clamp(static_cast<int>(std::sqrt(frame.rows * frame.cols / 2000.0)), 1, 12);
+  for (int r = step / 2; r < frame.rows; r += step) {
+    if (frame.depth() == CV_8U) {
+      const uint8_t* row = frame.ptr<uint8_t>(r);
+      for (int c = step / 2; c < frame.cols; c += step) sample.push_back(static_cast<float>(row[c]));
+    } else {
+      const uint16_t* row = frame.ptr<uint16_t>(r);
+      for (int c = step / 2; c < frame.cols; c += step) sample.push_back(static_cast<float>(row[c] * scale));
+    }
+  }
   const auto [background, noise_raw] = robustLevel(sample);
   const double noise = std::max(noise_raw, 0.5);  // quantisation floor [DN]
   const double threshold = background + o.min_snr * noise;

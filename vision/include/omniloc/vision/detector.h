@@ -4,8 +4,9 @@
 // Pixels: OpenCV convention, pixel (c, r) is centred at (u, v) = (c, r). Intensities are
 // reported on the 8-bit DN scale (16-bit frames divided by 256; BGR frames: the brightest
 // channel). A candidate is a local maximum above background + max(min_snr * noise, min_contrast
-// * (brightest - background)) where background and noise are the median and the scaled MAD of
-// a sparse pixel sample (full search) or of the window's border (tracking mode).
+// * (brightest - background)) where background and noise are the median and a MAD-clipped RMS
+// of a sparse sample of ~2000 pixels (full search) or of the window's border
+// (tracking mode). The full search reads every scan_step-th row.
 // Centre: least-squares fit of b + A exp(-|p - c|^2 / (2 s^2)) over a (2 fit_half + 1)^2 window
 // (Levenberg-Marquardt from the background-subtracted centroid); its covariance is the fit's
 // (J^T J)^-1 scaled by the residual variance, i.e. the expected pixel noise of the centre.
