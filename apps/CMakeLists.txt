@@ -1,6 +1,6 @@
 add_executable(omniloc omniloc.cpp cmd_import.cpp cmd_evaluate.cpp cmd_replay.cpp)
-target_sources(omniloc PRIVATE cmd_track.cpp)
+target_sources(omniloc PRIVATE cmd_track.cpp cmd_camera_calib.cpp)
 target_link_libraries(omniloc PRIVATE omniloc::data omniloc::odometry omniloc::controller
   CLI11::CLI11 fmt::fmt spdlog::spdlog)
-target_link_libraries(omniloc PRIVATE omniloc::vision)
+target_link_libraries(omniloc PRIVATE omniloc::vision opencv_imgcodecs)
 omniloc_warnings(omniloc)

@@ -17,5 +17,6 @@ Command addImportCommand(CLI::App& app);
 Command addEvaluateCommand(CLI::App& app);
 Command addReplayCommand(CLI::App& app);
 Command addTrackCommand(CLI::App& app);
+Command addCameraCalibCommand(CLI::App& app);
 
 }  // namespace omniloc::apps

@@ -30,6 +30,7 @@ int main(int argc, char** argv) {
       omniloc::apps::addReplayCommand(app),
       omniloc::apps::addEvaluateCommand(app),
       omniloc::apps::addTrackCommand(app),
+      omniloc::apps::addCameraCalibCommand(app),
   };
 
   try {

@@ -21,7 +21,7 @@ omniloc_test(test_odometry
 add_dependencies(test_odometry omniloc)
 
 # Every command answers --help.
-foreach(cmd "" import "import optiodom" evaluate replay track)
+foreach(cmd "" import "import optiodom" evaluate replay track camera-calib)
   string(REPLACE " " "_" tname "help_${cmd}")
   separate_arguments(args UNIX_COMMAND "${cmd}")
   add_test(NAME cli.${tname} COMMAND omniloc ${args} --help)
@@ -31,7 +31,9 @@ omniloc_test(test_render
   LIBS omniloc::render opencv_calib3d)
 omniloc_test(test_vision
   SOURCES vision/test_detector.cpp vision/test_led_pose.cpp vision/test_tracker.cpp
-  LIBS omniloc::vision omniloc::render opencv_imgproc opencv_calib3d fmt::fmt Ceres::ceres)
+    vision/test_camera_calib.cpp
+  LIBS omniloc::vision omniloc::render opencv_imgproc opencv_calib3d opencv_imgcodecs fmt::fmt Ceres::ceres)
+add_dependencies(test_vision omniloc)
 omniloc_test(test_track_command
   SOURCES vision/test_track_command.cpp
   LIBS omniloc::render opencv_videoio)

@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include <opencv2/core.hpp>
+#include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
 namespace omniloc::render {
@@ -118,6 +119,55 @@ cv::Mat renderFrame(const data::CameraModel& camera, const data::Platform& platf
   else
     image.convertTo(out, CV_8UC1);
   if (fx.colour) cv::cvtColor(out, out, cv::COLOR_GRAY2BGR);
+  return out;
+}
+
+cv::Mat renderChessboard(const data::CameraModel& camera, const Eigen::Isometry3d& T_camera_board,
+                         const BoardRender& b, std::mt19937& rng) {
+  const int w = camera.image_width, h = camera.image_height;
+  // Undistorted normalised coordinates of every pixel centre (OpenCV, run to convergence).
+  cv::Mat K, D;
+  K = (cv::Mat_<double>(3, 3) << camera.camera_matrix(0, 0), camera.camera_matrix(0, 1),
+       camera.camera_matrix(0, 2), 0, camera.camera_matrix(1, 1), camera.camera_matrix(1, 2), 0, 0, 1);
+  D = (cv::Mat_<double>(1, 5) << camera.distortion[0], camera.distortion[1], camera.distortion[2],
+       camera.distortion[3], camera.distortion[4]);
+  std::vector<cv::Point2d> px, xn;
+  px.reserve(static_cast<size_t>(w * h));
+  for (int r = 0; r < h; ++r)
+    for (int c = 0; c < w; ++c) px.emplace_back(c, r);
+  cv::undistortPoints(px, xn, K, D, cv::noArray(), cv::noArray(),
+                      cv::TermCriteria(cv::TermCriteria::COUNT, 30, 0));
+  auto at = [&](int c, int r) {
+    c = std::clamp(c, 0, w - 1), r = std::clamp(r, 0, h - 1);
+    const cv::Point2d& p = xn[static_cast<size_t>(r * w + c)];
+    return Eigen::Vector2d(p.x, p.y);
+  };
+  const Eigen::Matrix3d R = T_camera_board.linear();
+  const Eigen::Vector3d t = T_camera_board.translation(), n = R.col(2);
+  const double s = b.square_m;
+  auto value = [&](const Eigen::Vector2d& x) {
+    const Eigen::Vector3d d(x.x(), x.y(), 1.0);
+    const double depth = n.dot(t) / n.dot(d);
+    if (!(depth > 0)) return b.surround;
+    const Eigen::Vector3d p = R.transpose() * (depth * d - t);
+    const double i = std::floor(p.x() / s), j = std::floor(p.y() / s);
+    if (i < -2 || j < -2 || i > b.inner_cols || j > b.inner_rows) return b.surround;
+    if (i < -1 || j < -1 || i > b.inner_cols - 1 || j > b.inner_rows - 1) return b.white;  // margin
+    return (static_cast<long>(i + j) & 1) ? b.white : b.black;
+  };
+  cv::Mat out(h, w, CV_8U);
+  std::normal_distribution<double> noise(0.0, b.noise_sigma);
+  const int m = std::max(1, b.supersample);
+  for (int r = 0; r < h; ++r)
+    for (int c = 0; c < w; ++c) {
+      const Eigen::Vector2d x0 = at(c, r), du = (at(c + 1, r) - at(c - 1, r)) / 2,
+                            dv = (at(c, r + 1) - at(c, r - 1)) / 2;
+      double sum = 0;
+      for (int a = 0; a < m; ++a)
+        for (int k = 0; k < m; ++k)
+          sum += value(x0 + du * ((a + 0.5) / m - 0.5) + dv * ((k + 0.5) / m - 0.5));
+      out.at<uint8_t>(r, c) = cv::saturate_cast<uint8_t>(sum / (m * m) + (b.noise_sigma > 0 ? noise(rng) : 0.0));
+    }
   return out;
 }
 

@@ -65,6 +65,19 @@ cv::Mat renderFrame(const data::CameraModel&, const data::Platform&, const Frame
 // Adds one pixel-integrated Gaussian spot to a CV_32FC1 image (cost ~ spot area).
 void addSpot(cv::Mat& image_f32, const Eigen::Vector2d& centre_px, double sigma_px, double peak);
 
+// A chessboard seen by the camera (for camera-calib tests). Board frame: origin at the first
+// inner corner, x along the inner_cols corners, y along the inner_rows, z = board normal;
+// squares of square_m, plus a white margin of one square; outside the board `surround`.
+// Each pixel averages supersample^2 samples (pixel-area integration); 8-bit, Gaussian noise.
+struct BoardRender {
+  int inner_cols = 9, inner_rows = 6;
+  double square_m = 0.04;
+  double black = 30, white = 220, surround = 110, noise_sigma = 2.0;  // DN
+  int supersample = 3;
+};
+cv::Mat renderChessboard(const data::CameraModel& camera, const Eigen::Isometry3d& T_camera_board,
+                         const BoardRender& board, std::mt19937& rng);
+
 // A 640x480 ceiling camera about 3 m above the LED plane (led_height_m), looking down, tilted
 // by a few degrees, with mild barrel distortion; a platform centred within +-0.9 m of the origin
 // keeps its LEDs (defaultLedPositions) inside the frame.
