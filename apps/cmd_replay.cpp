@@ -40,6 +40,8 @@ Command addReplayCommand(CLI::App& app) {
       "OUT/odometry.tum (one pose per encoder sample, encoder clock). The odometry starts at\n"
       "--initial-pose if given, else at the first ground-truth pose (groundtruth.tum), else at\n"
       "the origin. --calib applies calibrated wheel radii and half base.\n"
+      "With a video, also tracks the LEDs into OUT/camera.tum (as 'omniloc track'), on the\n"
+      "encoder clock when --calib has camera_time_offset, else on the camera clock.\n"
       "Example: omniloc replay runs/run-01 --out out/run-01");
   auto dataset = std::make_shared<std::string>();
   auto out = std::make_shared<std::string>();
@@ -56,7 +58,7 @@ Command addReplayCommand(CLI::App& app) {
       platform = data::applyCalibration(platform, data::readCalibration(*calib), *calib);
       spdlog::info("applied calibration {}", *calib);
     }
-    if (d.video) spdlog::warn("{}: video is not tracked yet; odometry is not anchored to the camera", d.video->string());
+    if (d.video) writeCameraTrack(d, *calib, *out);  // OUT/camera.tum (cmd_track.cpp)
     data::Trajectory odo = odometry::deadReckon(platform, d.encoders);
     if (!initial->empty()) {
       odo = odometry::anchorAt(odo, odo.t_s.front(), parsePose(*initial));

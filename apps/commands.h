@@ -2,7 +2,10 @@
 // Each subcommand registers its options on the parent app and returns the function that runs
 // it; main() runs the chosen one and turns exceptions into one message and a non-zero exit.
 
+#include <omniloc/data/dataset.h>
+
 #include <functional>
+#include <string>
 
 #include <CLI/CLI.hpp>
 
@@ -18,5 +21,9 @@ Command addEvaluateCommand(CLI::App& app);
 Command addReplayCommand(CLI::App& app);
 Command addTrackCommand(CLI::App& app);
 Command addCameraCalibCommand(CLI::App& app);
+
+// replay: tracks the dataset's video into OUT/camera.tum, on the encoder clock when calib_file
+// (may be empty) has camera_time_offset, else on the camera clock (with a warning).
+void writeCameraTrack(const data::Dataset& dataset, const std::string& calib_file, const std::string& out_dir);
 
 }  // namespace omniloc::apps

@@ -1,4 +1,5 @@
 // End to end: a rendered FFV1 video in a dataset folder through `omniloc track`.
+#include <omniloc/data/calibration.h>
 #include <omniloc/data/camera.h>
 #include <omniloc/data/frames.h>
 #include <omniloc/data/platform.h>
@@ -49,6 +50,7 @@ void writeDataset(const std::filesystem::path& dir, int listed_frames_delta = 0,
     frames.t_camera_s.push_back(t);
   }
   writer.release();
+  std::ofstream(dir / "encoders.csv") << "t,enc1,enc2,enc3,enc4\n5.0,0,0,0,0\n9.0,0,0,0,0\n";
   for (int i = 0; i < -listed_frames_delta; ++i) frames.frame.pop_back(), frames.t_camera_s.pop_back();
   data::writeFrames(frames, dir / "frames.csv");
 }
@@ -82,6 +84,23 @@ TEST(TrackCommand, TracksARenderedVideoOnTheEncoderClock) {
   while (std::getline(log, line)) ++rows, two += line.find(",two_leds,") != std::string::npos;
   EXPECT_EQ(rows, 115);
   EXPECT_EQ(two, 15);
+
+  // replay writes the same camera.tum, shifted by the calibrated offset.
+  data::Calibration calib;
+  calib.wheel_radii_m = {0.05, 0.05, 0.05, 0.05};
+  calib.half_base_m = 0.2;
+  calib.camera_time_offset_s = kOffset;
+  data::writeCalibration(calib, dir.path() / "calib.yaml");
+  const std::string replay = std::string(OMNILOC_BINARY) + " replay " + dir.path().string() + " --calib " +
+                             (dir.path() / "calib.yaml").string() + " --out " + (dir.path() / "replay").string() +
+                             " > /dev/null 2>&1";
+  ASSERT_EQ(std::system(replay.c_str()), 0);
+  const data::Trajectory again = data::readTum(dir.path() / "replay/camera.tum");
+  ASSERT_EQ(again.size(), tr.size());
+  for (size_t i = 0; i < tr.size(); ++i) {
+    EXPECT_NEAR(again.t_s[i], tr.t_s[i], 1e-9);
+    EXPECT_NEAR(again.T_world_body[i].x, tr.T_world_body[i].x, 1e-9);
+  }
 }
 
 TEST(TrackCommand, FrameCountMismatchIsAnErrorNamingTheFile) {
