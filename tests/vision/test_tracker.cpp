@@ -247,5 +247,47 @@ TEST(Tracker, DistractorsNeverProduceAPose) {
   EXPECT_GT(posed, 0.9 * frames);
 }
 
+// A distractor merged with a visible LED (0.5-1.5 px apart) biases that spot's centre by up
+// to a pixel; its flux gives it away, and the pose comes from the other two LEDs.
+TEST(Tracker, DistractorMergedWithAnLedIsNotUsed) {
+  const data::CameraModel camera = render::defaultCeilingCamera(test::kLedHeight);
+  const data::Platform platform = ledPlatform();
+  render::CameraEffects fx;
+  std::mt19937 rng(41);
+  for (double d_px : {0.5, 1.0, 1.5}) {
+    LedTracker tracker(camera, platform);
+    double worst = 0;
+    for (int k = 0; k < 40; ++k) {
+      const double t = k / 30.0;
+      render::FrameScene s = sceneAt(t);
+      if (k >= 10) {
+        const double d = d_px * 3.0 / 525, a = 0.3 * k;
+        s.distractors_world.push_back(render::ledWorld(platform, truthAt(t), 0) +
+                                      Eigen::Vector3d(d * std::cos(a), d * std::sin(a), 0));
+      }
+      const TrackResult r = tracker.track(render::renderFrame(camera, platform, s, fx, rng), t);
+      ASSERT_TRUE(r.has_pose()) << d_px << " px, frame " << k << ": " << r.reason;
+      if (k < 10) continue;
+      EXPECT_FALSE(r.led_used[0]) << d_px << " px, frame " << k;
+      worst = std::max(worst, positionError(r.T_world_body, truthAt(t)));
+    }
+    EXPECT_LT(worst, 3e-4) << d_px;
+  }
+}
+
+// A common brightness change (gain 1 -> 0.6 -> 1.3 between frames) is not contamination.
+TEST(Tracker, GainChangesKeepAllThreeLeds) {
+  const data::CameraModel camera = render::defaultCeilingCamera(test::kLedHeight);
+  const data::Platform platform = ledPlatform();
+  render::CameraEffects fx;
+  std::mt19937 rng(43);
+  LedTracker tracker(camera, platform);
+  for (int k = 0; k < 30; ++k) {
+    fx.gain = k < 10 ? 1.0 : k < 20 ? 0.6 : 1.3;
+    const TrackResult r = tracker.track(render::renderFrame(camera, platform, sceneAt(k / 30.0), fx, rng), k / 30.0);
+    EXPECT_EQ(r.status, TrackStatus::kThreeLeds) << k << " " << r.reason;
+  }
+}
+
 }  // namespace
 }  // namespace omniloc::vision

@@ -1,6 +1,7 @@
 #include <omniloc/vision/tracker.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <Eigen/LU>
 #include <cmath>
 #include <stdexcept>
@@ -66,6 +67,20 @@ double LedTracker::motionScore(const PoseFit& fit, double t_s) const {
 
 std::optional<LedTracker::Hypothesis> LedTracker::evaluate(const std::array<const Spot*, 3>& a,
                                                            double t_s) const {
+  if (have_flux_) {
+    // Flux change of each spot against its LED's history, relative to the common change.
+    std::vector<double> q;
+    for (size_t led = 0; led < 3; ++led)
+      if (a[led] && a[led]->sigma_px > 0) q.push_back(a[led]->amplitude * a[led]->sigma_px * a[led]->sigma_px / flux_[led]);
+    double g = gain_;
+    if (q.size() == 3) {
+      std::vector<double> sorted = q;
+      std::sort(sorted.begin(), sorted.end());
+      g = sorted[1];
+    }
+    for (double x : q)
+      if (std::abs(std::log(x / g)) > std::log(options_.flux_tolerance)) return std::nullopt;
+  }
   std::vector<LedObservation> obs;
   for (int led = 0; led < 3; ++led) {
     const Spot* s = a[static_cast<size_t>(led)];
@@ -120,7 +135,11 @@ std::optional<TrackResult> LedTracker::choose(std::vector<Hypothesis>& hyps, boo
   r.T_world_body = best->fit.T_world_body;
   r.covariance = best->fit.covariance;
   for (size_t led = 0; led < 3; ++led)
-    if (best->spots[led]) r.led_used[led] = true, r.led_px[led] = best->spots[led]->centre_px;
+    if (const Spot* sp = best->spots[led]) {
+      r.led_used[led] = true;
+      r.led_px[led] = sp->centre_px;
+      r.led_flux[led] = sp->amplitude * sp->sigma_px * sp->sigma_px;
+    }
   return r;
 }
 
@@ -227,6 +246,25 @@ void LedTracker::update(const TrackResult& r, double t_s) {
     prev_dt_s_ = dt;
   } else {
     have_velocity_ = false;
+  }
+  if (r.status == TrackStatus::kThreeLeds && r.led_flux[0] > 0) {
+    if (!have_flux_) {
+      flux_ = r.led_flux, gain_ = 1, have_flux_ = true;
+    } else {
+      std::array<double, 3> q;
+      for (size_t i = 0; i < 3; ++i) q[i] = r.led_flux[i] / flux_[i];
+      std::sort(q.begin(), q.end());
+      gain_ = q[1];
+      for (size_t i = 0; i < 3; ++i) flux_[i] = 0.9 * flux_[i] + 0.1 * r.led_flux[i];
+    }
+  }
+  if (r.status == TrackStatus::kTwoLeds) {
+    // Common change from the two LEDs seen (their fluxes passed the check above).
+    double sum = 0;
+    int n = 0;
+    for (size_t i = 0; i < 3; ++i)
+      if (r.led_used[i] && have_flux_) sum += std::log(r.led_flux[i] / flux_[i]), ++n;
+    if (n == 2) gain_ = std::exp(sum / 2);
   }
   track_valid_ = true;
   last_t_s_ = t_s;

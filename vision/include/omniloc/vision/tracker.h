@@ -40,6 +40,8 @@ struct TrackerOptions {
   double gate_sigmas = 5.0;           // pose-noise margin of the motion bounds
   double max_coast_s = 0.5;           // track age beyond which it is dropped
   double ambiguity_ratio = 4.0;       // a rival this many times farther from the prediction loses
+  double flux_tolerance = 1.4;        // a spot whose flux (A s^2) changed by more than this factor
+                                      // against the frame's common change is not that LED
 };
 
 enum class TrackStatus {
@@ -55,6 +57,7 @@ struct TrackResult {
   Eigen::Matrix3d covariance = Eigen::Matrix3d::Identity();  // (x, y, phi)
   std::array<bool, 3> led_used{false, false, false};
   std::array<Eigen::Vector2d, 3> led_px;  // centres of the used LEDs
+  std::array<double, 3> led_flux{0, 0, 0};  // fitted amplitude * sigma^2 of the used LEDs
   bool full_search = false;               // a full-frame search ran for this frame
   std::string reason;                     // why there is no pose
 };
@@ -67,7 +70,7 @@ class LedTracker {
 
   // Frames in time order (t_s strictly increasing; a gap = dropped frames).
   TrackResult track(const cv::Mat& frame, double t_s);
-  void reset() { track_valid_ = false, have_velocity_ = false; }
+  void reset() { track_valid_ = false, have_velocity_ = false, have_flux_ = false; }
 
   const PlaneCamera& camera() const { return camera_; }
 
@@ -89,6 +92,9 @@ class LedTracker {
   mrpt::math::TPose2D last_pose_;
   Eigen::Matrix3d last_cov_ = Eigen::Matrix3d::Zero();
   Eigen::Vector3d velocity_ = Eigen::Vector3d::Zero();  // (vx, vy, omega), world frame
+  bool have_flux_ = false;
+  std::array<double, 3> flux_{0, 0, 0};  // smoothed spot flux of each LED (three-LED frames)
+  double gain_ = 1;                      // last common flux change
 };
 
 }  // namespace omniloc::vision
