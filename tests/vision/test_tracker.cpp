@@ -3,11 +3,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <random>
 
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "sequence.h"
 
@@ -112,7 +114,36 @@ TEST(Tracker, MirroredAndDuplicateTrianglesGiveNoWrongPose) {
 struct SequenceReport {
   int delivered = 0, poses = 0, two_led = 0, full_searches = 0, one_hidden = 0, one_hidden_posed = 0;
   double ate_rmse_m = 0, heading_rmse_deg = 0, max_error_m = 0, max_heading_deg = 0;
+  int baseline_poses = 0;
+  double baseline_ate_rmse_m = 0, baseline_heading_rmse_deg = 0;
 };
+
+// The plain OpenCV reference: threshold at 60 DN, connected components, centroid of each
+// component weighted by the intensity above the threshold; identities given for free from the truth (nearest projection),
+// unweighted pose fit; a pose only when all three LEDs are found.
+std::optional<mrpt::math::TPose2D> plainBaseline(const cv::Mat& frame, const PlaneCamera& pc,
+                                                 const data::Platform& platform, const mrpt::math::TPose2D& truth) {
+  thread_local cv::Mat bin, labels, stats, centroids, tz;  // reused: fresh buffers page-fault
+  cv::threshold(frame, bin, 60, 255, cv::THRESH_BINARY);
+  cv::subtract(frame, cv::Scalar(60), tz);  // saturates at 0
+  const int n = cv::connectedComponentsWithStats(bin, labels, stats, centroids);
+  std::vector<LedObservation> obs;
+  for (int led = 0; led < 3; ++led) {
+    const Eigen::Vector2d want = render::projectWorldPoint(pc.model(), render::ledWorld(platform, truth, led));
+    for (int i = 1; i < n; ++i) {
+      const cv::Rect box(stats.at<int>(i, 0), stats.at<int>(i, 1), stats.at<int>(i, 2), stats.at<int>(i, 3));
+      const cv::Moments m = cv::moments(tz(box));
+      if (m.m00 <= 0) continue;
+      const Eigen::Vector2d c(box.x + m.m10 / m.m00, box.y + m.m01 / m.m00);
+      if ((c - want).norm() > 3) continue;
+      obs.push_back({led, *pc.pixelToPlane(c), 1e-8 * Eigen::Matrix2d::Identity()});
+    }
+  }
+  if (obs.size() != 3) return std::nullopt;
+  const auto fit = fitPose(*platform.led_positions_body_m, obs);
+  if (!fit) return std::nullopt;
+  return fit->T_world_body;
+}
 
 // 20 s at 30 fps with noise, 8 ms motion blur, distortion and a tilted camera; one LED occluded
 // for two episodes, 15 frames dropped, two static reflections and a wandering distractor.
@@ -139,6 +170,12 @@ SequenceReport runSequence(bool sixteen_bit, uint32_t seed) {
     const cv::Mat frame = render::renderFrame(camera, platform, s, fx, rng);
     const TrackResult r = tracker.track(frame, t);
     ++rep.delivered;
+    if (!sixteen_bit)
+      if (const auto b = plainBaseline(frame, tracker.camera(), platform, truthAt(t))) {
+        ++rep.baseline_poses;
+        rep.baseline_ate_rmse_m += std::pow(positionError(*b, truthAt(t)), 2);
+        rep.baseline_heading_rmse_deg += std::pow(headingErrorDeg(*b, truthAt(t)), 2);
+      }
     const bool hidden = !(s.led_visible[0] && s.led_visible[1] && s.led_visible[2]);
     rep.one_hidden += hidden;
     rep.full_searches += r.full_search;
@@ -150,6 +187,12 @@ SequenceReport runSequence(bool sixteen_bit, uint32_t seed) {
     se += e * e, sh += h * h;
     rep.max_error_m = std::max(rep.max_error_m, e);
     rep.max_heading_deg = std::max(rep.max_heading_deg, h);
+  }
+  if (rep.baseline_poses > 0) {
+    rep.baseline_ate_rmse_m = std::sqrt(rep.baseline_ate_rmse_m / rep.baseline_poses);
+    rep.baseline_heading_rmse_deg = std::sqrt(rep.baseline_heading_rmse_deg / rep.baseline_poses);
+    fmt::print("plain threshold + centroid baseline: {}/{} frames posed, ATE rmse {:.4f} mm, heading rmse {:.4f} deg\n",
+               rep.baseline_poses, rep.delivered, rep.baseline_ate_rmse_m * 1e3, rep.baseline_heading_rmse_deg);
   }
   rep.ate_rmse_m = std::sqrt(se / rep.poses);
   rep.heading_rmse_deg = std::sqrt(sh / rep.poses);
@@ -169,6 +212,10 @@ TEST(Tracker, RenderedSequenceMeetsAcceptance) {
     EXPECT_LT(r.ate_rmse_m, 1e-4);
     EXPECT_LT(r.heading_rmse_deg, 0.02);
     EXPECT_LT(r.max_error_m, 1e-3);  // no pose from a distractor or a reflection
+    if (!sixteen) {  // the plain reference is less accurate and loses the occluded frames
+      EXPECT_LT(r.ate_rmse_m, 0.8 * r.baseline_ate_rmse_m);
+      EXPECT_LE(r.baseline_poses, r.delivered - r.one_hidden);
+    }
   }
 }
 
