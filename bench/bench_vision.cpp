@@ -79,42 +79,58 @@ const Fixture& fixture() {
   return f;
 }
 
+const std::vector<cv::Mat>& bgrFrames() {
+  static const std::vector<cv::Mat> bgr = [] {
+    std::vector<cv::Mat> out;
+    for (const cv::Mat& m : fixture().frames) {
+      cv::Mat c;
+      cv::cvtColor(m, c, cv::COLOR_GRAY2BGR);
+      out.push_back(c);
+    }
+    return out;
+  }();
+  return bgr;
+}
+
 // Tracking mode: one frame after the other; the tracker is primed (outside the timing) when
-// the sequence wraps.
+// the sequence wraps. Arg 1: the frames as BGR (what cv::VideoCapture delivers).
 void BM_TrackerTrackingMode(benchmark::State& state) {
   const Fixture& f = fixture();
+  const std::vector<cv::Mat>& frames = state.range(0) ? bgrFrames() : f.frames;
   auto tracker = std::make_unique<vision::LedTracker>(f.camera, f.platform);
-  tracker->track(f.frames[0], f.t_s[0]);
+  tracker->track(frames[0], f.t_s[0]);
   size_t k = 1, poses = 0, full = 0, n = 0;
   for (auto _ : state) {
-    if (k == f.frames.size()) {
+    if (k == frames.size()) {
       state.PauseTiming();
       tracker = std::make_unique<vision::LedTracker>(f.camera, f.platform);
-      tracker->track(f.frames[0], f.t_s[0]);
+      tracker->track(frames[0], f.t_s[0]);
       k = 1;
       state.ResumeTiming();
     }
-    const vision::TrackResult r = tracker->track(f.frames[k], f.t_s[k]);
+    const vision::TrackResult r = tracker->track(frames[k], f.t_s[k]);
     poses += r.has_pose(), full += r.full_search, ++n, ++k;
   }
   state.counters["pose_rate"] = static_cast<double>(poses) / static_cast<double>(n);
   state.counters["full_search_rate"] = static_cast<double>(full) / static_cast<double>(n);
 }
-BENCHMARK(BM_TrackerTrackingMode);
+BENCHMARK(BM_TrackerTrackingMode)->Arg(0)->Arg(1);
 
 // Full search: a fresh track on every frame (detection of every spot, identification, pose).
+// Arg 1: BGR frames.
 void BM_TrackerFullSearch(benchmark::State& state) {
   const Fixture& f = fixture();
+  const std::vector<cv::Mat>& frames = state.range(0) ? bgrFrames() : f.frames;
   vision::LedTracker tracker(f.camera, f.platform);
   size_t k = 0, poses = 0, n = 0;
   for (auto _ : state) {
     tracker.reset();
-    poses += tracker.track(f.frames[k], f.t_s[k]).has_pose(), ++n;
-    k = (k + 1) % f.frames.size();
+    poses += tracker.track(frames[k], f.t_s[k]).has_pose(), ++n;
+    k = (k + 1) % frames.size();
   }
   state.counters["pose_rate"] = static_cast<double>(poses) / static_cast<double>(n);
 }
-BENCHMARK(BM_TrackerFullSearch);
+BENCHMARK(BM_TrackerFullSearch)->Arg(0)->Arg(1);
 
 void BM_DetectSpotsFullFrame(benchmark::State& state) {
   const Fixture& f = fixture();
