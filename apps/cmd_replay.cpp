@@ -58,6 +58,8 @@ Command addReplayCommand(CLI::App& app) {
       "Without --robust, odometry.tum is plain least squares and glitches and slips are only\n"
       "reported; with --robust, jumps and stuck runs are excluded and inside slip intervals the\n"
       "twist is re-fitted from the other three wheels, with the covariance inflated.\n"
+      "With a video, also tracks the LEDs into OUT/camera.tum (as 'omniloc track'), on the\n"
+      "encoder clock when --calib has camera_time_offset, else on the camera clock.\n"
       "Example: omniloc replay runs/run-01 --out out/run-01 --robust");
   auto dataset = std::make_shared<std::string>();
   auto out = std::make_shared<std::string>();
@@ -92,7 +94,10 @@ Command addReplayCommand(CLI::App& app) {
       platform = data::applyCalibration(platform, data::readCalibration(*calib), *calib);
       spdlog::info("applied calibration {}", *calib);
     }
-    if (d.video) spdlog::warn("{}: video is not tracked yet; odometry is not anchored to the camera", d.video->string());
+    if (d.video) {
+      std::filesystem::create_directories(*out);
+      writeCameraTrack(d, *calib, *out);  // OUT/camera.tum (cmd_track.cpp)
+    }
     odometry::OdometryOptions o = *opt;
     o.decode.report_only = !*robust;
     o.exclude_slipping_wheel = *robust;
