@@ -36,6 +36,7 @@ const std::map<std::string, Key>& keys() {
       {"mu_static", {1, 0.0, 5.0, "static friction coefficient", [](ScenarioConfig& c, const std::vector<double>& v) { c.plant.friction.mu_static = v[0]; }}},
       {"mu_kinetic", {1, 0.0, 5.0, "sliding friction coefficient (<= mu_static)", [](ScenarioConfig& c, const std::vector<double>& v) { c.plant.friction.mu_kinetic = v[0]; }}},
       {"wheel_radii", {4, 0.01, 1.0, "TRUE radius of wheels 1..4 [m]", [](ScenarioConfig& c, const std::vector<double>& v) { for (size_t i = 0; i < kWheels; ++i) c.plant.wheels[i].radius_m = v[i]; }}},
+      {"toe", {4, -0.1, 0.1, "drive axis misalignment of wheels 1..4 [rad]", [](ScenarioConfig& c, const std::vector<double>& v) { for (size_t i = 0; i < kWheels; ++i) c.plant.wheels[i].toe_rad = v[i]; }}},
       {"half_base", {1, 0.01, 2.0, "TRUE half base L [m]", [](ScenarioConfig& c, const std::vector<double>& v) { c.plant.half_base_m = v[0]; }}},
       {"ripple", {1, 0.0, 0.05, "relative roller ripple of the rolling radius", [](ScenarioConfig& c, const std::vector<double>& v) { for (auto& w : c.plant.wheels) w.ripple = v[0]; }}},
       {"arm_mass", {1, 0.0, 500.0, "arm mass [kg]", [](ScenarioConfig& c, const std::vector<double>& v) { c.plant.chassis.arm_mass_kg = v[0]; }}},
@@ -49,6 +50,7 @@ const std::map<std::string, Key>& keys() {
       {"servo_kv", {1, 0.0, 1e4, "Eq. (4) k_v [N m s/rad]", [](ScenarioConfig& c, const std::vector<double>& v) { c.servo.kv_Nms_per_rad = v[0]; }}},
       {"servo_ki", {1, 0.0, 1e5, "Eq. (4) k_i [N m/(rad s)]", [](ScenarioConfig& c, const std::vector<double>& v) { c.servo.ki_Nm_per_rad_s = v[0]; }}},
       {"ideal_servos", {1, 0.0, 1.0, "1: wheels follow their targets exactly", [](ScenarioConfig& c, const std::vector<double>& v) { c.servo.ideal = v[0] != 0; }}},
+      {"true_geometry_targets", {1, 0.0, 1.0, "1: wheel targets through the TRUE Jacobian (diagnostics)", [](ScenarioConfig& c, const std::vector<double>& v) { c.servo.true_geometry_targets = v[0] != 0; }}},
       {"powered_wheels", {4, 0.0, 1.0, "1/0 per wheel: position-controlled or free-rolling", [](ScenarioConfig& c, const std::vector<double>& v) { for (size_t i = 0; i < kWheels; ++i) c.servo.powered[i] = v[i] != 0; }}},
       {"encoder_rate", {1, 1.0, 1000.0, "encoder logging rate [Hz]", [](ScenarioConfig& c, const std::vector<double>& v) { c.encoders.rate_hz = v[0]; }}},
       {"encoder_jitter", {1, 0.0, 0.01, "encoder timestamp jitter, uniform +- [s]", [](ScenarioConfig& c, const std::vector<double>& v) { c.encoders.jitter_s = v[0]; }}},
@@ -106,7 +108,7 @@ void applyConfigFile(ScenarioConfig& config, const std::filesystem::path& path) 
       if (!(values[1] > values[0])) throw data::InputError(file, line_no, name, "t_end must exceed t_start");
       if (values[2] != 1 && values[2] != 2 && values[2] != 3) throw data::InputError(file, line_no, name, "LED must be 1, 2 or 3");
     }
-    for (const char* flag : {"ideal_servos", "powered_wheels", "encoder_random_start"})
+    for (const char* flag : {"ideal_servos", "true_geometry_targets", "powered_wheels", "encoder_random_start"})
       if (name == flag)
         for (double v : values)
           if (v != 0 && v != 1) throw data::InputError(file, line_no, name, fmt::format("expected 0 or 1, got {}", v));

@@ -61,7 +61,10 @@ double PlantParams::yawInertiaAboutCom() const {
 
 std::vector<data::WheelGeometry> PlantParams::trueLayout() const {
   std::vector<data::WheelGeometry> layout = data::paperLayout(1.0, half_base_m);
-  for (int i = 0; i < kWheels; ++i) layout[static_cast<size_t>(i)].radius_m = wheels[static_cast<size_t>(i)].radius_m;
+  for (size_t i = 0; i < kWheels; ++i) {
+    layout[i].radius_m = wheels[i].radius_m;
+    layout[i].drive_angle_rad += wheels[i].toe_rad;
+  }
   return layout;
 }
 

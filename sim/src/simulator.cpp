@@ -94,11 +94,20 @@ SimResult simulate(const ScenarioConfig& c, const StepObserver& observer) {
   truth(0.0);
 
   const double torque_limit = c.plant.motors[0].torque_limit_Nm;
+  const Eigen::Matrix<double, kWheels, 3> J_true = data::wheelJacobian(c.plant.trueLayout());
   for (int64_t k = 0; k < steps; ++k) {
     const double t = static_cast<double>(k) * dt;
     const ReferenceState ref = c.reference.at(t);
     // Eq. (1): wheel rates of the reference motion through the nominal Jacobian.
-    const Eigen::Vector4d wheel_rate = data::paperJacobianWorld(nom.wheel_radius_m, nom.half_base_m, ref.pose_world.z()) * ref.rate_world;
+    Eigen::Vector4d wheel_rate;
+    if (c.servo.true_geometry_targets) {
+      const double cs = std::cos(ref.pose_world.z()), sn = std::sin(ref.pose_world.z());
+      const Eigen::Vector3d rate_body(cs * ref.rate_world.x() + sn * ref.rate_world.y(),
+                                      -sn * ref.rate_world.x() + cs * ref.rate_world.y(), ref.rate_world.z());
+      wheel_rate = J_true * rate_body;
+    } else {
+      wheel_rate = data::paperJacobianWorld(nom.wheel_radius_m, nom.half_base_m, ref.pose_world.z()) * ref.rate_world;
+    }
     DriveArray drive;
     for (int i = 0; i < kWheels; ++i) {
       const size_t w = static_cast<size_t>(i);

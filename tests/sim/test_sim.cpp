@@ -1,6 +1,7 @@
 #include <omniloc/data/encoders.h>
 #include <omniloc/data/error.h>
 #include <omniloc/odometry/encoder_decoder.h>
+#include <omniloc/odometry/integrator.h>
 #include <omniloc/sim/simulator.h>
 
 #include <cmath>
@@ -208,6 +209,64 @@ TEST(Sim, ConfigErrorsNameFileLineAndKey) {
   EXPECT_EQ(c.plant.wheels[1].floor_height_m, 0.01);
   EXPECT_EQ(runCli("sim --scenario square --no-video --config " + bad_number.string() + " --out " + (dir.path() / "o").string()) >> 8, 2);
   EXPECT_NE(runCli("sim --scenario nope --out " + (dir.path() / "o").string()), 0);
+}
+
+}  // namespace
+}  // namespace omniloc::sim
+
+namespace omniloc::sim {
+namespace {
+
+struct PaperRun {
+  double true_travel_m, odometry_travel_m, odometry_error_m, slip_m;
+  size_t slip_intervals;
+};
+
+// Runs a paper scenario and dead-reckons its encoders on the NOMINAL platform.
+PaperRun runPaper(const std::string& name, bool true_targets) {
+  ScenarioConfig c = makeScenario(name, 1);
+  c.servo.true_geometry_targets = true_targets;
+  const SimResult r = simulate(c);
+  const data::Trajectory odo = odometry::deadReckon(c.nominal, r.encoders);
+  const mrpt::math::TPose2D& a = r.groundtruth.T_world_body.front();
+  const mrpt::math::TPose2D& t = r.groundtruth.T_world_body.back();
+  const mrpt::math::TPose2D& o = odo.T_world_body.back();  // starts at the identity = start pose
+  PaperRun p{};
+  p.true_travel_m = std::hypot(t.x - a.x, t.y - a.y);
+  p.odometry_travel_m = std::hypot(o.x, o.y);
+  p.odometry_error_m = std::hypot(t.x - a.x - o.x, t.y - a.y - o.y);
+  for (double s : r.slip_distance_m) p.slip_m += s;
+  p.slip_intervals = r.slips.size();
+  return p;
+}
+
+// Paper Sec. 4: exp1 drives with wheels 1 and 3 only (2 and 4 free): no over-constraint, no
+// slip, and the platform ends short of the 40 cm the nominal odometry reports (smaller true
+// radii). exp2 position-controls all four wheels: their targets (nominal Jacobian) disagree
+// with the true geometry, the servos fight and wheels slip; with targets consistent with the
+// true geometry the same servos do not slip.
+TEST(Sim, PaperExperimentsShortfallAndOverconstraintSlip) {
+  const PaperRun e1 = runPaper("paper-exp1", false);
+  EXPECT_EQ(e1.slip_intervals, 0u);
+  EXPECT_NEAR(e1.odometry_travel_m, 0.40, 0.001);
+  EXPECT_GT(e1.true_travel_m, 0.37);
+  EXPECT_LT(e1.true_travel_m, 0.395);
+
+  const PaperRun e2 = runPaper("paper-exp2", false);
+  EXPECT_NEAR(e2.odometry_travel_m, 0.4 * std::sqrt(2.0), 0.002);
+  EXPECT_GT(e2.slip_intervals, 0u);
+  EXPECT_GT(e2.slip_m, 5e-4);
+
+  const PaperRun e2c = runPaper("paper-exp2", true);
+  EXPECT_EQ(e2c.slip_intervals, 0u);
+  EXPECT_LT(e2c.slip_m, 1e-9);
+
+  std::printf("[sim] paper-exp1: true travel %.1f cm, odometry %.1f cm, error %.1f cm (paper: 37.7 cm of 40 cm)\n",
+              e1.true_travel_m * 100, e1.odometry_travel_m * 100, e1.odometry_error_m * 100);
+  std::printf("[sim] paper-exp2: odometry error %.1f cm after %.1f cm, slip %.1f mm in %zu intervals (paper: 8.8 cm after 56.6 cm)\n",
+              e2.odometry_error_m * 100, e2.odometry_travel_m * 100, e2.slip_m * 1e3, e2.slip_intervals);
+  std::printf("[sim] paper-exp2, targets from the true geometry: slip %.2g mm, odometry error %.1f cm\n", e2c.slip_m * 1e3,
+              e2c.odometry_error_m * 100);
 }
 
 }  // namespace

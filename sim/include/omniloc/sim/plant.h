@@ -4,8 +4,8 @@
 //
 // Frames: world = floor (z up); body = platform centre, x forward, y left. The planar rigid
 // chassis is integrated at its centre of mass c (platform + arm), c_body fixed per run.
-// Wheels: the paper's layout (data::paperLayout) with the TRUE half base and per-wheel TRUE
-// radius; wheel i rolls along its drive direction d_i, its 12 free rollers along the normal.
+// Wheels: the paper's layout (data::paperLayout) with the TRUE half base, per-wheel TRUE
+// radius and toe (drive axis misalignment); wheel i rolls along its drive direction d_i, its 12 free rollers along the normal.
 //
 // Contact (per wheel, 1 kHz step dt):
 //   slip velocity  u_i = (v_com + omega x rho_i) . d_i - r_eff_i(theta_i) * dtheta_i
@@ -47,6 +47,7 @@ struct ChassisParams {
 
 struct WheelParams {
   double radius_m = 0.1;            // TRUE rolling radius
+  double toe_rad = 0.0;             // drive axis misalignment (added to the drive angle)
   double ripple = 0.002;            // relative radius ripple from the 12 rollers
   double ripple_phase_rad = 0.0;
   double spring_N_per_m = 1.5e4;    // suspension spring (7 mm static deflection)

@@ -26,6 +26,7 @@ struct ServoParams {
   double ki_Nm_per_rad_s = 16.0;
   double integral_limit_rad_s = 0.5;  // anti-windup: |integral of error| bound
   bool ideal = false;              // wheels follow their targets exactly (no servo error)
+  bool true_geometry_targets = false;  // targets through the TRUE Jacobian (diagnostics)
   std::array<bool, kWheels> powered{true, true, true, true};  // unpowered: free-rolling
 };
 
