@@ -21,12 +21,32 @@ omniloc_test(test_odometry
 add_dependencies(test_odometry omniloc)
 
 # Every command answers --help.
-foreach(cmd "" import "import optiodom" evaluate replay)
+foreach(cmd "" import "import optiodom" evaluate replay track)
   string(REPLACE " " "_" tname "help_${cmd}")
   separate_arguments(args UNIX_COMMAND "${cmd}")
   add_test(NAME cli.${tname} COMMAND omniloc ${args} --help)
 endforeach()
 
+# controller (issue 7)
+omniloc_test(test_controller
+  SOURCES controller/test_pid.cpp controller/test_trajectory.cpp
+          controller/test_position_control.cpp controller/test_allocation.cpp
+          controller/test_closed_loop.cpp
+  LIBS omniloc::controller)
+omniloc_test(test_render
+  SOURCES render/test_camera_render.cpp
+  LIBS omniloc::render opencv_calib3d)
+omniloc_test(test_vision
+  SOURCES vision/test_detector.cpp vision/test_led_pose.cpp vision/test_tracker.cpp
+  LIBS omniloc::vision omniloc::render opencv_imgproc opencv_calib3d fmt::fmt Ceres::ceres)
+omniloc_test(test_track_command
+  SOURCES vision/test_track_command.cpp
+  LIBS omniloc::render opencv_videoio)
+add_dependencies(test_track_command omniloc)
+omniloc_test(test_odometry_robust
+  SOURCES odometry/test_slip.cpp odometry/test_robust_real.cpp odometry/test_covariance.cpp
+  LIBS omniloc::odometry mrpt::poses fmt::fmt)
+add_dependencies(test_odometry_robust omniloc)
 omniloc_test(test_sim
   SOURCES sim/test_sim.cpp
   LIBS omniloc::sim omniloc::odometry nlohmann_json::nlohmann_json)
