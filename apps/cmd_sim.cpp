@@ -1,7 +1,6 @@
 #include <omniloc/sim/simulator.h>
 
 #include <fmt/format.h>
-#include <spdlog/spdlog.h>
 
 #include "commands.h"
 
@@ -35,14 +34,14 @@ Command addSimCommand(CLI::App& app) {
   cmd->add_option("--duration", *duration, "Simulated time [s]; default: the scenario's motion + 1 s")
       ->check(CLI::PositiveNumber);
   cmd->add_option("--config", *config, "Parameter overrides (key: value lines)")->check(CLI::ExistingFile);
-  cmd->add_flag("--no-video", *no_video, "Skip rendering video.mkv (fast)");
+  cmd->add_flag("--no-video", *no_video, "Skip video.mkv and camera.yaml (fast)");
   return {cmd, [=]() {
     sim::ScenarioConfig c = sim::makeScenario(*scenario, *seed);
     if (!config->empty()) sim::applyConfigFile(c, *config);
     if (*duration > 0) c.duration_s = *duration;
     const sim::SimResult r = sim::simulate(c);
     sim::writeDataset(c, r, *out);
-    if (!*no_video) spdlog::warn("video rendering is not available yet; wrote the dataset without video.mkv");
+    if (!*no_video) sim::writeVideo(c, r, *out, true);
     fmt::print("wrote {} ({} {:.1f} s: {} encoder samples, {} frames, {} dropped, {} slip intervals)\n", *out,
                c.name, r.duration_s, r.encoders.size(), r.frames.size(), r.dropped_frames.size(), r.slips.size());
     return 0;

@@ -1,4 +1,4 @@
 omniloc_module(sim
-  SOURCES src/plant.cpp src/reference.cpp src/scenario.cpp src/config.cpp src/simulator.cpp src/writer.cpp
-  PUBLIC_DEPS omniloc::data
-  PRIVATE_DEPS fmt::fmt nlohmann_json::nlohmann_json)
+  SOURCES src/plant.cpp src/scenario.cpp src/config.cpp src/simulator.cpp src/writer.cpp src/video.cpp
+  PUBLIC_DEPS omniloc::data omniloc::controller
+  PRIVATE_DEPS omniloc::render opencv_videoio fmt::fmt nlohmann_json::nlohmann_json)

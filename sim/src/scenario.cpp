@@ -1,3 +1,4 @@
+#include <omniloc/render/camera_render.h>
 #include <omniloc/sim/simulator.h>
 
 #include <cmath>
@@ -15,9 +16,7 @@ data::Platform nominalPlatform() {
   p.gear_ratio = 20.0;
   p.encoder_counts_per_rev = 2000.0;  // 500-line quadrature encoder on the motor
   p.encoder_bits = 16;
-  Eigen::Matrix<double, 3, 2> leds;
-  leds << 0.20, 0.00, -0.10, 0.12, -0.10, -0.16;
-  p.led_positions_body_m = leds;
+  p.led_positions_body_m = render::defaultLedPositions();  // scalene triangle the tracker identifies
   p.led_height_m = 0.60;
   return p;
 }
@@ -48,73 +47,53 @@ const Eigen::Vector3d kOrigin = Eigen::Vector3d::Zero();
 const std::vector<ScenarioInfo>& scenarioCatalogue() {
   static const std::vector<ScenarioInfo> list = {
       {"paper-exp1", "40 cm along y at 5 cm/s, only wheels 1 and 3 powered, 2 and 4 free (paper Sec. 4)"},
-      {"paper-exp2", "along x = y to (40, 40) cm at 10 cm/s, all four wheels position-controlled (paper Sec. 4)"},
-      {"square", "1 m square at 0.3 m/s, stopping at each corner, heading fixed"},
+      {"paper-exp2", "along x = y to (40, 40) cm, all four wheels position-controlled (paper Sec. 4)"},
+      {"square", "1 m square about the origin at 0.3 m/s, stopping at each corner, heading fixed"},
       {"circle", "one 0.6 m radius circle at 0.3 m/s, heading fixed"},
-      {"spin", "turn on the spot +360 deg and back at 1.2 rad/s"},
-      {"slippery", "low friction (mu 0.2) with aggressive 2.5 m/s^2 back-and-forth moves"},
+      {"spin", "turn on the spot +360 deg and back (1.2 rad/s)"},
+      {"slippery", "low friction (mu 0.2) with aggressive 2.5 m/s^2 moves"},
       {"uneven-floor", "1 m square with wheel 2 on a 10 mm bump (loads shift to the 2-4 diagonal)"},
-      {"random", "seeded random waypoints and headings in a 2 m box, random speeds"},
+      {"random", "seeded random waypoints and headings in a 1.4 m box, random speeds"},
   };
   return list;
 }
 
 ScenarioConfig makeScenario(const std::string& name, uint64_t seed) {
   ScenarioConfig c = defaults(name, seed);
-  Reference& r = c.reference;
-  r = Reference(kOrigin);
-  auto square = [&](double side, double v, double a) {
-    r.hold(0.5);
-    for (const Eigen::Vector3d& p : {Eigen::Vector3d(side, 0, 0), Eigen::Vector3d(side, side, 0),
-                                     Eigen::Vector3d(0, side, 0), Eigen::Vector3d(0, 0, 0)}) {
-      r.lineTo(p, v, a);
-      r.hold(0.5);
-    }
-  };
+  using controller::MotionLimits;
+  using controller::Path;
+  const MotionLimits walk{0.3, 0.5, 1.2, 2.0};
   if (name == "paper-exp1") {
-    r.hold(0.5);
-    r.lineTo(Eigen::Vector3d(0.0, 0.4, 0.0), 0.05, 0.25);
-    r.hold(1.0);
+    c.reference = controller::paperExp1();
     c.servo.powered = {true, false, true, false};
   } else if (name == "paper-exp2") {
-    r.hold(0.5);
-    r.lineTo(Eigen::Vector3d(0.4, 0.4, 0.0), 0.10, 0.25);
-    r.hold(1.0);
-  } else if (name == "square") {
-    square(1.0, 0.3, 0.5);
+    c.reference = controller::paperExp2();
+  } else if (name == "square" || name == "uneven-floor") {
+    c.reference = Path(Eigen::Vector3d(-0.5, -0.5, 0.0));
+    c.reference.wait(0.5).square(1.0, walk).wait(0.5);
+    if (name == "uneven-floor") c.plant.wheels[1].floor_height_m = 0.010;
   } else if (name == "circle") {
-    r = Reference(Eigen::Vector3d(0.6, 0.0, 0.0));
-    r.hold(0.5);
-    r.arc(Eigen::Vector2d::Zero(), 2.0 * std::numbers::pi, 0.0, 0.3, 0.4);
-    r.hold(0.5);
+    c.reference = Path(Eigen::Vector3d(0.6, 0.0, 0.0));
+    c.reference.wait(0.5).arc(Eigen::Vector2d::Zero(), 2.0 * std::numbers::pi, {0.3, 0.4, 1.2, 2.0}).wait(0.5);
   } else if (name == "spin") {
-    r.hold(0.5);
-    r.lineTo(Eigen::Vector3d(0, 0, 2.0 * std::numbers::pi), 0.3, 0.5);
-    r.hold(0.5);
-    r.lineTo(kOrigin, 0.3, 0.5);
-    r.hold(0.5);
+    c.reference = Path(kOrigin);
+    c.reference.wait(0.5).spin(2.0 * std::numbers::pi, walk).wait(0.5).spin(-2.0 * std::numbers::pi, walk).wait(0.5);
   } else if (name == "slippery") {
     c.plant.friction.mu_static = 0.2;
     c.plant.friction.mu_kinetic = 0.15;
-    r.hold(0.5);
-    for (int rep = 0; rep < 3; ++rep) {
-      r.lineTo(Eigen::Vector3d(0.8, 0.0, 0.0), 0.8, 2.5);
-      r.lineTo(Eigen::Vector3d(0.8, 0.6, 0.5), 0.8, 2.5);
-      r.lineTo(kOrigin, 0.8, 2.5);
-    }
-    r.hold(0.5);
-  } else if (name == "uneven-floor") {
-    c.plant.wheels[1].floor_height_m = 0.010;
-    square(1.0, 0.3, 0.5);
+    const MotionLimits hard{0.8, 2.5, 3.0, 6.0};
+    c.reference = Path(kOrigin);
+    c.reference.wait(0.5);
+    for (int rep = 0; rep < 3; ++rep)
+      c.reference.moveTo(Eigen::Vector3d(0.6, 0.0, 0.0), hard).moveTo(Eigen::Vector3d(0.6, 0.4, 0.5), hard).moveTo(kOrigin, hard);
+    c.reference.wait(0.5);
   } else if (name == "random") {
     std::mt19937_64 rng(seed);
-    std::uniform_real_distribution<double> pos(-1.0, 1.0), yaw(-std::numbers::pi, std::numbers::pi),
-        speed(0.15, 0.4);
-    r.hold(0.5);
-    for (int k = 0; k < 8; ++k) {
-      r.lineTo(Eigen::Vector3d(pos(rng), pos(rng), yaw(rng)), speed(rng), 0.6);
-      r.hold(0.3);
-    }
+    std::uniform_real_distribution<double> pos(-0.7, 0.7), yaw(-std::numbers::pi, std::numbers::pi), speed(0.15, 0.4);
+    c.reference = Path(kOrigin);
+    c.reference.wait(0.5);
+    for (int k = 0; k < 8; ++k)
+      c.reference.moveTo(Eigen::Vector3d(pos(rng), pos(rng), yaw(rng)), {speed(rng), 0.6, 1.2, 2.0}).wait(0.3);
   } else {
     throw std::invalid_argument("unknown scenario \"" + name + "\"");
   }

@@ -1,5 +1,7 @@
 #include <omniloc/sim/simulator.h>
 
+#include <omniloc/controller/pid.h>
+
 #include <algorithm>
 #include <cmath>
 #include <numbers>
@@ -53,7 +55,7 @@ SimResult simulate(const ScenarioConfig& c, const StepObserver& observer) {
   SimResult res;
   std::mt19937_64 rng(c.seed);
   const double dt = c.dt_s;
-  const double duration = c.duration_s > 0 ? c.duration_s : c.reference.duration() + 1.0;
+  const double duration = c.duration_s > 0 ? c.duration_s : c.reference.duration_s() + 1.0;
   const int64_t steps = static_cast<int64_t>(std::llround(duration / dt));
   res.duration_s = static_cast<double>(steps) * dt;
 
@@ -63,11 +65,17 @@ SimResult simulate(const ScenarioConfig& c, const StepObserver& observer) {
   std::uniform_int_distribution<int64_t> start_dist(0, nom.encoder_bits > 0 ? (int64_t{1} << nom.encoder_bits) - 1 : 0);
   for (int i = 0; i < kWheels; ++i) res.start_counts[static_cast<size_t>(i)] = c.encoders.random_start ? start_dist(rng) : 0;
 
-  const ReferenceState ref0 = c.reference.at(0.0);
-  Plant plant(c.plant, ref0.pose_world);
+  Plant plant(c.plant, c.reference.sample(0.0).x_world);
 
   // Servo state (motor side, rad). Eq. (4): tau = kp e + kv de/dt + ki int(e).
-  WheelArray target{}, err_prev{}, integral{};
+  WheelArray target{}, err_prev{};
+  controller::PidGains gains;
+  gains.kp = c.servo.kp_Nm_per_rad;
+  gains.kv = c.servo.kv_Nms_per_rad;
+  gains.ki = c.servo.ki_Nm_per_rad_s;
+  gains.output_limit = c.plant.motors[0].torque_limit_Nm;
+  gains.integral_limit = c.servo.integral_limit_rad_s;
+  std::vector<controller::Pid> pids(kWheels, controller::Pid(gains));
   const int64_t log_every = std::max<int64_t>(1, std::llround(1.0 / (c.encoders.rate_hz * dt)));
   if (!(2.0 * c.encoders.jitter_s < static_cast<double>(log_every) * dt))
     throw std::invalid_argument("simulate: encoder jitter must stay below half the logging period");
@@ -93,20 +101,19 @@ SimResult simulate(const ScenarioConfig& c, const StepObserver& observer) {
   log(0.0);
   truth(0.0);
 
-  const double torque_limit = c.plant.motors[0].torque_limit_Nm;
   const Eigen::Matrix<double, kWheels, 3> J_true = data::wheelJacobian(c.plant.trueLayout());
   for (int64_t k = 0; k < steps; ++k) {
     const double t = static_cast<double>(k) * dt;
-    const ReferenceState ref = c.reference.at(t);
+    const controller::ReferenceSample ref = c.reference.sample(t);
     // Eq. (1): wheel rates of the reference motion through the nominal Jacobian.
     Eigen::Vector4d wheel_rate;
     if (c.servo.true_geometry_targets) {
-      const double cs = std::cos(ref.pose_world.z()), sn = std::sin(ref.pose_world.z());
-      const Eigen::Vector3d rate_body(cs * ref.rate_world.x() + sn * ref.rate_world.y(),
-                                      -sn * ref.rate_world.x() + cs * ref.rate_world.y(), ref.rate_world.z());
+      const double cs = std::cos(ref.x_world.z()), sn = std::sin(ref.x_world.z());
+      const Eigen::Vector3d rate_body(cs * ref.xd_world.x() + sn * ref.xd_world.y(),
+                                      -sn * ref.xd_world.x() + cs * ref.xd_world.y(), ref.xd_world.z());
       wheel_rate = J_true * rate_body;
     } else {
-      wheel_rate = data::paperJacobianWorld(nom.wheel_radius_m, nom.half_base_m, ref.pose_world.z()) * ref.rate_world;
+      wheel_rate = data::paperJacobianWorld(nom.wheel_radius_m, nom.half_base_m, ref.x_world.z()) * ref.xd_world;
     }
     DriveArray drive;
     for (int i = 0; i < kWheels; ++i) {
@@ -124,12 +131,7 @@ SimResult simulate(const ScenarioConfig& c, const StepObserver& observer) {
       const double e = target[w] - measured;
       const double de = k == 0 ? 0.0 : (e - err_prev[w]) / dt;
       err_prev[w] = e;
-      double tau = c.servo.kp_Nm_per_rad * e + c.servo.kv_Nms_per_rad * de + c.servo.ki_Nm_per_rad_s * integral[w];
-      // Anti-windup: integrate only while the output is not saturated in the error's direction.
-      if (!(std::abs(tau) >= torque_limit && tau * e > 0))
-        integral[w] = std::clamp(integral[w] + e * dt, -c.servo.integral_limit_rad_s, c.servo.integral_limit_rad_s);
-      tau = std::clamp(tau, -torque_limit, torque_limit);
-      drive[w].motor_torque_Nm = tau;
+      drive[w].motor_torque_Nm = pids[w].update(e, de, dt);
     }
     plant.step(dt, drive);
     for (int i = 0; i < kWheels; ++i) {
@@ -158,6 +160,13 @@ SimResult simulate(const ScenarioConfig& c, const StepObserver& observer) {
       res.frames.t_camera_s.push_back(t - c.camera.time_offset_s);
     }
     ++index;
+  }
+  res.occlusions = c.camera.occlusions;
+  if (c.camera.random_occlusion && res.duration_s > 2.0) {
+    std::uniform_real_distribution<double> start(0.25 * res.duration_s, 0.75 * res.duration_s - 0.6);
+    std::uniform_int_distribution<int> led(1, 3);
+    const double t0 = start(rng);
+    res.occlusions.push_back({t0, t0 + 0.6, led(rng)});
   }
   return res;
 }

@@ -47,7 +47,7 @@ std::string truthJson(const ScenarioConfig& c, const SimResult& r) {
   j["slip_threshold_mps"] = c.plant.friction.slip_threshold_mps;
   j["slip_intervals"] = intervals(r.slips);  // [t_start, t_end, wheel 1..4], encoder clock
   j["slip_distance_m"] = array(r.slip_distance_m);
-  j["occlusions"] = intervals(c.camera.occlusions);  // [t_start, t_end, LED 1..3], encoder clock
+  j["occlusions"] = intervals(r.occlusions);  // [t_start, t_end, LED 1..3], encoder clock
   j["dropped_frames"] = array(r.dropped_frames);
   return j.dump(2) + "\n";
 }

@@ -1,16 +1,18 @@
 #pragma once
 // Scenario runner: the plant (plant.h) driven by per-wheel position servos (the paper's PID,
-// Eq. (4), at 1 kHz on the motor angle from the encoder) that track wheel-angle targets
-// integrated from the reference through the NOMINAL Jacobian, dtheta_target = g J(phi_d) dx_d
-// (Eq. (1)/(3) applied to the reference). Output: the dataset folder of docs/dataset.md plus
-// truth.json. Clocks: simulation time = encoder clock; t_camera = t_encoder - camera offset.
+// Eq. (4), controller::Pid at 1 kHz on the motor angle read from the encoder) that track
+// wheel-angle targets integrated from the reference (controller::Path) through the NOMINAL
+// Jacobian, dtheta_target = g J(phi_d) dx_d (Eq. (1)/(3) applied to the reference).
+// Output: the dataset folder of docs/dataset.md plus truth.json.
+// Clocks: simulation time = encoder clock; t_camera = t_encoder - camera offset.
 
+#include <omniloc/controller/trajectory.h>
+#include <omniloc/data/camera.h>
 #include <omniloc/data/encoders.h>
 #include <omniloc/data/frames.h>
 #include <omniloc/data/platform.h>
 #include <omniloc/data/trajectory.h>
 #include <omniloc/sim/plant.h>
-#include <omniloc/sim/reference.h>
 
 #include <cstdint>
 #include <filesystem>
@@ -25,6 +27,7 @@ struct ServoParams {
   double kv_Nms_per_rad = 0.04;
   double ki_Nm_per_rad_s = 16.0;
   double integral_limit_rad_s = 0.5;  // anti-windup: |integral of error| bound
+  // (output limit: the motor torque limit)
   bool ideal = false;              // wheels follow their targets exactly (no servo error)
   bool true_geometry_targets = false;  // targets through the TRUE Jacobian (diagnostics)
   std::array<bool, kWheels> powered{true, true, true, true};  // unpowered: free-rolling
@@ -46,7 +49,13 @@ struct CameraSimParams {
   double exposure_s = 0.008;
   double time_offset_s = 0.0375;    // t_encoder = t_camera + offset
   double drop_probability = 0.01;
-  std::vector<Interval> occlusions;  // LED occlusions, encoder clock
+  std::vector<Interval> occlusions;  // LED occlusions, encoder clock (--config)
+  bool random_occlusion = true;      // plus one seeded 0.6 s occlusion of a random LED
+  // Static reflections (world [m]) and a bright distractor circling at distractor_height_m.
+  std::vector<Eigen::Vector3d> reflections_world{{0.75, -0.55, 0.0}, {-0.65, 0.6, 0.0}};
+  double distractor_height_m = 1.2;
+  double distractor_radius_m = 0.8;
+  double distractor_rate_radps = 0.3;
 };
 
 struct ScenarioConfig {
@@ -57,7 +66,7 @@ struct ScenarioConfig {
   PlantParams plant;
   ServoParams servo;
   data::Platform nominal;            // written to platform.yaml
-  Reference reference;
+  controller::Path reference{Eigen::Vector3d::Zero()};  // x_d(t) of the body origin
   EncoderSimParams encoders;
   CameraSimParams camera;
 };
@@ -85,6 +94,7 @@ struct SimResult {
   data::FrameLog frames;              // delivered frames, camera clock
   std::vector<int64_t> dropped_frames;
   std::vector<Interval> slips;        // [t_start, t_end, wheel]
+  std::vector<Interval> occlusions;   // [t_start, t_end, LED], encoder clock
   WheelArray slip_distance_m{};       // integral of |u_i| dt
   WheelArray mean_normal_load_N{};
   std::array<int64_t, kWheels> start_counts{};
@@ -99,5 +109,15 @@ SimResult simulate(const ScenarioConfig& config, const StepObserver& observer = 
 // (created if needed).
 void writeDataset(const ScenarioConfig& config, const SimResult& result, const std::filesystem::path& out);
 std::string truthJson(const ScenarioConfig& config, const SimResult& result);
+
+// Renders the delivered frames (omniloc::render, default ceiling camera) into out/video.mkv
+// (FFV1, lossless) and writes out/camera.yaml; returns the frames written. `progress` draws
+// a bar on stderr. Throws std::runtime_error when the video cannot be written.
+size_t writeVideo(const ScenarioConfig& config, const SimResult& result, const std::filesystem::path& out,
+                  bool progress);
+// The ceiling camera of writeVideo.
+data::CameraModel simCamera(const ScenarioConfig& config);
+// Distractor position at time t (encoder clock).
+Eigen::Vector3d distractorWorld(const CameraSimParams& camera, double t_s);
 
 }  // namespace omniloc::sim
