@@ -223,9 +223,12 @@ struct PaperRun {
 };
 
 // Runs a paper scenario and dead-reckons its encoders on the NOMINAL platform.
-PaperRun runPaper(const std::string& name, bool true_targets) {
+PaperRun runPaper(const std::string& name, bool true_targets, bool ideal = false, bool ripple = true) {
   ScenarioConfig c = makeScenario(name, 1);
   c.servo.true_geometry_targets = true_targets;
+  c.servo.ideal = ideal;
+  if (!ripple)
+    for (WheelParams& w : c.plant.wheels) w.ripple = 0.0;
   const SimResult r = simulate(c);
   const data::Trajectory odo = odometry::deadReckon(c.nominal, r.encoders);
   const mrpt::math::TPose2D& a = r.groundtruth.T_world_body.front();
@@ -244,7 +247,9 @@ PaperRun runPaper(const std::string& name, bool true_targets) {
 // slip, and the platform ends short of the 40 cm the nominal odometry reports (smaller true
 // radii). exp2 position-controls all four wheels: their targets (nominal Jacobian) disagree
 // with the true geometry, the servos fight and wheels slip; with targets consistent with the
-// true geometry the same servos do not slip.
+// true geometry the same servos do not slip. Ideal servos (wheel rates imposed exactly) on the
+// nominal targets still slip: the four targets themselves disagree with the true geometry;
+// on true-geometry targets (and no roller ripple, which those targets do not know) they do not.
 TEST(Sim, PaperExperimentsShortfallAndOverconstraintSlip) {
   const PaperRun e1 = runPaper("paper-exp1", false);
   EXPECT_EQ(e1.slip_intervals, 0u);
@@ -261,12 +266,21 @@ TEST(Sim, PaperExperimentsShortfallAndOverconstraintSlip) {
   EXPECT_EQ(e2c.slip_intervals, 0u);
   EXPECT_LT(e2c.slip_m, 1e-9);
 
+  const PaperRun e2i = runPaper("paper-exp2", false, true);
+  EXPECT_GT(e2i.slip_m, 1e-4);
+  EXPECT_LT(e2i.slip_m, 0.5 * e2.slip_m);  // the servos' own errors add to the fight
+  const PaperRun e2ic = runPaper("paper-exp2", true, true, false);
+  EXPECT_EQ(e2ic.slip_intervals, 0u);
+  EXPECT_LT(e2ic.slip_m, 1e-9);
+
   std::printf("[sim] paper-exp1: true travel %.1f cm, odometry %.1f cm, error %.1f cm (paper: 37.7 cm of 40 cm)\n",
               e1.true_travel_m * 100, e1.odometry_travel_m * 100, e1.odometry_error_m * 100);
   std::printf("[sim] paper-exp2: odometry error %.1f cm after %.1f cm, slip %.1f mm in %zu intervals (paper: 8.8 cm after 56.6 cm)\n",
               e2.odometry_error_m * 100, e2.odometry_travel_m * 100, e2.slip_m * 1e3, e2.slip_intervals);
   std::printf("[sim] paper-exp2, targets from the true geometry: slip %.2g mm, odometry error %.1f cm\n", e2c.slip_m * 1e3,
               e2c.odometry_error_m * 100);
+  std::printf("[sim] paper-exp2, ideal servos: slip %.1f mm on nominal targets, %.2g mm on true-geometry targets (no ripple)\n",
+              e2i.slip_m * 1e3, e2ic.slip_m * 1e3);
 }
 
 }  // namespace
