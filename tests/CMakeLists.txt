@@ -54,5 +54,5 @@ add_dependencies(test_sim omniloc)
 add_test(NAME cli.help_sim COMMAND omniloc sim --help)
 omniloc_test(test_sim_video
   SOURCES sim/test_sim_video.cpp
-  LIBS omniloc::data opencv_videoio nlohmann_json::nlohmann_json)
+  LIBS omniloc::data omniloc::render opencv_videoio opencv_imgproc mrpt::poses nlohmann_json::nlohmann_json)
 add_dependencies(test_sim_video omniloc)

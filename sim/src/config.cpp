@@ -57,6 +57,8 @@ const std::map<std::string, Key>& keys() {
       {"encoder_random_start", {1, 0.0, 1.0, "1: counters start at a random value", [](ScenarioConfig& c, const std::vector<double>& v) { c.encoders.random_start = v[0] != 0; }}},
       {"camera_time_offset", {1, -10.0, 10.0, "t_encoder - t_camera [s]", [](ScenarioConfig& c, const std::vector<double>& v) { c.camera.time_offset_s = v[0]; }}},
       {"camera_fps", {1, 1.0, 240.0, "frame rate [Hz]", [](ScenarioConfig& c, const std::vector<double>& v) { c.camera.fps = v[0]; }}},
+      {"camera_noise", {1, 0.0, 50.0, "sensor noise sigma [DN]", [](ScenarioConfig& c, const std::vector<double>& v) { c.camera.noise_sigma = v[0]; }}},
+      {"random_occlusion", {1, 0.0, 1.0, "1: one seeded 0.6 s occlusion of a random LED", [](ScenarioConfig& c, const std::vector<double>& v) { c.camera.random_occlusion = v[0] != 0; }}},
       {"drop_probability", {1, 0.0, 0.5, "probability that a frame is dropped", [](ScenarioConfig& c, const std::vector<double>& v) { c.camera.drop_probability = v[0]; }}},
       {"occlusion", {3, 0.0, kInf, "t_start, t_end [s], LED 1..3 (repeatable)", [](ScenarioConfig& c, const std::vector<double>& v) { c.camera.occlusions.push_back({v[0], v[1], static_cast<int>(v[2])}); }}},
   };
@@ -108,7 +110,7 @@ void applyConfigFile(ScenarioConfig& config, const std::filesystem::path& path) 
       if (!(values[1] > values[0])) throw data::InputError(file, line_no, name, "t_end must exceed t_start");
       if (values[2] != 1 && values[2] != 2 && values[2] != 3) throw data::InputError(file, line_no, name, "LED must be 1, 2 or 3");
     }
-    for (const char* flag : {"ideal_servos", "true_geometry_targets", "powered_wheels", "encoder_random_start"})
+    for (const char* flag : {"ideal_servos", "true_geometry_targets", "random_occlusion", "powered_wheels", "encoder_random_start"})
       if (name == flag)
         for (double v : values)
           if (v != 0 && v != 1) throw data::InputError(file, line_no, name, fmt::format("expected 0 or 1, got {}", v));

@@ -28,6 +28,7 @@ size_t writeVideo(const ScenarioConfig& c, const SimResult& r, const std::filesy
   if (!writer.isOpened()) throw std::runtime_error(path.string() + ": cannot open an FFV1 video writer");
   render::CameraEffects fx;
   fx.reflections_world = c.camera.reflections_world;
+  fx.noise_sigma = c.camera.noise_sigma;
   std::mt19937 rng(static_cast<std::mt19937::result_type>(c.seed * 2654435761u + 17u));
   const bool bar = progress && isatty(fileno(stderr));
   const size_t n = r.frames.size();

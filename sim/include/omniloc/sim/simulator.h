@@ -49,6 +49,7 @@ struct CameraSimParams {
   double exposure_s = 0.008;
   double time_offset_s = 0.0375;    // t_encoder = t_camera + offset
   double drop_probability = 0.01;
+  double noise_sigma = 2.0;          // sensor noise [DN, 8-bit scale]
   std::vector<Interval> occlusions;  // LED occlusions, encoder clock (--config)
   bool random_occlusion = true;      // plus one seeded 0.6 s occlusion of a random LED
   // Static reflections (world [m]) and a bright distractor circling at distractor_height_m.
