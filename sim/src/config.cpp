@@ -78,7 +78,7 @@ void applyConfigFile(ScenarioConfig& config, const std::filesystem::path& path) 
   std::ifstream in(path);
   if (!in) throw data::InputError(file, 0, "", "cannot open file");
   std::string raw;
-  int line_no = 0, mu_line = 0;
+  int line_no = 0, mu_line = 0, jitter_line = 0;
   while (std::getline(in, raw)) {
     ++line_no;
     const std::string line = trim(raw.substr(0, raw.find('#')));
@@ -110,13 +110,19 @@ void applyConfigFile(ScenarioConfig& config, const std::filesystem::path& path) 
       if (!(values[1] > values[0])) throw data::InputError(file, line_no, name, "t_end must exceed t_start");
       if (values[2] != 1 && values[2] != 2 && values[2] != 3) throw data::InputError(file, line_no, name, "LED must be 1, 2 or 3");
     }
+    if (name == "encoder_rate" && std::abs(1000.0 / values[0] - std::round(1000.0 / values[0])) > 1e-9)
+      throw data::InputError(file, line_no, name, fmt::format("{} Hz does not divide the 1 kHz physics rate", values[0]));
     for (const char* flag : {"ideal_servos", "true_geometry_targets", "random_occlusion", "powered_wheels", "encoder_random_start"})
       if (name == flag)
         for (double v : values)
           if (v != 0 && v != 1) throw data::InputError(file, line_no, name, fmt::format("expected 0 or 1, got {}", v));
     key.apply(config, values);
     if (name == "mu_static" || name == "mu_kinetic") mu_line = line_no;
+    if (name == "encoder_jitter" || name == "encoder_rate") jitter_line = line_no;
   }
+  if (!(2.0 * config.encoders.jitter_s * config.encoders.rate_hz < 1.0))
+    throw data::InputError(file, jitter_line, "encoder_jitter",
+                           fmt::format("{} s must stay below half the logging period ({} Hz)", config.encoders.jitter_s, config.encoders.rate_hz));
   if (config.plant.friction.mu_kinetic > config.plant.friction.mu_static)
     throw data::InputError(file, mu_line, "mu_kinetic", fmt::format("{} exceeds mu_static {}", config.plant.friction.mu_kinetic, config.plant.friction.mu_static));
 }

@@ -47,7 +47,7 @@ const Eigen::Vector3d kOrigin = Eigen::Vector3d::Zero();
 const std::vector<ScenarioInfo>& scenarioCatalogue() {
   static const std::vector<ScenarioInfo> list = {
       {"paper-exp1", "40 cm along y at 5 cm/s, only wheels 1 and 3 powered, 2 and 4 free (paper Sec. 4)"},
-      {"paper-exp2", "along x = y to (40, 40) cm, all four wheels position-controlled (paper Sec. 4)"},
+      {"paper-exp2", "along x = y to (40, 40) cm at 10 cm/s, all four wheels position-controlled (paper Sec. 4)"},
       {"square", "1 m square about the origin at 0.3 m/s, stopping at each corner, heading fixed"},
       {"circle", "one 0.6 m radius circle at 0.3 m/s, heading fixed"},
       {"spin", "turn on the spot +360 deg and back (1.2 rad/s)"},

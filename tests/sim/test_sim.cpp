@@ -203,6 +203,14 @@ TEST(Sim, ConfigErrorsNameFileLineAndKey) {
   c = makeScenario("square", 1);
   test::expectError<data::InputError>([&] { applyConfigFile(c, mu); },
                                       mu.string() + ":1: mu_kinetic: 0.9 exceeds mu_static 0.8");
+  c = makeScenario("square", 1);
+  const auto rate = dir.write("g.yaml", "encoder_rate: 300\n");
+  test::expectError<data::InputError>([&] { applyConfigFile(c, rate); },
+                                      rate.string() + ":1: encoder_rate: 300 Hz does not divide the 1 kHz physics rate");
+  const auto jitter = dir.write("h.yaml", "encoder_rate: 500\nencoder_jitter: 0.001\n");
+  test::expectError<data::InputError>([&] { applyConfigFile(c, jitter); },
+                                      jitter.string() + ":2: encoder_jitter: 0.001 s must stay below half the logging period (500 Hz)");
+  c = makeScenario("square", 1);
   const auto good = dir.write("f.yaml", "mu_static: 0.3 # low\nmu_kinetic: 0.25\nfloor_heights: 0, 0.01, 0, 0\n");
   applyConfigFile(c, good);
   EXPECT_EQ(c.plant.friction.mu_static, 0.3);
