@@ -15,7 +15,7 @@
 //   is limited by mu_kinetic N_i dt. A clamped wheel slips: spin when the wheel surface
 //   outruns the ground (r dtheta beyond the contact speed), skid otherwise. Solved jointly for the
 //   four wheels (projected Gauss-Seidel on the 4x4 contact mass matrix).
-//   Rollers: lateral force -c_roller * (contact velocity . n_i), at most mu N_i.
+//   Rollers: lateral force -c_roller * (contact velocity . n_i), at most mu_kinetic N_i.
 // Normal loads: four vertical springs k_i over floor heights h_i, chassis a rigid plane:
 //   N_i = k_i (c0 + h_i - a x_i - b y_i) with sum N = m g, sum N x = m g x_c - m h_c a_x,
 //   sum N y = m g y_c - m h_c a_y (quasi-static, a = low-passed body acceleration of the COM);
