@@ -32,7 +32,7 @@ Command addSimCommand(CLI::App& app) {
   cmd->add_option("--out", *out, "Output folder (created if needed)")->required();
   cmd->add_option("--seed", *seed, "Random seed (encoder start values, jitter, drops, random paths)")->capture_default_str();
   cmd->add_option("--duration", *duration, "Simulated time [s]; default: the scenario's motion + 1 s")
-      ->check(CLI::PositiveNumber);
+      ->check(CLI::Range(0.001, 86400.0));
   cmd->add_option("--config", *config, "Parameter overrides (key: value lines)")->check(CLI::ExistingFile);
   cmd->add_flag("--no-video", *no_video, "Skip video.mkv and camera.yaml (fast)");
   return {cmd, [=]() {
