@@ -15,3 +15,7 @@ add_executable(bench_vision bench_vision.cpp)
 target_link_libraries(bench_vision PRIVATE omniloc::vision omniloc::render opencv_imgproc
   opencv_features2d apriltag::apriltag benchmark::benchmark)
 omniloc_warnings(bench_vision)
+# sim (issue 4): a 48 s scenario with video vs without video and physics alone.
+add_executable(bench_sim bench_sim.cpp)
+target_link_libraries(bench_sim PRIVATE omniloc::sim benchmark::benchmark_main)
+omniloc_warnings(bench_sim)

@@ -57,3 +57,7 @@ add_test(NAME cli.help_sim COMMAND omniloc sim --help)
 omniloc_test(test_fusion
   SOURCES fusion/test_calibration.cpp
   LIBS omniloc::fusion mrpt::poses)
+omniloc_test(test_sim_video
+  SOURCES sim/test_sim_video.cpp
+  LIBS omniloc::data omniloc::render opencv_videoio opencv_imgproc mrpt::poses nlohmann_json::nlohmann_json)
+add_dependencies(test_sim_video omniloc)

@@ -36,6 +36,7 @@ const std::map<std::string, Key>& keys() {
       {"mu_static", {1, 0.0, 5.0, "static friction coefficient", [](ScenarioConfig& c, const std::vector<double>& v) { c.plant.friction.mu_static = v[0]; }}},
       {"mu_kinetic", {1, 0.0, 5.0, "sliding friction coefficient (<= mu_static)", [](ScenarioConfig& c, const std::vector<double>& v) { c.plant.friction.mu_kinetic = v[0]; }}},
       {"wheel_radii", {4, 0.01, 1.0, "TRUE radius of wheels 1..4 [m]", [](ScenarioConfig& c, const std::vector<double>& v) { for (size_t i = 0; i < kWheels; ++i) c.plant.wheels[i].radius_m = v[i]; }}},
+      {"toe", {4, -0.1, 0.1, "drive axis misalignment of wheels 1..4 [rad]", [](ScenarioConfig& c, const std::vector<double>& v) { for (size_t i = 0; i < kWheels; ++i) c.plant.wheels[i].toe_rad = v[i]; }}},
       {"half_base", {1, 0.01, 2.0, "TRUE half base L [m]", [](ScenarioConfig& c, const std::vector<double>& v) { c.plant.half_base_m = v[0]; }}},
       {"ripple", {1, 0.0, 0.05, "relative roller ripple of the rolling radius", [](ScenarioConfig& c, const std::vector<double>& v) { for (auto& w : c.plant.wheels) w.ripple = v[0]; }}},
       {"arm_mass", {1, 0.0, 500.0, "arm mass [kg]", [](ScenarioConfig& c, const std::vector<double>& v) { c.plant.chassis.arm_mass_kg = v[0]; }}},
@@ -49,12 +50,15 @@ const std::map<std::string, Key>& keys() {
       {"servo_kv", {1, 0.0, 1e4, "Eq. (4) k_v [N m s/rad]", [](ScenarioConfig& c, const std::vector<double>& v) { c.servo.kv_Nms_per_rad = v[0]; }}},
       {"servo_ki", {1, 0.0, 1e5, "Eq. (4) k_i [N m/(rad s)]", [](ScenarioConfig& c, const std::vector<double>& v) { c.servo.ki_Nm_per_rad_s = v[0]; }}},
       {"ideal_servos", {1, 0.0, 1.0, "1: wheels follow their targets exactly", [](ScenarioConfig& c, const std::vector<double>& v) { c.servo.ideal = v[0] != 0; }}},
+      {"true_geometry_targets", {1, 0.0, 1.0, "1: wheel targets through the TRUE Jacobian (diagnostics)", [](ScenarioConfig& c, const std::vector<double>& v) { c.servo.true_geometry_targets = v[0] != 0; }}},
       {"powered_wheels", {4, 0.0, 1.0, "1/0 per wheel: position-controlled or free-rolling", [](ScenarioConfig& c, const std::vector<double>& v) { for (size_t i = 0; i < kWheels; ++i) c.servo.powered[i] = v[i] != 0; }}},
       {"encoder_rate", {1, 1.0, 1000.0, "encoder logging rate [Hz]", [](ScenarioConfig& c, const std::vector<double>& v) { c.encoders.rate_hz = v[0]; }}},
       {"encoder_jitter", {1, 0.0, 0.01, "encoder timestamp jitter, uniform +- [s]", [](ScenarioConfig& c, const std::vector<double>& v) { c.encoders.jitter_s = v[0]; }}},
       {"encoder_random_start", {1, 0.0, 1.0, "1: counters start at a random value", [](ScenarioConfig& c, const std::vector<double>& v) { c.encoders.random_start = v[0] != 0; }}},
       {"camera_time_offset", {1, -10.0, 10.0, "t_encoder - t_camera [s]", [](ScenarioConfig& c, const std::vector<double>& v) { c.camera.time_offset_s = v[0]; }}},
       {"camera_fps", {1, 1.0, 240.0, "frame rate [Hz]", [](ScenarioConfig& c, const std::vector<double>& v) { c.camera.fps = v[0]; }}},
+      {"camera_noise", {1, 0.0, 50.0, "sensor noise sigma [DN]", [](ScenarioConfig& c, const std::vector<double>& v) { c.camera.noise_sigma = v[0]; }}},
+      {"random_occlusion", {1, 0.0, 1.0, "1: one seeded 0.6 s occlusion of a random LED", [](ScenarioConfig& c, const std::vector<double>& v) { c.camera.random_occlusion = v[0] != 0; }}},
       {"drop_probability", {1, 0.0, 0.5, "probability that a frame is dropped", [](ScenarioConfig& c, const std::vector<double>& v) { c.camera.drop_probability = v[0]; }}},
       {"occlusion", {3, 0.0, kInf, "t_start, t_end [s], LED 1..3 (repeatable)", [](ScenarioConfig& c, const std::vector<double>& v) { c.camera.occlusions.push_back({v[0], v[1], static_cast<int>(v[2])}); }}},
   };
@@ -74,7 +78,7 @@ void applyConfigFile(ScenarioConfig& config, const std::filesystem::path& path) 
   std::ifstream in(path);
   if (!in) throw data::InputError(file, 0, "", "cannot open file");
   std::string raw;
-  int line_no = 0, mu_line = 0;
+  int line_no = 0, mu_line = 0, jitter_line = 0;
   while (std::getline(in, raw)) {
     ++line_no;
     const std::string line = trim(raw.substr(0, raw.find('#')));
@@ -106,13 +110,19 @@ void applyConfigFile(ScenarioConfig& config, const std::filesystem::path& path) 
       if (!(values[1] > values[0])) throw data::InputError(file, line_no, name, "t_end must exceed t_start");
       if (values[2] != 1 && values[2] != 2 && values[2] != 3) throw data::InputError(file, line_no, name, "LED must be 1, 2 or 3");
     }
-    for (const char* flag : {"ideal_servos", "powered_wheels", "encoder_random_start"})
+    if (name == "encoder_rate" && std::abs(1000.0 / values[0] - std::round(1000.0 / values[0])) > 1e-9)
+      throw data::InputError(file, line_no, name, fmt::format("{} Hz does not divide the 1 kHz physics rate", values[0]));
+    for (const char* flag : {"ideal_servos", "true_geometry_targets", "random_occlusion", "powered_wheels", "encoder_random_start"})
       if (name == flag)
         for (double v : values)
           if (v != 0 && v != 1) throw data::InputError(file, line_no, name, fmt::format("expected 0 or 1, got {}", v));
     key.apply(config, values);
     if (name == "mu_static" || name == "mu_kinetic") mu_line = line_no;
+    if (name == "encoder_jitter" || name == "encoder_rate") jitter_line = line_no;
   }
+  if (!(2.0 * config.encoders.jitter_s * config.encoders.rate_hz < 1.0))
+    throw data::InputError(file, jitter_line, "encoder_jitter",
+                           fmt::format("{} s must stay below half the logging period ({} Hz)", config.encoders.jitter_s, config.encoders.rate_hz));
   if (config.plant.friction.mu_kinetic > config.plant.friction.mu_static)
     throw data::InputError(file, mu_line, "mu_kinetic", fmt::format("{} exceeds mu_static {}", config.plant.friction.mu_kinetic, config.plant.friction.mu_static));
 }

@@ -4,8 +4,8 @@
 //
 // Frames: world = floor (z up); body = platform centre, x forward, y left. The planar rigid
 // chassis is integrated at its centre of mass c (platform + arm), c_body fixed per run.
-// Wheels: the paper's layout (data::paperLayout) with the TRUE half base and per-wheel TRUE
-// radius; wheel i rolls along its drive direction d_i, its 12 free rollers along the normal.
+// Wheels: the paper's layout (data::paperLayout) with the TRUE half base, per-wheel TRUE
+// radius and toe (drive axis misalignment); wheel i rolls along its drive direction d_i, its 12 free rollers along the normal.
 //
 // Contact (per wheel, 1 kHz step dt):
 //   slip velocity  u_i = (v_com + omega x rho_i) . d_i - r_eff_i(theta_i) * dtheta_i
@@ -15,7 +15,7 @@
 //   is limited by mu_kinetic N_i dt. A clamped wheel slips: spin when the wheel surface
 //   outruns the ground (r dtheta beyond the contact speed), skid otherwise. Solved jointly for the
 //   four wheels (projected Gauss-Seidel on the 4x4 contact mass matrix).
-//   Rollers: lateral force -c_roller * (contact velocity . n_i), at most mu N_i.
+//   Rollers: lateral force -c_roller * (contact velocity . n_i), at most mu_kinetic N_i.
 // Normal loads: four vertical springs k_i over floor heights h_i, chassis a rigid plane:
 //   N_i = k_i (c0 + h_i - a x_i - b y_i) with sum N = m g, sum N x = m g x_c - m h_c a_x,
 //   sum N y = m g y_c - m h_c a_y (quasi-static, a = low-passed body acceleration of the COM);
@@ -47,6 +47,7 @@ struct ChassisParams {
 
 struct WheelParams {
   double radius_m = 0.1;            // TRUE rolling radius
+  double toe_rad = 0.0;             // drive axis misalignment (added to the drive angle)
   double ripple = 0.002;            // relative radius ripple from the 12 rollers
   double ripple_phase_rad = 0.0;
   double spring_N_per_m = 1.5e4;    // suspension spring (7 mm static deflection)
