@@ -69,33 +69,47 @@ Eigen::MatrixXd leaveOneOutPredictors(const Eigen::MatrixX3d& J) {
 
 DecodedEncoders decodeEncoders(const data::EncoderLog& log, const data::Platform& platform,
                                const DecodeOptions& options) {
+  DecodedEncoders out;
+  decodeEncoders(log, platform, options, out);
+  return out;
+}
+
+void decodeEncoders(const data::EncoderLog& log, const data::Platform& platform, const DecodeOptions& options,
+                    DecodedEncoders& out) {
   const int n = log.wheel_count;
   if (n > 32) throw std::invalid_argument("decodeEncoders: at most 32 wheels");
   const double q = platform.radPerCount();
   const Eigen::MatrixXd predict = leaveOneOutPredictors(data::wheelJacobian(platform.layout()));
-  DecodedEncoders out;
-  out.glitches.reserve(16);
-  if (log.size() == 0) return out;
+  out.glitches.clear();
+  out.t_s.clear();
+  out.source_sample.clear();
+  if (log.size() == 0) {
+    out.dtheta.resize(n, 0);
+    out.excluded.clear();
+    return;
+  }
 
   // Pass 1: accepted samples (time rule).
-  std::vector<size_t> keep;
-  keep.reserve(log.size());
-  keep.push_back(0);
+  out.t_s.reserve(log.size());
+  out.source_sample.reserve(log.size());
+  out.t_s.push_back(log.t_encoder_s[0]);
+  out.source_sample.push_back(0);
   for (size_t k = 1; k < log.size(); ++k) {
-    const double t_last = log.t_encoder_s[keep.back()], t = log.t_encoder_s[k];
+    const double t_last = out.t_s.back(), t = log.t_encoder_s[k];
     if (t > t_last) {
-      keep.push_back(k);
+      out.t_s.push_back(t);
+      out.source_sample.push_back(k);
     } else {
       out.glitches.push_back({t == t_last ? GlitchKind::kTimeRepeat : GlitchKind::kTimeBackwards, k, k, -1,
                               fmt::format("t = {:.6f} s after {:.6f} s: sample dropped", t, t_last)});
     }
   }
+  const std::vector<size_t>& keep = out.source_sample;
   const auto K = static_cast<Eigen::Index>(keep.size());
-  out.source_sample = keep;
-  out.t_s.resize(keep.size());
-  for (size_t j = 0; j < keep.size(); ++j) out.t_s[j] = log.t_encoder_s[keep[j]];
-  out.dtheta.setZero(n, K);
-  out.excluded.assign(keep.size(), 0u);
+  out.dtheta.resize(n, K);
+  out.dtheta.col(0).setZero();
+  out.excluded.resize(keep.size());
+  out.excluded[0] = 0;
 
   // Pass 2: increments, jumps, stuck runs.
   std::vector<Eigen::Index> run_start(static_cast<size_t>(n), -1);
@@ -113,42 +127,58 @@ DecodedEncoders decodeEncoders(const data::EncoderLog& log, const data::Platform
     run_start[ui] = -1;
     run_predicted[ui] = 0.0;
   };
+  const int bits = platform.encoder_bits;
+  const int shift = bits == 0 ? 0 : 64 - bits;
+  const double counts_per_s = options.max_wheel_rate_rad_s / q;
+  const bool stuck_test = predict.size() > 0;
+  uint32_t open_runs = 0;  // bit i: wheel i is in a run of unchanged counts
+  const int64_t* ticks = log.ticks.data();
+  double* dth = out.dtheta.data();
   for (Eigen::Index j = 1; j < K; ++j) {
     const size_t a = keep[static_cast<size_t>(j - 1)], b = keep[static_cast<size_t>(j)];
     const double dt = log.t_encoder_s[b] - log.t_encoder_s[a];
-    const double max_counts = options.max_wheel_rate_rad_s * dt / q;
-    uint32_t& ex = out.excluded[static_cast<size_t>(j)];
+    const double max_counts = counts_per_s * dt;
+    const int64_t* ta = ticks + a * static_cast<size_t>(n);
+    const int64_t* tb = ticks + b * static_cast<size_t>(n);
+    double* dj = dth + j * n;
+    uint32_t ex = 0, zero = 0;
     for (int i = 0; i < n; ++i) {
-      const int64_t d = countDelta(log.at(a, i), log.at(b, i), platform.encoder_bits);
-      const bool jump = std::abs(static_cast<double>(d)) > max_counts;
-      if (jump)
+      // countDelta: difference modulo 2^bits, sign-extended.
+      const int64_t d = bits == 0 ? tb[i] - ta[i]
+                                  : static_cast<int64_t>(static_cast<uint64_t>(tb[i] - ta[i]) << shift) >> shift;
+      const double dd = static_cast<double>(d);
+      dj[i] = q * dd;
+      zero |= static_cast<uint32_t>(d == 0) << i;
+      if (std::abs(dd) > max_counts) [[unlikely]] {
         out.glitches.push_back({GlitchKind::kJump, b, b, i,
-                                fmt::format("{} counts in {:.6f} s ({:.1f} rad/s > {} rad/s){}", d, dt,
-                                            static_cast<double>(d) * q / dt, options.max_wheel_rate_rad_s,
+                                fmt::format("{} counts in {:.6f} s ({:.1f} rad/s > {} rad/s){}", d, dt, dd * q / dt,
+                                            options.max_wheel_rate_rad_s,
                                             options.report_only ? "" : ": increment excluded")});
-      if (jump && !options.report_only) {
-        ex |= 1u << i;
-      } else {
-        out.dtheta(i, j) = q * static_cast<double>(d);
+        if (!options.report_only) {
+          ex |= 1u << i;
+          dj[i] = 0.0;
+        }
       }
     }
-    if (predict.size() == 0) continue;
+    out.excluded[static_cast<size_t>(j)] = ex;
+    if (!stuck_test || (zero | open_runs) == 0) [[likely]] continue;
+    zero &= ~ex;
     for (int i = 0; i < n; ++i) {
-      const bool zero = out.dtheta(i, j) == 0.0 && !(ex & (1u << i));
-      if (!zero) {
-        closeRun(i, j - 1);
+      const uint32_t bit = 1u << i;
+      if (!(zero & bit)) {
+        if (open_runs & bit) closeRun(i, j - 1);
+        open_runs &= ~bit;
         continue;
       }
+      open_runs |= bit;
       if (run_start[static_cast<size_t>(i)] < 0) run_start[static_cast<size_t>(i)] = j;
-      bool others_move = (ex & ~(1u << i)) == 0;
-      for (int l = 0; l < n && others_move; ++l) others_move = l == i || out.dtheta(l, j) != 0.0;
+      const bool others_move = (ex & ~bit) == 0 && (zero & ~bit) == 0;
       if (others_move) run_predicted[static_cast<size_t>(i)] += predict.row(i).dot(out.dtheta.col(j));
     }
   }
   for (int i = 0; i < n && predict.size() > 0; ++i) closeRun(i, K - 1);
   std::stable_sort(out.glitches.begin(), out.glitches.end(),
                    [](const Glitch& a, const Glitch& b) { return a.sample < b.sample; });
-  return out;
 }
 
 }  // namespace omniloc::odometry

@@ -67,51 +67,70 @@ class MaskedFits {
 OdometryResult robustOdometry(const data::Platform& platform, const data::EncoderLog& log,
                               const OdometryOptions& opt) {
   OdometryResult res;
-  res.decoded = decodeEncoders(log, platform, opt.decode);
+  robustOdometry(platform, log, opt, res);
+  return res;
+}
+
+void robustOdometry(const data::Platform& platform, const data::EncoderLog& log, const OdometryOptions& opt,
+                    OdometryResult& res) {
+  decodeEncoders(log, platform, opt.decode, res.decoded);
   const DecodedEncoders& dec = res.decoded;
   const int n = log.wheel_count;
   const size_t K = dec.size();
   const Eigen::MatrixX3d J = data::wheelJacobian(platform.layout());
+  res.slips.clear();
+  res.held_samples = 0;
   if (opt.slip.enabled && n == 4) res.slips = detectSlip(dec, platform, opt.slip);
-
-  std::vector<uint32_t> mask = dec.excluded;
-  std::vector<int> slip_of(opt.covariance ? K : 0, -1);
-  if (opt.exclude_slipping_wheel)
-    for (size_t s = 0; s < res.slips.size(); ++s)
-      for (size_t k = res.slips[s].first; k <= res.slips[s].last; ++k) {
-        mask[k] |= 1u << res.slips[s].wheel;
-        if (opt.covariance) slip_of[k] = static_cast<int>(s);
-      }
 
   MaskedFits fits(J);
   res.trajectory.t_s = dec.t_s;
   res.trajectory.T_world_body.resize(K);
-  if (K == 0) return res;
-  if (opt.covariance) res.covariance.assign(K, Eigen::Matrix3d::Zero());
+  res.covariance.resize(opt.covariance ? K : 0);
+  if (K == 0) return;
 
   const double q = platform.radPerCount();
   const double var_w = q * q / 6.0;
   const double sr2 = opt.slip.radius_tolerance * opt.slip.radius_tolerance;
   ArcIntegrator arc({0, 0, 0});
   res.trajectory.T_world_body[0] = arc.pose();
+  if (opt.covariance) res.covariance[0].setZero();
   Eigen::Matrix3d P = Eigen::Matrix3d::Zero();
   Eigen::Matrix3Xd C = Eigen::Matrix3Xd::Zero(3, n);
-  double rate[3] = {0, 0, 0};  // last fitted body twist [m/s, m/s, rad/s]
+  double xi_last[3] = {0, 0, 0};  // last fitted increment, at sample k_last
+  size_t k_last = 0;
   const double* d = dec.dtheta.data();
+  const double* F0 = fits.get(0);
+  const bool four = n == 4 && F0 != nullptr;
+  // Slip intervals are sorted and disjoint: a cursor gives the interval of each sample.
+  size_t next_slip = 0;
+  const auto nslips = res.slips.size();
+  mrpt::math::TPose2D* poses = res.trajectory.T_world_body.data();
   for (size_t k = 1; k < K; ++k) {
     const double* dk = d + static_cast<size_t>(n) * k;
-    const double dt = dec.t_s[k] - dec.t_s[k - 1];
-    const double* F = fits.get(mask[k]);
+    while (next_slip < nslips && res.slips[next_slip].last < k) ++next_slip;
+    const bool in_slip = opt.exclude_slipping_wheel && next_slip < nslips && res.slips[next_slip].first <= k;
+    const uint32_t mask = dec.excluded[k] | (in_slip ? 1u << res.slips[next_slip].wheel : 0u);
     double xi[3];
+    if (four && mask == 0 && !opt.covariance) {  // fast path
+      const double* F = F0;
+      for (int r = 0; r < 3; ++r) xi[r] = F[4 * r] * dk[0] + F[4 * r + 1] * dk[1] + F[4 * r + 2] * dk[2] + F[4 * r + 3] * dk[3];
+      arc.step(xi[0], xi[1], xi[2]);
+      poses[k] = arc.pose();
+      xi_last[0] = xi[0], xi_last[1] = xi[1], xi_last[2] = xi[2];
+      k_last = k;
+      continue;
+    }
+    const double* F = fits.get(mask);
     if (F) {
       for (int r = 0; r < 3; ++r) {
         double acc = 0;
         for (int i = 0; i < n; ++i) acc += F[r * n + i] * dk[i];
-        xi[r] = acc;
-        rate[r] = acc / dt;
+        xi_last[r] = xi[r] = acc;
       }
-    } else {
-      for (int r = 0; r < 3; ++r) xi[r] = rate[r] * dt;
+      k_last = k;
+    } else {  // hold the last fitted twist (zero before the first fit)
+      const double scale = k_last == 0 ? 0.0 : (dec.t_s[k] - dec.t_s[k - 1]) / (dec.t_s[k_last] - dec.t_s[k_last - 1]);
+      for (int r = 0; r < 3; ++r) xi[r] = xi_last[r] * scale;
       ++res.held_samples;
     }
     if (opt.covariance) {
@@ -122,8 +141,8 @@ OdometryResult robustOdometry(const data::Platform& platform, const data::Encode
         const Eigen::Map<const Eigen::VectorXd> dth(dk, n);
         const Eigen::Matrix3Xd BG = B * (Fm * dth.asDiagonal());
         Eigen::Matrix3d Qxi = var_w * Fm * Fm.transpose();
-        if (slip_of[k] >= 0) {
-          const SlipInterval& iv = res.slips[static_cast<size_t>(slip_of[k])];
+        if (in_slip) {
+          const SlipInterval& iv = res.slips[next_slip];
           const Eigen::Vector3d xi_used(xi[0], xi[1], xi[2]);
           for (int h = 0; h < n; ++h) {
             const double* Fh = fits.get(dec.excluded[k] | (1u << h));
@@ -143,9 +162,8 @@ OdometryResult robustOdometry(const data::Platform& platform, const data::Encode
       res.covariance[k] = P;
     }
     arc.step(xi[0], xi[1], xi[2]);
-    res.trajectory.T_world_body[k] = arc.pose();
+    poses[k] = arc.pose();
   }
-  return res;
 }
 
 void writeCovarianceCsv(const data::Trajectory& traj, const std::vector<Eigen::Matrix3d>& cov,

@@ -67,5 +67,8 @@ void writeGlitchesCsv(const std::vector<Glitch>& glitches, const std::filesystem
 // Decodes with the rules above. At most 32 wheels.
 DecodedEncoders decodeEncoders(const data::EncoderLog& log, const data::Platform& platform,
                                const DecodeOptions& options = {});
+// The same into `out`, reusing its storage.
+void decodeEncoders(const data::EncoderLog& log, const data::Platform& platform, const DecodeOptions& options,
+                    DecodedEncoders& out);
 
 }  // namespace omniloc::odometry

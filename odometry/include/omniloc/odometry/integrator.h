@@ -24,12 +24,12 @@ void composeArcJacobians(const mrpt::math::TPose2D& T_world_body, const Eigen::V
                          Eigen::Matrix3d& J_out_pose, Eigen::Matrix3d& J_out_xi);
 
 // composeArc without per-sample trigonometry: the heading's (cos, sin) is carried and rotated
-// by each increment (series for |dphi| < 0.1, renormalised every step), phi is summed
+// by each increment (series for |dphi| < 0.1, renormalised every 16 steps), phi is summed
 // unwrapped. Agrees with chained composeArc to rounding.
 class ArcIntegrator {
  public:
   explicit ArcIntegrator(const mrpt::math::TPose2D& start);
-  void step(double dx, double dy, double dphi) {
+  [[gnu::always_inline]] void step(double dx, double dy, double dphi) {
     double s_a, c_a;  // sin(a)/a, (1 - cos(a))/a
     const double a = dphi, a2 = a * a;
     if (a2 < 1e-2) {  // truncation below 3e-18 (s_a) and 2e-20 (c_a)
@@ -45,14 +45,20 @@ class ArcIntegrator {
     phi_ += a;
     const double ca = 1.0 - a * c_a, sa = a * s_a;
     const double c = c_ * ca - s_ * sa, s = s_ * ca + c_ * sa;
-    const double k = 1.5 - 0.5 * (c * c + s * s);
-    c_ = k * c;
-    s_ = k * s;
+    if ((++steps_ & 15u) == 0) {  // renormalise: |(c, s)| drifts ~1e-16 per step
+      const double k = 1.5 - 0.5 * (c * c + s * s);
+      c_ = k * c;
+      s_ = k * s;
+    } else {
+      c_ = c;
+      s_ = s;
+    }
   }
   mrpt::math::TPose2D pose() const { return {x_, y_, phi_}; }
 
  private:
   double x_, y_, phi_, c_, s_;
+  unsigned steps_ = 0;
 };
 
 // Least-squares dead reckoning of every encoder sample, starting at the identity at the

@@ -48,6 +48,9 @@ struct OdometryResult {
 
 OdometryResult robustOdometry(const data::Platform& platform, const data::EncoderLog& log,
                               const OdometryOptions& options = {});
+// The same into `result`, reusing its storage (repeated or online use).
+void robustOdometry(const data::Platform& platform, const data::EncoderLog& log, const OdometryOptions& options,
+                    OdometryResult& result);
 
 // odometry_cov.csv: header t,xx,xy,xphi,yy,yphi,phiphi (m^2, m rad, rad^2).
 void writeCovarianceCsv(const data::Trajectory& trajectory, const std::vector<Eigen::Matrix3d>& covariance,
