@@ -49,6 +49,43 @@ void robust(benchmark::State& state, bool covariance) {
 void BM_RobustOdometry(benchmark::State& state) { robust(state, false); }
 void BM_RobustOdometryWithCovariance(benchmark::State& state) { robust(state, true); }
 
+// The stages of RobustOdometry alone.
+void BM_StageDecode(benchmark::State& state) {
+  const data::Platform p = test::simPlatform();
+  const data::EncoderLog& log = benchLog().log;
+  odometry::DecodedEncoders dec;
+  for (auto _ : state) {
+    odometry::decodeEncoders(log, p, {}, dec);
+    benchmark::DoNotOptimize(dec.dtheta.data());
+  }
+  state.SetItemsProcessed(static_cast<int64_t>(state.iterations()) * static_cast<int64_t>(log.size()));
+}
+void BM_StageSlipTest(benchmark::State& state) {
+  const data::Platform p = test::simPlatform();
+  const data::EncoderLog& log = benchLog().log;
+  const odometry::DecodedEncoders dec = odometry::decodeEncoders(log, p);
+  for (auto _ : state) benchmark::DoNotOptimize(odometry::detectSlip(dec, p).size());
+  state.SetItemsProcessed(static_cast<int64_t>(state.iterations()) * static_cast<int64_t>(log.size()));
+}
+
+void BM_StageArcIntegration(benchmark::State& state) {
+  const data::Platform p = test::simPlatform();
+  const data::EncoderLog& log = benchLog().log;
+  const odometry::DecodedEncoders dec = odometry::decodeEncoders(log, p);
+  const odometry::LeastSquaresKinematics kin(p.layout());
+  const Eigen::Matrix3Xd xi = kin.J_twist_wheels() * dec.dtheta;
+  std::vector<mrpt::math::TPose2D> out(log.size());
+  for (auto _ : state) {
+    odometry::ArcIntegrator arc({0, 0, 0});
+    for (Eigen::Index k = 0; k < xi.cols(); ++k) {
+      arc.step(xi(0, k), xi(1, k), xi(2, k));
+      out[static_cast<size_t>(k)] = arc.pose();
+    }
+    benchmark::DoNotOptimize(out.back().x);
+  }
+  state.SetItemsProcessed(static_cast<int64_t>(state.iterations()) * static_cast<int64_t>(log.size()));
+}
+
 void BM_CPose2DComposition(benchmark::State& state) {
   const data::Platform p = test::simPlatform();
   const data::EncoderLog& log = benchLog().log;
@@ -95,6 +132,9 @@ void BM_EigenSvdPerSample(benchmark::State& state) {
 
 BENCHMARK(BM_RobustOdometry)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_RobustOdometryWithCovariance)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_StageDecode)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_StageSlipTest)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_StageArcIntegration)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_CPose2DComposition)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_EigenSvdPerSample)->Unit(benchmark::kMillisecond);
 

@@ -2,6 +2,8 @@
 
 #include <omniloc/odometry/integrator.h>
 
+#include <algorithm>
+
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <fmt/format.h>
@@ -105,26 +107,41 @@ void robustOdometry(const data::Platform& platform, const data::EncoderLog& log,
   size_t next_slip = 0;
   const auto nslips = res.slips.size();
   mrpt::math::TPose2D* poses = res.trajectory.T_world_body.data();
+  const uint32_t* excluded = dec.excluded.data();
+  const bool fast = four && !opt.covariance;
+  double F[12] = {};
+  if (four) std::copy(F0, F0 + 12, F);
   for (size_t k = 1; k < K; ++k) {
-    const double* dk = d + static_cast<size_t>(n) * k;
     while (next_slip < nslips && res.slips[next_slip].last < k) ++next_slip;
-    const bool in_slip = opt.exclude_slipping_wheel && next_slip < nslips && res.slips[next_slip].first <= k;
-    const uint32_t mask = dec.excluded[k] | (in_slip ? 1u << res.slips[next_slip].wheel : 0u);
-    double xi[3];
-    if (four && mask == 0 && !opt.covariance) {  // fast path
-      const double* F = F0;
-      for (int r = 0; r < 3; ++r) xi[r] = F[4 * r] * dk[0] + F[4 * r + 1] * dk[1] + F[4 * r + 2] * dk[2] + F[4 * r + 3] * dk[3];
-      arc.step(xi[0], xi[1], xi[2]);
-      poses[k] = arc.pose();
-      xi_last[0] = xi[0], xi_last[1] = xi[1], xi_last[2] = xi[2];
-      k_last = k;
-      continue;
+    if (fast) {  // tight loop over samples outside slip intervals with all wheels valid
+      const size_t end = opt.exclude_slipping_wheel && next_slip < nslips ? res.slips[next_slip].first : K;
+      size_t j = k;
+      for (; j < end && excluded[j] == 0; ++j) {
+        const double* dj = d + 4 * j;
+        const double x0 = F[0] * dj[0] + F[1] * dj[1] + F[2] * dj[2] + F[3] * dj[3];
+        const double x1 = F[4] * dj[0] + F[5] * dj[1] + F[6] * dj[2] + F[7] * dj[3];
+        const double x2 = F[8] * dj[0] + F[9] * dj[1] + F[10] * dj[2] + F[11] * dj[3];
+        arc.step(x0, x1, x2);
+        poses[j] = arc.pose();
+      }
+      if (j > k) {
+        k_last = j - 1;
+        const double* dl = d + 4 * k_last;
+        for (int r = 0; r < 3; ++r)
+          xi_last[r] = F[4 * r] * dl[0] + F[4 * r + 1] * dl[1] + F[4 * r + 2] * dl[2] + F[4 * r + 3] * dl[3];
+        k = j - 1;
+        continue;
+      }
     }
-    const double* F = fits.get(mask);
-    if (F) {
+    const double* dk = d + static_cast<size_t>(n) * k;
+    const bool in_slip = opt.exclude_slipping_wheel && next_slip < nslips && res.slips[next_slip].first <= k;
+    const uint32_t mask = excluded[k] | (in_slip ? 1u << res.slips[next_slip].wheel : 0u);
+    double xi[3];
+    const double* Fk = fits.get(mask);
+    if (Fk) {
       for (int r = 0; r < 3; ++r) {
         double acc = 0;
-        for (int i = 0; i < n; ++i) acc += F[r * n + i] * dk[i];
+        for (int i = 0; i < n; ++i) acc += Fk[r * n + i] * dk[i];
         xi_last[r] = xi[r] = acc;
       }
       k_last = k;
@@ -136,8 +153,8 @@ void robustOdometry(const data::Platform& platform, const data::EncoderLog& log,
     if (opt.covariance) {
       Eigen::Matrix3d A, B;
       composeArcJacobians(arc.pose(), Eigen::Vector3d(xi[0], xi[1], xi[2]), A, B);
-      if (F) {
-        const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> Fm(F, 3, n);
+      if (Fk) {
+        const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> Fm(Fk, 3, n);
         const Eigen::Map<const Eigen::VectorXd> dth(dk, n);
         const Eigen::Matrix3Xd BG = B * (Fm * dth.asDiagonal());
         Eigen::Matrix3d Qxi = var_w * Fm * Fm.transpose();

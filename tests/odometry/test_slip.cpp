@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <random>
 #include <tuple>
 
 #include <gtest/gtest.h>
@@ -77,6 +78,61 @@ TEST(Slip, FalseAlarmsInSlipFreeDriving) {
     EXPECT_LE(r.slips.size(), 1u);
   }
   std::printf("%zu false intervals in %.0f min\n", alarms, minutes);
+}
+
+// The null vector of J^T: unit, orthogonal to every rigid motion; the paper's n = [1,-1,1,-1]/2.
+TEST(Slip, NullVectorOfPaperAndGeneralLayouts) {
+  const auto paper = data::wheelJacobian(data::paperLayout(0.1, 0.25));
+  const Eigen::VectorXd n = nullVector(paper);
+  EXPECT_LT((n - Eigen::Vector4d(0.5, -0.5, 0.5, -0.5)).cwiseAbs().maxCoeff(), 1e-12);
+  std::vector<data::WheelGeometry> general = {{Eigen::Vector2d(0.2, 0.1), 0.3, 0.2, 0.05},
+                                              {Eigen::Vector2d(-0.15, 0.2), 2.0, -0.3, 0.052},
+                                              {Eigen::Vector2d(-0.1, -0.2), 3.5, 0.0, 0.049},
+                                              {Eigen::Vector2d(0.18, -0.12), 5.0, 0.6, 0.05}};
+  for (const auto& J : {paper, data::wheelJacobian(general)}) {
+    const Eigen::VectorXd g = nullVector(J);
+    EXPECT_NEAR(g.norm(), 1.0, 1e-12);
+    EXPECT_LT((J.transpose() * g).norm(), 1e-12 * J.norm());
+    std::mt19937 rng(9);
+    std::normal_distribution<double> N(0.0, 1.0);
+    for (int t = 0; t < 20; ++t) {
+      const Eigen::Vector3d xi(N(rng), N(rng), N(rng));
+      EXPECT_LT(std::abs(g.dot(J * xi)), 1e-12 * (J * xi).norm());
+    }
+  }
+  EXPECT_THROW(nullVector(paper.topRows(3)), std::invalid_argument);
+}
+
+// z* is the two-sided normal quantile of alpha = rate * window / 1 h.
+TEST(Slip, ThresholdIsTheNormalQuantile) {
+  EXPECT_NEAR(slipThreshold(3.6, 0.1), 3.890592, 1e-5);  // alpha = 1e-4
+  EXPECT_NEAR(slipThreshold(360, 0.5), 1.959964, 1e-5);  // alpha = 0.05
+  EXPECT_THROW(slipThreshold(0.0, 0.1), std::invalid_argument);
+}
+
+// Rigid motion of a general layout with radius errors inside the tolerance: no slip found.
+TEST(Slip, NoSlipForRigidMotionOfGeneralLayout) {
+  data::Platform p = test::simPlatform();
+  p.wheels = {{Eigen::Vector2d(0.2, 0.1), 0.3, 0.2, 0.05},
+              {Eigen::Vector2d(-0.15, 0.2), 2.0, -0.3, 0.052},
+              {Eigen::Vector2d(-0.1, -0.2), 3.5, 0.0, 0.049},
+              {Eigen::Vector2d(0.18, -0.12), 5.0, 0.6, 0.05}};
+  test::SimOptions o;
+  o.duration_s = 120;
+  o.seed = 17;
+  o.radius_sigma = 0.005;
+  const test::SimLog sim = test::simulate(p, o);
+  OdometryOptions opt;
+  opt.covariance = false;
+  const OdometryResult r = robustOdometry(p, sim.log, opt);
+  EXPECT_TRUE(r.slips.empty());
+  // With a spinning wheel the same log does show it, on the right wheel.
+  o.slips = {{60.0, 61.0, 2, 1.0, 5.0}};
+  const OdometryResult s = robustOdometry(p, test::simulate(p, o).log, opt);
+  ASSERT_EQ(s.slips.size(), 1u);
+  EXPECT_EQ(s.slips[0].wheel, 2);
+  EXPECT_NEAR(s.slips[0].t_start_s, 60.0, 0.1);
+  EXPECT_NEAR(s.slips[0].t_end_s, 61.0, 0.1);
 }
 
 // Counters wrap at 16 bits from arbitrary start values: decoding gives exactly the increments

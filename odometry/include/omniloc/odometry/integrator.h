@@ -33,8 +33,11 @@ class ArcIntegrator {
     double s_a, c_a;  // sin(a)/a, (1 - cos(a))/a
     const double a = dphi, a2 = a * a;
     if (a2 < 1e-2) {  // truncation below 3e-18 (s_a) and 2e-20 (c_a)
-      s_a = 1.0 - a2 / 6.0 * (1.0 - a2 / 20.0 * (1.0 - a2 / 42.0 * (1.0 - a2 / 72.0)));
-      c_a = a / 2.0 * (1.0 - a2 / 12.0 * (1.0 - a2 / 30.0 * (1.0 - a2 / 56.0 * (1.0 - a2 / 90.0))));
+      // Horner form with reciprocal constants (no divisions in the hot loop).
+      constexpr double k6 = 1.0 / 6, k20 = 1.0 / 20, k42 = 1.0 / 42, k72 = 1.0 / 72;
+      constexpr double k12 = 1.0 / 12, k30 = 1.0 / 30, k56 = 1.0 / 56, k90 = 1.0 / 90;
+      s_a = 1.0 - a2 * k6 * (1.0 - a2 * k20 * (1.0 - a2 * k42 * (1.0 - a2 * k72)));
+      c_a = 0.5 * a * (1.0 - a2 * k12 * (1.0 - a2 * k30 * (1.0 - a2 * k56 * (1.0 - a2 * k90))));
     } else {
       s_a = std::sin(a) / a;
       c_a = (1.0 - std::cos(a)) / a;
