@@ -89,27 +89,18 @@ void decodeEncoders(const data::EncoderLog& log, const data::Platform& platform,
     return;
   }
 
-  // Pass 1: accepted samples (time rule).
-  out.t_s.reserve(log.size());
-  out.source_sample.reserve(log.size());
-  out.t_s.push_back(log.t_encoder_s[0]);
-  out.source_sample.push_back(0);
-  for (size_t k = 1; k < log.size(); ++k) {
-    const double t_last = out.t_s.back(), t = log.t_encoder_s[k];
-    if (t > t_last) {
-      out.t_s.push_back(t);
-      out.source_sample.push_back(k);
-    } else {
-      out.glitches.push_back({t == t_last ? GlitchKind::kTimeRepeat : GlitchKind::kTimeBackwards, k, k, -1,
-                              fmt::format("t = {:.6f} s after {:.6f} s: sample dropped", t, t_last)});
-    }
-  }
-  const std::vector<size_t>& keep = out.source_sample;
-  const auto K = static_cast<Eigen::Index>(keep.size());
-  out.dtheta.resize(n, K);
+  // One pass: time rule, increments, jumps, stuck runs. Storage sized for every sample,
+  // shrunk at the end if samples were dropped.
+  const size_t L = log.size();
+  out.t_s.resize(L);
+  out.source_sample.resize(L);
+  out.dtheta.resize(n, static_cast<Eigen::Index>(L));
+  out.excluded.resize(L);
+  out.t_s[0] = log.t_encoder_s[0];
+  out.source_sample[0] = 0;
   out.dtheta.col(0).setZero();
-  out.excluded.resize(keep.size());
   out.excluded[0] = 0;
+  const std::vector<size_t>& keep = out.source_sample;
 
   // Pass 2: increments, jumps, stuck runs.
   std::vector<Eigen::Index> run_start(static_cast<size_t>(n), -1);
@@ -134,9 +125,19 @@ void decodeEncoders(const data::EncoderLog& log, const data::Platform& platform,
   uint32_t open_runs = 0;  // bit i: wheel i is in a run of unchanged counts
   const int64_t* ticks = log.ticks.data();
   double* dth = out.dtheta.data();
-  for (Eigen::Index j = 1; j < K; ++j) {
-    const size_t a = keep[static_cast<size_t>(j - 1)], b = keep[static_cast<size_t>(j)];
-    const double dt = log.t_encoder_s[b] - log.t_encoder_s[a];
+  Eigen::Index j = 0;  // last accepted sample
+  size_t a = 0;        // its index in the log
+  for (size_t b = 1; b < L; ++b) {
+    const double t_last = out.t_s[static_cast<size_t>(j)], t = log.t_encoder_s[b];
+    if (!(t > t_last)) [[unlikely]] {
+      out.glitches.push_back({t == t_last ? GlitchKind::kTimeRepeat : GlitchKind::kTimeBackwards, b, b, -1,
+                              fmt::format("t = {:.6f} s after {:.6f} s: sample dropped", t, t_last)});
+      continue;
+    }
+    ++j;
+    out.t_s[static_cast<size_t>(j)] = t;
+    out.source_sample[static_cast<size_t>(j)] = b;
+    const double dt = t - t_last;
     const double max_counts = counts_per_s * dt;
     const int64_t* ta = ticks + a * static_cast<size_t>(n);
     const int64_t* tb = ticks + b * static_cast<size_t>(n);
@@ -161,6 +162,7 @@ void decodeEncoders(const data::EncoderLog& log, const data::Platform& platform,
       }
     }
     out.excluded[static_cast<size_t>(j)] = ex;
+    a = b;
     if (!stuck_test || (zero | open_runs) == 0) [[likely]] continue;
     zero &= ~ex;
     for (int i = 0; i < n; ++i) {
@@ -176,7 +178,14 @@ void decodeEncoders(const data::EncoderLog& log, const data::Platform& platform,
       if (others_move) run_predicted[static_cast<size_t>(i)] += predict.row(i).dot(out.dtheta.col(j));
     }
   }
+  const Eigen::Index K = j + 1;
   for (int i = 0; i < n && predict.size() > 0; ++i) closeRun(i, K - 1);
+  if (static_cast<size_t>(K) < L) {
+    out.t_s.resize(static_cast<size_t>(K));
+    out.source_sample.resize(static_cast<size_t>(K));
+    out.excluded.resize(static_cast<size_t>(K));
+    out.dtheta.conservativeResize(n, K);
+  }
   std::stable_sort(out.glitches.begin(), out.glitches.end(),
                    [](const Glitch& a, const Glitch& b) { return a.sample < b.sample; });
 }
