@@ -39,6 +39,7 @@ void robust(benchmark::State& state, bool covariance) {
   odometry::OdometryOptions o;
   o.covariance = covariance;
   odometry::OdometryResult r;  // storage reused across iterations, as the peers reuse theirs
+  odometry::robustOdometry(p, log, o, r);  // untimed: allocates that storage
   for (auto _ : state) {
     odometry::robustOdometry(p, log, o, r);
     benchmark::DoNotOptimize(r.trajectory.T_world_body.back().x);
@@ -54,6 +55,7 @@ void BM_StageDecode(benchmark::State& state) {
   const data::Platform p = test::simPlatform();
   const data::EncoderLog& log = benchLog().log;
   odometry::DecodedEncoders dec;
+  odometry::decodeEncoders(log, p, {}, dec);  // untimed: allocates
   for (auto _ : state) {
     odometry::decodeEncoders(log, p, {}, dec);
     benchmark::DoNotOptimize(dec.dtheta.data());

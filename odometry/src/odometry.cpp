@@ -13,6 +13,8 @@ namespace omniloc::odometry {
 
 namespace {
 
+using Mat3X = Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, 32>;  // on the stack (N <= 32)
+
 // Least-squares fit J_m^+ (3 x N, zero columns for the excluded wheels) per exclusion mask;
 // invalid when the remaining wheels do not see all three body velocities.
 class MaskedFits {
@@ -97,7 +99,7 @@ void robustOdometry(const data::Platform& platform, const data::EncoderLog& log,
   res.trajectory.T_world_body[0] = arc.pose();
   if (opt.covariance) res.covariance[0].setZero();
   Eigen::Matrix3d P = Eigen::Matrix3d::Zero();
-  Eigen::Matrix3Xd C = Eigen::Matrix3Xd::Zero(3, n);
+  Mat3X C = Mat3X::Zero(3, n);
   double xi_last[3] = {0, 0, 0};  // last fitted increment, at sample k_last
   size_t k_last = 0;
   const double* d = dec.dtheta.data();
@@ -154,24 +156,29 @@ void robustOdometry(const data::Platform& platform, const data::EncoderLog& log,
       Eigen::Matrix3d A, B;
       composeArcJacobians(arc.pose(), Eigen::Vector3d(xi[0], xi[1], xi[2]), A, B);
       if (Fk) {
-        const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> Fm(Fk, 3, n);
-        const Eigen::Map<const Eigen::VectorXd> dth(dk, n);
-        const Eigen::Matrix3Xd BG = B * (Fm * dth.asDiagonal());
-        Eigen::Matrix3d Qxi = var_w * Fm * Fm.transpose();
+        // Column sums instead of dynamic-size products: no heap in the loop.
+        Eigen::Matrix3d Qxi = Eigen::Matrix3d::Zero(), AC_BGt = Eigen::Matrix3d::Zero(), BGBGt = Eigen::Matrix3d::Zero();
+        Mat3X BG(3, n);
+        const Mat3X AC = A * C;
+        for (int i = 0; i < n; ++i) {
+          const Eigen::Vector3d Fi(Fk[i], Fk[n + i], Fk[2 * n + i]);
+          Qxi.noalias() += var_w * Fi * Fi.transpose();
+          BG.col(i) = B * Fi * dk[i];
+          AC_BGt.noalias() += AC.col(i) * BG.col(i).transpose();
+          BGBGt.noalias() += BG.col(i) * BG.col(i).transpose();
+        }
         if (in_slip) {
           const SlipInterval& iv = res.slips[next_slip];
-          const Eigen::Vector3d xi_used(xi[0], xi[1], xi[2]);
           for (int h = 0; h < n; ++h) {
             const double* Fh = fits.get(dec.excluded[k] | (1u << h));
             if (!Fh) continue;
-            const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> Fhm(Fh, 3, n);
-            const Eigen::Vector3d diff = Fhm * dth - xi_used;
+            Eigen::Vector3d diff(-xi[0], -xi[1], -xi[2]);
+            for (int i = 0; i < n; ++i) diff += Eigen::Vector3d(Fh[i], Fh[n + i], Fh[2 * n + i]) * dk[i];
             Qxi += iv.wheel_probability[static_cast<size_t>(h)] * diff * diff.transpose();
           }
         }
-        const Eigen::Matrix3d AC_BGt = A * C * BG.transpose();
-        P = A * P * A.transpose() + AC_BGt + AC_BGt.transpose() + sr2 * BG * BG.transpose() + B * Qxi * B.transpose();
-        C = A * C + sr2 * BG;
+        P = A * P * A.transpose() + AC_BGt + AC_BGt.transpose() + sr2 * BGBGt + B * Qxi * B.transpose();
+        C = AC + sr2 * BG;
       } else {
         P = A * P * A.transpose();  // held twist: no wheel information (uncertainty not modelled)
         C = A * C;
