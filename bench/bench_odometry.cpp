@@ -1,9 +1,12 @@
 // Wheel odometry throughput [samples/s] on one core, 4 wheels, 16-bit counters, 1e6 samples
 // (2.8 h at 100 Hz, seeded generator of tests/support/slip_sim.h, slip-free):
 // - RobustOdometry: omniloc's pipeline (decoding with glitch rules, chi-square slip test,
-//   wheel identification, re-fit, exact-arc integration), with and without covariance;
+//   wheel identification, re-fit, exact-arc integration), with and without covariance, and
+//   on a log with a 1-s wheel spin every 20 s;
 // - CPose2DComposition: decoding + fixed J^+ + composing mrpt::poses::CPose2D increments;
-// - EigenSvdPerSample: decoding + JacobiSVD pseudo-inverse solve per sample + exact arc.
+// - EigenSvdPerSample: decoding + JacobiSVD pseudo-inverse solve per sample + exact arc
+//   (on the first 1e5 samples: it is slow);
+// - Stage*: decoding, slip test and arc integration of RobustOdometry alone.
 // Output storage is allocated once and reused by every contender. Compare items_per_second
 // of the same run.
 
@@ -33,9 +36,22 @@ const test::SimLog& benchLog() {
   return log;
 }
 
-void robust(benchmark::State& state, bool covariance) {
+// The same with a 1-s spin on a wheel every 20 s (500 slip intervals).
+const test::SimLog& slippingLog() {
+  static const test::SimLog log = [] {
+    test::SimOptions o;
+    o.duration_s = 1e4;
+    o.substeps = 1;
+    o.seed = 3;
+    for (int e = 0; e < 500; ++e) o.slips.push_back({10.0 + 20.0 * e, 11.0 + 20.0 * e, e % 4, 1.0, 4.0});
+    return test::simulate(test::simPlatform(), o);
+  }();
+  return log;
+}
+
+void robust(benchmark::State& state, bool covariance, bool slipping = false) {
   const data::Platform p = test::simPlatform();
-  const data::EncoderLog& log = benchLog().log;
+  const data::EncoderLog& log = slipping ? slippingLog().log : benchLog().log;
   odometry::OdometryOptions o;
   o.covariance = covariance;
   odometry::OdometryResult r;  // storage reused across iterations, as the peers reuse theirs
@@ -49,6 +65,7 @@ void robust(benchmark::State& state, bool covariance) {
 }
 void BM_RobustOdometry(benchmark::State& state) { robust(state, false); }
 void BM_RobustOdometryWithCovariance(benchmark::State& state) { robust(state, true); }
+void BM_RobustOdometrySlipping(benchmark::State& state) { robust(state, false, true); }
 
 // The stages of RobustOdometry alone.
 void BM_StageDecode(benchmark::State& state) {
@@ -134,6 +151,7 @@ void BM_EigenSvdPerSample(benchmark::State& state) {
 
 BENCHMARK(BM_RobustOdometry)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_RobustOdometryWithCovariance)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_RobustOdometrySlipping)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_StageDecode)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_StageSlipTest)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_StageArcIntegration)->Unit(benchmark::kMillisecond);

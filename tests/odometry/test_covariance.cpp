@@ -6,6 +6,7 @@
 #include <omniloc/odometry/kinematics.h>
 #include <omniloc/odometry/odometry.h>
 
+#include <cstdio>
 #include <random>
 
 #include <Eigen/Eigenvalues>
@@ -101,6 +102,7 @@ TEST(Covariance, MatchesMonteCarloWithin10Percent) {
   const Eigen::Matrix3d W = L.triangularView<Eigen::Lower>().solve(
       L.triangularView<Eigen::Lower>().solve(S).transpose());
   const Eigen::Vector3d ev = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(W).eigenvalues();
+  std::printf("MC / propagated covariance, whitened eigenvalues: %.4f %.4f %.4f\n", ev(0), ev(1), ev(2));
   EXPECT_GT(ev.minCoeff(), 0.9) << "P\n" << P << "\nMC\n" << S;
   EXPECT_LT(ev.maxCoeff(), 1.1) << "P\n" << P << "\nMC\n" << S;
   EXPECT_GT(std::sqrt(P(0, 0)), 0.01);  // a covariance that matters (cm level)
