@@ -17,7 +17,7 @@ Eigen::Vector3d forceCommand(const ForceGains& g, const ReferenceSample& ref,
 
 TorqueController::TorqueController(const std::vector<data::WheelGeometry>& wheels,
                                    const TorqueControlConfig& config)
-    : allocator_(wheels), config_(config), normal_N_(Eigen::Vector4d::Ones()) {
+    : allocator_(wheels), config_(config) {
   const ForceGains& g = config.gains;
   for (const Eigen::Vector3d* v : {&g.inertia, &g.kp, &g.kv})
     if (!v->allFinite() || v->minCoeff() < 0)
@@ -32,11 +32,15 @@ TorqueController::TorqueController(const std::vector<data::WheelGeometry>& wheel
 void TorqueController::setNormalLoads(const Eigen::Vector4d& normal_N) {
   allocator_.frictionCapacity(normal_N, config_.mu);  // validates
   normal_N_ = normal_N;
+  has_loads_ = true;
 }
 
 AllocationResult TorqueController::step(const ReferenceSample& reference,
                                         const Eigen::Vector3d& x_world,
                                         const Eigen::Vector3d& xd_world) const {
+  if (!has_loads_ && config_.allocation != Allocation::kLeastNorm)
+    throw std::logic_error(fmt::format("TorqueController: allocation {} needs setNormalLoads()",
+                                       allocationName(config_.allocation)));
   const Eigen::Vector3d f_d = forceCommand(config_.gains, reference, x_world, xd_world);
   return allocator_.allocate(config_.allocation, f_d, x_world.z(), normal_N_, config_.mu,
                              config_.alpha_limit_Nm);

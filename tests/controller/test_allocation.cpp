@@ -293,9 +293,11 @@ TEST(TorqueControl, ForceCommandIsEq6) {
   const Eigen::Vector3d expected(45 * 0.5 + 80 * -0.02 + 400 * 0.01, 0 + 0 + 400 * -0.02,
                                  1.8 * -1.0 + 10 * 0.3 + 50 * -0.1);
   EXPECT_LT((forceCommand(g, ref, x, xd) - expected).norm(), 1e-9);
-  const TorqueController ctrl(data::paperLayout(kR, kL),
-                              {g, Allocation::kPaper, 0.5, 2.0});
+  TorqueController ctrl(data::paperLayout(kR, kL), {g, Allocation::kPaper, 0.5, 2.0});
+  EXPECT_THROW(ctrl.step(ref, x, xd), std::logic_error);  // loads not set
+  ctrl.setNormalLoads(Eigen::Vector4d(130, 100, 110, 110));
   const AllocationResult r = ctrl.step(ref, x, xd);
+  EXPECT_NE(r.alpha_Nm, 0.0);
   const Eigen::Matrix<double, 4, 3> J = data::paperJacobianWorld(kR, kL, x.z());
   EXPECT_LT((J.transpose() * r.tau_Nm - expected).norm(), 1e-9);
   EXPECT_EQ(parseAllocation("minmax"), Allocation::kMinMax);

@@ -39,7 +39,8 @@ class TorqueController {
 
   // Wheel normal loads [N] used by paper and minmax, all > 0 (see statics.h).
   void setNormalLoads(const Eigen::Vector4d& normal_N);
-  // Eq. (6) then Eq. (11)/(13): wheel torques for the estimate (x_world, xd_world).
+  // Eq. (6) then Eq. (11)/(13): wheel torques for the estimate (x_world, xd_world). Throws
+  // std::logic_error for paper / minmax before setNormalLoads.
   AllocationResult step(const ReferenceSample& reference, const Eigen::Vector3d& x_world,
                         const Eigen::Vector3d& xd_world) const;
   const TorqueAllocator& allocator() const { return allocator_; }
@@ -47,7 +48,8 @@ class TorqueController {
  private:
   TorqueAllocator allocator_;
   TorqueControlConfig config_;
-  Eigen::Vector4d normal_N_;
+  Eigen::Vector4d normal_N_ = Eigen::Vector4d::Zero();
+  bool has_loads_ = false;
 };
 
 }  // namespace omniloc::controller

@@ -52,7 +52,8 @@ class Path {
   // Path starting at rest at x_start_world; throws std::invalid_argument if not finite.
   explicit Path(const Eigen::Vector3d& x_start_world);
 
-  // Each appender throws std::invalid_argument for non-finite targets or non-positive limits.
+  // Each appender throws std::invalid_argument for non-finite targets or non-positive limits;
+  // a move to the current pose (or an arc of zero sweep) adds no segment.
   Path& moveTo(const Eigen::Vector3d& x_goal_world, const MotionLimits& limits);
   Path& line(const Eigen::Vector2d& p_goal_world_m, const MotionLimits& limits);  // phi kept
   Path& spin(double dphi_rad, const MotionLimits& limits);                        // in place
