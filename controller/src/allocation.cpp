@@ -9,12 +9,19 @@
 namespace omniloc::controller {
 namespace {
 
-void checkPositive(const Eigen::Vector4d& v, const char* what) {
-  for (int i = 0; i < 4; ++i)
-    if (!std::isfinite(v(i)) || !(v(i) > 0))
+// Loads / capacities: finite, >= 0, at most one wheel at zero (a lifted wheel).
+void checkLoads(const Eigen::Vector4d& v, const char* what) {
+  int zeros = 0;
+  for (int i = 0; i < 4; ++i) {
+    if (!std::isfinite(v(i)) || v(i) < 0)
       throw std::invalid_argument(
-          fmt::format("torque allocation: {} of wheel {} must be finite and > 0, got {}", what,
+          fmt::format("torque allocation: {} of wheel {} must be finite and >= 0, got {}", what,
                       i + 1, v(i)));
+    zeros += v(i) == 0;
+  }
+  if (zeros > 1)
+    throw std::invalid_argument(
+        fmt::format("torque allocation: {} is zero on {} wheels (at most one may lift)", what, zeros));
 }
 
 double maxAbs(const Eigen::Vector4d& p, const Eigen::Vector4d& q, double alpha) {
@@ -47,7 +54,13 @@ double paperCriterion(const Eigen::Vector4d& tau_Nm, const Eigen::Vector4d& norm
 }
 
 double peakUtilisation(const Eigen::Vector4d& tau_Nm, const Eigen::Vector4d& capacity_Nm) {
-  return tau_Nm.cwiseAbs().cwiseQuotient(capacity_Nm).maxCoeff();
+  double peak = 0.0;
+  for (int i = 0; i < 4; ++i) {
+    const double t = std::abs(tau_Nm(i));
+    if (t == 0) continue;  // no torque: no utilisation, also on a wheel without capacity
+    peak = std::max(peak, t / capacity_Nm(i));
+  }
+  return peak;
 }
 
 TorqueAllocator::TorqueAllocator(const std::vector<data::WheelGeometry>& wheels) {
@@ -87,7 +100,7 @@ Eigen::Vector4d TorqueAllocator::leastNorm(const Eigen::Vector3d& f_world, doubl
 
 double TorqueAllocator::paperAlpha(const Eigen::Vector4d& tau0, const Eigen::Vector4d& normal_N,
                                    double alpha_limit_Nm, bool* at_limit) const {
-  checkPositive(normal_N, "normal load");
+  checkLoads(normal_N, "normal load");
   if (!std::isfinite(alpha_limit_Nm) || !(alpha_limit_Nm > 0))
     throw std::invalid_argument(
         fmt::format("paper allocation: alpha limit must be finite and > 0, got {}", alpha_limit_Nm));
@@ -113,7 +126,15 @@ double TorqueAllocator::paperAlpha(const Eigen::Vector4d& tau0, const Eigen::Vec
 
 double TorqueAllocator::minMaxAlpha(const Eigen::Vector4d& tau0,
                                     const Eigen::Vector4d& capacity_Nm) const {
-  checkPositive(capacity_Nm, "friction capacity");
+  checkLoads(capacity_Nm, "friction capacity");
+  // A wheel without capacity must carry no torque: that fixes alpha (Eq. (11), tau_i = 0).
+  for (int i = 0; i < 4; ++i) {
+    if (capacity_Nm(i) > 0) continue;
+    if (std::abs(n_(i)) < 1e-12)
+      throw std::invalid_argument(fmt::format(
+          "minmax allocation: wheel {} has no load and the null space cannot unload it", i + 1));
+    return -tau0(i) / n_(i);
+  }
   // F(alpha) = max_i |p_i + q_i alpha|: convex piecewise linear; its minimum lies where a line
   // crosses zero or where two of the lines +-(p_i + q_i alpha) meet.
   const Eigen::Vector4d p = tau0.cwiseQuotient(capacity_Nm), q = n_.cwiseQuotient(capacity_Nm);
@@ -138,7 +159,7 @@ double TorqueAllocator::minMaxAlpha(const Eigen::Vector4d& tau0,
 Eigen::Vector4d TorqueAllocator::frictionCapacity(const Eigen::Vector4d& normal_N, double mu) const {
   if (!std::isfinite(mu) || !(mu > 0))
     throw std::invalid_argument(fmt::format("torque allocation: mu must be > 0, got {}", mu));
-  checkPositive(normal_N, "normal load");
+  checkLoads(normal_N, "normal load");
   return mu * radius_m_.cwiseProduct(normal_N);
 }
 

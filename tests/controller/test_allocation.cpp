@@ -270,9 +270,19 @@ TEST(Statics, LiftedWheelAndTipping) {
   EXPECT_NEAR(loads.normal_N.sum(), 450.0, 1e-9);
   EXPECT_NEAR(-kL * loads.normal_N(2), 450.0 * -0.05, 1e-9);
   EXPECT_NEAR(loads.normal_N(1), loads.normal_N(3), 1e-9);
+  // The lifted wheel gets no torque under min-max; f_d is still reproduced.
   const TorqueAllocator alloc(wheels);
-  EXPECT_THROW(alloc.allocate(Allocation::kMinMax, Eigen::Vector3d(1, 0, 0), 0, loads.normal_N,
-                              0.5, 1.0),
+  const Eigen::Vector3d f(8.0, -5.0, 1.0);
+  const AllocationResult mm = alloc.allocate(Allocation::kMinMax, f, 0.3, loads.normal_N, 0.5, 1.0);
+  EXPECT_EQ(mm.tau_Nm(0), 0.0);
+  const Eigen::Matrix<double, 4, 3> J = data::paperJacobianWorld(kR, kL, 0.3);
+  EXPECT_LT((J.transpose() * mm.tau_Nm - f).norm(), 1e-12);
+  const Eigen::Vector4d C = alloc.frictionCapacity(loads.normal_N, 0.5);
+  EXPECT_TRUE(std::isfinite(peakUtilisation(mm.tau_Nm, C)));
+  EXPECT_TRUE(std::isinf(peakUtilisation(alloc.leastNorm(f, 0.3), C)));
+  EXPECT_THROW(alloc.allocate(Allocation::kMinMax, f, 0.3, Eigen::Vector4d(0, 100, 0, 100), 0.5, 1.0),
+               std::invalid_argument);
+  EXPECT_THROW(alloc.allocate(Allocation::kPaper, f, 0.3, Eigen::Vector4d(-1, 100, 100, 100), 0.5, 1.0),
                std::invalid_argument);
   s.floor_height_m.setZero();
   s.p_com_body_m = Eigen::Vector2d(0.3, 0.0);  // beyond wheel 1: wheel 3 lifts, then it tips

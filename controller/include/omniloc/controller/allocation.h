@@ -22,7 +22,10 @@
 //   of mass centred and one wheel on a bump has a = 0. b = 0 (equal
 //   diagonal load sums N1 + N3 = N2 + N4 in the paper's layout) gives alpha* = 0.
 // - minmax: minimise max_i |tau_i| / C_i, C_i = r_i mu_i N_i the friction capacity [N m];
-//   convex piecewise linear in alpha, solved exactly over its breakpoints.
+//   convex piecewise linear in alpha, solved exactly over its breakpoints. A lifted wheel
+//   (N_i = 0, at most one) must carry no torque, which fixes alpha = -tau0_i / n_i.
+// Loads and capacities must be finite and >= 0 with at most one zero, else
+// std::invalid_argument.
 
 #include <omniloc/data/platform.h>
 
@@ -45,7 +48,7 @@ struct AllocationResult {
 
 // Eq. (12): H = (N / sum N) . tau / |tau|; 0 for tau = 0.
 double paperCriterion(const Eigen::Vector4d& tau_Nm, const Eigen::Vector4d& normal_N);
-// max_i |tau_i| / capacity_i.
+// max_i |tau_i| / capacity_i (a wheel with tau_i = 0 counts 0, also at zero capacity).
 double peakUtilisation(const Eigen::Vector4d& tau_Nm, const Eigen::Vector4d& capacity_Nm);
 
 class TorqueAllocator {
@@ -59,12 +62,12 @@ class TorqueAllocator {
 
   // Eq. (7) first term: tau0 = J^{+T} f_d for the world force f_world at heading phi_rad.
   Eigen::Vector4d leastNorm(const Eigen::Vector3d& f_world, double phi_rad) const;
-  // Eq. (12)-(13) closed form; normal_N > 0, alpha_limit_Nm > 0.
+  // Eq. (12)-(13) closed form; alpha_limit_Nm > 0.
   double paperAlpha(const Eigen::Vector4d& tau0_Nm, const Eigen::Vector4d& normal_N,
                     double alpha_limit_Nm, bool* at_limit = nullptr) const;
-  // Exact min-max friction utilisation; capacity_Nm > 0.
+  // Exact min-max friction utilisation.
   double minMaxAlpha(const Eigen::Vector4d& tau0_Nm, const Eigen::Vector4d& capacity_Nm) const;
-  // Friction capacity r_i mu N_i; throws std::invalid_argument unless mu > 0, N_i > 0.
+  // Friction capacity r_i mu N_i; throws std::invalid_argument unless mu > 0 (and loads as above).
   Eigen::Vector4d frictionCapacity(const Eigen::Vector4d& normal_N, double mu) const;
 
   // Eq. (11) with the chosen alpha. normal_N: wheel loads [N] (paper, minmax); mu: friction

@@ -37,7 +37,7 @@ class TorqueController {
   TorqueController(const std::vector<data::WheelGeometry>& wheels,
                    const TorqueControlConfig& config);
 
-  // Wheel normal loads [N] used by paper and minmax, all > 0 (see statics.h).
+  // Wheel normal loads [N] used by paper and minmax, >= 0, at most one zero (see statics.h).
   void setNormalLoads(const Eigen::Vector4d& normal_N);
   // Eq. (6) then Eq. (11)/(13): wheel torques for the estimate (x_world, xd_world). Throws
   // std::logic_error for paper / minmax before setNormalLoads.
