@@ -32,8 +32,10 @@ struct Fixture {
     std::normal_distribution<double> noise(0.0, 1.0);
     for (int k = 0; k < 1024; ++k) {
       const ReferenceSample r = path.sample(k * path.duration_s() / 1024);
-      x.push_back(r.x_world + Eigen::Vector3d(0.002 * noise(rng), 0.002 * noise(rng), 0.01 * noise(rng)));
-      xd.push_back(r.xd_world + Eigen::Vector3d(0.01 * noise(rng), 0.01 * noise(rng), 0.02 * noise(rng)));
+      x.push_back(r.x_world +
+                  Eigen::Vector3d(0.002 * noise(rng), 0.002 * noise(rng), 0.01 * noise(rng)));
+      xd.push_back(r.xd_world +
+                   Eigen::Vector3d(0.01 * noise(rng), 0.01 * noise(rng), 0.02 * noise(rng)));
     }
     Suspension s;
     s.weight_N = 450.0;
@@ -76,8 +78,10 @@ void BM_TorqueStepSvdPeer(benchmark::State& state) {
   for (auto _ : state) {
     const ReferenceSample ref = fx.path.sample(t);
     const Eigen::Vector3d f_d = forceCommand(fx.gains, ref, fx.x[k], fx.xd[k]);
-    const Eigen::Matrix<double, 3, 4> Jt = data::paperJacobianWorld(kR, kL, fx.x[k].z()).transpose();
-    const Eigen::JacobiSVD<Eigen::Matrix<double, 3, 4>> svd(Jt, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    const Eigen::Matrix<double, 3, 4> Jt =
+        data::paperJacobianWorld(kR, kL, fx.x[k].z()).transpose();
+    const Eigen::JacobiSVD<Eigen::Matrix<double, 3, 4>> svd(
+        Jt, Eigen::ComputeFullU | Eigen::ComputeFullV);
     const Eigen::Vector4d tau0 = svd.solve(f_d);
     Eigen::Vector4d n = svd.matrixV().col(3);
     if (n(0) < 0) n = -n;

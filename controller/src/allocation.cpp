@@ -14,14 +14,13 @@ void checkLoads(const Eigen::Vector4d& v, const char* what) {
   int zeros = 0;
   for (int i = 0; i < 4; ++i) {
     if (!std::isfinite(v(i)) || v(i) < 0)
-      throw std::invalid_argument(
-          fmt::format("torque allocation: {} of wheel {} must be finite and >= 0, got {}", what,
-                      i + 1, v(i)));
+      throw std::invalid_argument(fmt::format(
+          "torque allocation: {} of wheel {} must be finite and >= 0, got {}", what, i + 1, v(i)));
     zeros += v(i) == 0;
   }
   if (zeros > 1)
-    throw std::invalid_argument(
-        fmt::format("torque allocation: {} is zero on {} wheels (at most one may lift)", what, zeros));
+    throw std::invalid_argument(fmt::format(
+        "torque allocation: {} is zero on {} wheels (at most one may lift)", what, zeros));
 }
 
 double maxAbs(const Eigen::Vector4d& p, const Eigen::Vector4d& q, double alpha) {
@@ -40,9 +39,12 @@ Allocation parseAllocation(std::string_view name) {
 
 std::string_view allocationName(Allocation allocation) {
   switch (allocation) {
-    case Allocation::kLeastNorm: return "least-norm";
-    case Allocation::kPaper: return "paper";
-    case Allocation::kMinMax: return "minmax";
+    case Allocation::kLeastNorm:
+      return "least-norm";
+    case Allocation::kPaper:
+      return "paper";
+    case Allocation::kMinMax:
+      return "minmax";
   }
   return "?";
 }
@@ -102,8 +104,8 @@ double TorqueAllocator::paperAlpha(const Eigen::Vector4d& tau0, const Eigen::Vec
                                    double alpha_limit_Nm, bool* at_limit) const {
   checkLoads(normal_N, "normal load");
   if (!std::isfinite(alpha_limit_Nm) || !(alpha_limit_Nm > 0))
-    throw std::invalid_argument(
-        fmt::format("paper allocation: alpha limit must be finite and > 0, got {}", alpha_limit_Nm));
+    throw std::invalid_argument(fmt::format(
+        "paper allocation: alpha limit must be finite and > 0, got {}", alpha_limit_Nm));
   if (at_limit) *at_limit = false;
   const double c2 = tau0.squaredNorm();
   if (c2 == 0) return 0.0;  // no force demanded: no torque
@@ -149,14 +151,15 @@ double TorqueAllocator::minMaxAlpha(const Eigen::Vector4d& tau0,
   for (int i = 0; i < 4; ++i) {
     if (q(i) != 0) consider(-p(i) / q(i));
     for (int j = i + 1; j < 4; ++j) {
-      if (q(i) != q(j)) consider((p(j) - p(i)) / (q(i) - q(j)));     // equal
+      if (q(i) != q(j)) consider((p(j) - p(i)) / (q(i) - q(j)));    // equal
       if (q(i) != -q(j)) consider(-(p(j) + p(i)) / (q(i) + q(j)));  // opposite
     }
   }
   return best_alpha;
 }
 
-Eigen::Vector4d TorqueAllocator::frictionCapacity(const Eigen::Vector4d& normal_N, double mu) const {
+Eigen::Vector4d TorqueAllocator::frictionCapacity(const Eigen::Vector4d& normal_N,
+                                                  double mu) const {
   if (!std::isfinite(mu) || !(mu > 0))
     throw std::invalid_argument(fmt::format("torque allocation: mu must be > 0, got {}", mu));
   checkLoads(normal_N, "normal load");

@@ -10,10 +10,14 @@ namespace omniloc::controller {
 
 std::string_view stopReasonName(StopReason reason) {
   switch (reason) {
-    case StopReason::kNone: return "none";
-    case StopReason::kStale: return "stale";
-    case StopReason::kUncertain: return "uncertain";
-    case StopReason::kInvalid: return "invalid";
+    case StopReason::kNone:
+      return "none";
+    case StopReason::kStale:
+      return "stale";
+    case StopReason::kUncertain:
+      return "uncertain";
+    case StopReason::kInvalid:
+      return "invalid";
   }
   return "?";
 }

@@ -31,13 +31,13 @@ double Pid::update(double error, double error_rate, double dt_s) {
   if (!std::isfinite(dt_s) || !(dt_s > 0))
     throw std::invalid_argument(fmt::format("Pid::update: dt_s must be > 0, got {}", dt_s));
   const double pd = gains_.kp * error + gains_.kv * error_rate;
-  const double candidate = std::clamp(integral_ + error * dt_s, -gains_.integral_limit,
-                                      gains_.integral_limit);
+  const double candidate =
+      std::clamp(integral_ + error * dt_s, -gains_.integral_limit, gains_.integral_limit);
   const double u_candidate = pd + gains_.ki * candidate;
   // Conditional integration: keep the old integral when the candidate output saturates and
   // integrating would push it further into saturation.
-  const bool winds_up = std::abs(u_candidate) > gains_.output_limit &&
-                        (candidate - integral_) * u_candidate > 0;
+  const bool winds_up =
+      std::abs(u_candidate) > gains_.output_limit && (candidate - integral_) * u_candidate > 0;
   if (!winds_up) integral_ = candidate;
   const double u = pd + gains_.ki * integral_;
   saturated_ = std::abs(u) > gains_.output_limit;

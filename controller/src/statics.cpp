@@ -13,13 +13,15 @@ WheelLoads wheelNormalLoads(const std::vector<data::WheelGeometry>& wheels, cons
     throw std::invalid_argument(
         fmt::format("wheelNormalLoads: needs 4 wheels, got {}", wheels.size()));
   if (!std::isfinite(s.weight_N) || !(s.weight_N > 0))
-    throw std::invalid_argument(fmt::format("wheelNormalLoads: weight must be > 0, got {}", s.weight_N));
+    throw std::invalid_argument(
+        fmt::format("wheelNormalLoads: weight must be > 0, got {}", s.weight_N));
   if (!s.p_com_body_m.allFinite() || !s.floor_height_m.allFinite())
     throw std::invalid_argument("wheelNormalLoads: centre of mass or floor heights not finite");
   for (int i = 0; i < 4; ++i)
     if (!std::isfinite(s.stiffness_Npm(i)) || !(s.stiffness_Npm(i) > 0))
-      throw std::invalid_argument(fmt::format("wheelNormalLoads: stiffness of wheel {} must be > 0, got {}",
-                                              i + 1, s.stiffness_Npm(i)));
+      throw std::invalid_argument(
+          fmt::format("wheelNormalLoads: stiffness of wheel {} must be > 0, got {}", i + 1,
+                      s.stiffness_Npm(i)));
   Eigen::Matrix<double, 4, 3> G;  // rows [1, x_i, y_i]
   for (int i = 0; i < 4; ++i) {
     const Eigen::Vector2d& p = wheels[static_cast<size_t>(i)].p_body_m;
@@ -49,9 +51,9 @@ WheelLoads wheelNormalLoads(const std::vector<data::WheelGeometry>& wheels, cons
     throw std::invalid_argument("wheelNormalLoads: three remaining wheels are collinear");
   const Eigen::Vector3d Na = lu.solve(Wc);
   if (Na.minCoeff() < 0)
-    throw std::invalid_argument(fmt::format(
-        "wheelNormalLoads: platform tips: centre of mass ({}, {}) outside the supports",
-        s.p_com_body_m.x(), s.p_com_body_m.y()));
+    throw std::invalid_argument(
+        fmt::format("wheelNormalLoads: platform tips: centre of mass ({}, {}) outside the supports",
+                    s.p_com_body_m.x(), s.p_com_body_m.y()));
   // Consistency: the lifted wheel's floor lies below the chassis plane of the three springs.
   const Eigen::Vector3d u3 = Ga.fullPivLu().solve(ha - Na.cwiseQuotient(ka));
   if (s.floor_height_m(lifted) - G.row(lifted).dot(u3) > 1e-12)

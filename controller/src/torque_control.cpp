@@ -25,8 +25,8 @@ TorqueController::TorqueController(const std::vector<data::WheelGeometry>& wheel
   if (!std::isfinite(config.mu) || !(config.mu > 0))
     throw std::invalid_argument(fmt::format("TorqueController: mu must be > 0, got {}", config.mu));
   if (!std::isfinite(config.alpha_limit_Nm) || !(config.alpha_limit_Nm > 0))
-    throw std::invalid_argument(fmt::format("TorqueController: alpha limit must be > 0, got {}",
-                                            config.alpha_limit_Nm));
+    throw std::invalid_argument(
+        fmt::format("TorqueController: alpha limit must be > 0, got {}", config.alpha_limit_Nm));
 }
 
 void TorqueController::setNormalLoads(const Eigen::Vector4d& normal_N) {

@@ -15,10 +15,12 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 void checkLimits(const MotionLimits& l, const char* who) {
   auto finitePositive = [&](double v, const char* name) {
     if (!std::isfinite(v) || !(v > 0))
-      throw std::invalid_argument(fmt::format("{}: {} must be finite and > 0, got {}", who, name, v));
+      throw std::invalid_argument(
+          fmt::format("{}: {} must be finite and > 0, got {}", who, name, v));
   };
   auto positive = [&](double v, const char* name) {
-    if (!(v > 0)) throw std::invalid_argument(fmt::format("{}: {} must be > 0, got {}", who, name, v));
+    if (!(v > 0))
+      throw std::invalid_argument(fmt::format("{}: {} must be > 0, got {}", who, name, v));
   };
   finitePositive(l.v_max_mps, "v_max_mps");
   finitePositive(l.omega_max_radps, "omega_max_radps");
@@ -31,9 +33,9 @@ void checkLimits(const MotionLimits& l, const char* who) {
 TrapezoidProfile::TrapezoidProfile(double distance, double v_max, double a_max) {
   if (!std::isfinite(distance) || distance < 0 || !std::isfinite(v_max) || !(v_max > 0) ||
       !(a_max > 0))
-    throw std::invalid_argument(fmt::format(
-        "TrapezoidProfile: need distance >= 0, v_max > 0, a_max > 0; got {}, {}, {}", distance,
-        v_max, a_max));
+    throw std::invalid_argument(
+        fmt::format("TrapezoidProfile: need distance >= 0, v_max > 0, a_max > 0; got {}, {}, {}",
+                    distance, v_max, a_max));
   distance_ = distance;
   a_ = a_max;
   if (distance == 0) return;
@@ -164,7 +166,8 @@ Path& Path::square(double side_m, const MotionLimits& limits) {
 
 Path& Path::wait(double duration_s) {
   if (!std::isfinite(duration_s) || !(duration_s > 0))
-    throw std::invalid_argument(fmt::format("Path::wait: duration must be > 0, got {}", duration_s));
+    throw std::invalid_argument(
+        fmt::format("Path::wait: duration must be > 0, got {}", duration_s));
   Segment seg;
   seg.kind = Kind::kWait;
   seg.x0 = x_end_;
@@ -174,7 +177,8 @@ Path& Path::wait(double duration_s) {
 
 ReferenceSample Path::sample(double t_s) const {
   if (!std::isfinite(t_s) || t_s < 0)
-    throw std::invalid_argument(fmt::format("Path::sample: t_s must be finite and >= 0, got {}", t_s));
+    throw std::invalid_argument(
+        fmt::format("Path::sample: t_s must be finite and >= 0, got {}", t_s));
   ReferenceSample out;
   if (segments_.empty() || t_s >= duration_s()) {
     out.x_world = x_end_;

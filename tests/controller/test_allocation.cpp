@@ -8,8 +8,8 @@
 #include <random>
 #include <stdexcept>
 
-#include <Eigen/SVD>
 #include <gtest/gtest.h>
+#include <Eigen/SVD>
 
 namespace omniloc::controller {
 namespace {
@@ -45,7 +45,10 @@ double bruteForceArgmin(F f, double lo, double hi, int grid = 20001) {
   const double g = (std::sqrt(5.0) - 1) / 2;
   for (int it = 0; it < 200; ++it) {
     const double c = b - g * (b - a), d = a + g * (b - a);
-    if (f(c) < f(d)) b = d; else a = c;
+    if (f(c) < f(d))
+      b = d;
+    else
+      a = c;
   }
   return 0.5 * (a + b);
 }
@@ -169,8 +172,9 @@ TEST(Statics, LoadsSatisfyEquilibriumAndCompatibility) {
         sum += loads.normal_N(i) * Eigen::Vector3d(1, p.x(), p.y());
         G.row(i) << 1, p.x(), p.y();
       }
-      EXPECT_LT((sum - s.weight_N * Eigen::Vector3d(1, s.p_com_body_m.x(), s.p_com_body_m.y()))
-                    .norm(), 1e-9);
+      EXPECT_LT(
+          (sum - s.weight_N * Eigen::Vector3d(1, s.p_com_body_m.x(), s.p_com_body_m.y())).norm(),
+          1e-9);
       // Chassis heights above the springs lie on one plane.
       const Eigen::Vector4d z = s.floor_height_m - loads.normal_N.cwiseQuotient(s.stiffness_Npm);
       const Eigen::Vector3d plane = G.colPivHouseholderQr().solve(z);
@@ -195,7 +199,8 @@ TEST(Statics, PaperCriterionCollapsesToLeastNormOnFlatFloor) {
   s.p_com_body_m.setZero();
   const Eigen::Vector4d N_equal = wheelNormalLoads(wheels, s).normal_N;
   EXPECT_EQ(alloc.allocate(Allocation::kPaper, Eigen::Vector3d(20, 20, 0), 0.0, N_equal, 0.5, 10.0)
-                .alpha_Nm, 0.0);
+                .alpha_Nm,
+            0.0);
   const Eigen::Vector3d f(10.0, 25.0, 2.0);
   for (double phi : {0.0, 0.7, -2.0}) {
     const AllocationResult paper = alloc.allocate(Allocation::kPaper, f, phi, N, 0.5, 10.0);
@@ -280,10 +285,12 @@ TEST(Statics, LiftedWheelAndTipping) {
   const Eigen::Vector4d C = alloc.frictionCapacity(loads.normal_N, 0.5);
   EXPECT_TRUE(std::isfinite(peakUtilisation(mm.tau_Nm, C)));
   EXPECT_TRUE(std::isinf(peakUtilisation(alloc.leastNorm(f, 0.3), C)));
-  EXPECT_THROW(alloc.allocate(Allocation::kMinMax, f, 0.3, Eigen::Vector4d(0, 100, 0, 100), 0.5, 1.0),
-               std::invalid_argument);
-  EXPECT_THROW(alloc.allocate(Allocation::kPaper, f, 0.3, Eigen::Vector4d(-1, 100, 100, 100), 0.5, 1.0),
-               std::invalid_argument);
+  EXPECT_THROW(
+      alloc.allocate(Allocation::kMinMax, f, 0.3, Eigen::Vector4d(0, 100, 0, 100), 0.5, 1.0),
+      std::invalid_argument);
+  EXPECT_THROW(
+      alloc.allocate(Allocation::kPaper, f, 0.3, Eigen::Vector4d(-1, 100, 100, 100), 0.5, 1.0),
+      std::invalid_argument);
   s.floor_height_m.setZero();
   s.p_com_body_m = Eigen::Vector2d(0.3, 0.0);  // beyond wheel 1: wheel 3 lifts, then it tips
   EXPECT_THROW(wheelNormalLoads(wheels, s), std::invalid_argument);

@@ -66,7 +66,8 @@ TEST(ClosedLoop, PositionControlTracksExp1OnIdealPlant) {
   for (int k = 0; k < steps; ++k) {
     const ReferenceSample ref = path.sample(k * kDt);
     max_error = std::max(max_error, (ref.x_world - plant.x).head<2>().norm());
-    const Eigen::VectorXd tau_motor = ctrl.update(ref.x_world, ref.xd_world, plant.x, plant.xd, kDt);
+    const Eigen::VectorXd tau_motor =
+        ctrl.update(ref.x_world, ref.xd_world, plant.x, plant.xd, kDt);
     plant.step(platform.gear_ratio * Eigen::Vector4d(tau_motor), kDt);
   }
   EXPECT_LT((plant.x - path.end()).norm(), 1e-5);
@@ -120,7 +121,8 @@ TEST(FeedbackSupervisor, StopsOnStaleUncertainOrInvalidAndLatches) {
   EXPECT_EQ(sup.reason(), StopReason::kInvalid);
   EXPECT_THROW(FeedbackSupervisor({0.0, 0.01, 0.05}), std::invalid_argument);
   EXPECT_THROW(brakeTorques(Eigen::Vector4d::Ones(), -1.0, 1.0), std::invalid_argument);
-  EXPECT_EQ(brakeTorques(Eigen::Vector4d(1, -1, 10, 0), 0.5, 2.0), Eigen::Vector4d(-0.5, 0.5, -2, 0));
+  EXPECT_EQ(brakeTorques(Eigen::Vector4d(1, -1, 10, 0), 0.5, 2.0),
+            Eigen::Vector4d(-0.5, 0.5, -2, 0));
 }
 
 // Camera dropout at 2 s: the estimate's sigma grows 1 mm + 7 mm/s; the loop keeps tracking on
@@ -143,8 +145,9 @@ TEST(ClosedLoop, DropoutStopsSafely) {
         have = true;
       }
       const bool ok = sup.update(t, have ? &latest : nullptr);
-      const Eigen::Vector4d tau = ok ? ctrl.step(path.sample(t), latest.x_world, latest.xd_world).tau_Nm
-                                     : brakeTorques(plant.wheelRates(), 2.0, 3.0);
+      const Eigen::Vector4d tau =
+          ok ? ctrl.step(path.sample(t), latest.x_world, latest.xd_world).tau_Nm
+             : brakeTorques(plant.wheelRates(), 2.0, 3.0);
       plant.step(tau, kDt);
     }
     ASSERT_TRUE(sup.stopped());

@@ -16,10 +16,10 @@
 namespace omniloc::controller {
 
 struct PoseEstimate {
-  double t_s = 0.0;                                           // estimate time, controller clock
-  Eigen::Vector3d x_world = Eigen::Vector3d::Zero();          // (x [m], y [m], phi [rad])
-  Eigen::Vector3d xd_world = Eigen::Vector3d::Zero();         // (vx, vy, omega)
-  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();       // of x_world [m^2, rad^2]
+  double t_s = 0.0;                                      // estimate time, controller clock
+  Eigen::Vector3d x_world = Eigen::Vector3d::Zero();     // (x [m], y [m], phi [rad])
+  Eigen::Vector3d xd_world = Eigen::Vector3d::Zero();    // (vx, vy, omega)
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();  // of x_world [m^2, rad^2]
 };
 
 struct SupervisorLimits {

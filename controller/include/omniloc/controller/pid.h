@@ -11,9 +11,9 @@
 namespace omniloc::controller {
 
 struct PidGains {
-  double kp = 0.0;  // [N m / rad]
-  double kv = 0.0;  // [N m s / rad]
-  double ki = 0.0;  // [N m / (rad s)]
+  double kp = 0.0;                                                  // [N m / rad]
+  double kv = 0.0;                                                  // [N m s / rad]
+  double ki = 0.0;                                                  // [N m / (rad s)]
   double output_limit = std::numeric_limits<double>::infinity();    // |tau| bound [N m], > 0
   double integral_limit = std::numeric_limits<double>::infinity();  // |int(e)| bound [rad s], > 0
 };

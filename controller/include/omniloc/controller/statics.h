@@ -18,8 +18,8 @@
 namespace omniloc::controller {
 
 struct Suspension {
-  double weight_N = 0.0;                                   // m g, > 0
-  Eigen::Vector2d p_com_body_m = Eigen::Vector2d::Zero();  // centre of mass projection
+  double weight_N = 0.0;                                           // m g, > 0
+  Eigen::Vector2d p_com_body_m = Eigen::Vector2d::Zero();          // centre of mass projection
   Eigen::Vector4d stiffness_Npm = Eigen::Vector4d::Constant(2e4);  // k_i > 0
   Eigen::Vector4d floor_height_m = Eigen::Vector4d::Zero();        // h_i
 };

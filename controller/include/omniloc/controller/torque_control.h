@@ -26,8 +26,8 @@ Eigen::Vector3d forceCommand(const ForceGains& gains, const ReferenceSample& ref
 struct TorqueControlConfig {
   ForceGains gains;
   Allocation allocation = Allocation::kLeastNorm;
-  double mu = 0.5;                 // friction coefficient (minmax)
-  double alpha_limit_Nm = 1.0;     // bound on the paper's alpha
+  double mu = 0.5;              // friction coefficient (minmax)
+  double alpha_limit_Nm = 1.0;  // bound on the paper's alpha
 };
 
 class TorqueController {

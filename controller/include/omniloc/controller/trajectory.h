@@ -79,10 +79,10 @@ class Path {
   struct Segment {
     Kind kind = Kind::kWait;
     double t_start_s = 0.0, t_end_s = 0.0;
-    TrapezoidProfile profile;              // kMove: s in [0, 1]; kArc: arc length [m]
-    Eigen::Vector3d x0 = Eigen::Vector3d::Zero();     // start pose
-    Eigen::Vector3d delta = Eigen::Vector3d::Zero();  // kMove: goal - start
-    Eigen::Vector2d centre = Eigen::Vector2d::Zero(); // kArc
+    TrapezoidProfile profile;                          // kMove: s in [0, 1]; kArc: arc length [m]
+    Eigen::Vector3d x0 = Eigen::Vector3d::Zero();      // start pose
+    Eigen::Vector3d delta = Eigen::Vector3d::Zero();   // kMove: goal - start
+    Eigen::Vector2d centre = Eigen::Vector2d::Zero();  // kArc
     double radius_m = 0.0, angle0_rad = 0.0, direction = 1.0;  // kArc: sign of sweep
     bool heading_follows = false;
   };
