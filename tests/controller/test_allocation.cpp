@@ -8,8 +8,8 @@
 #include <random>
 #include <stdexcept>
 
-#include <Eigen/SVD>
 #include <gtest/gtest.h>
+#include <Eigen/SVD>
 
 namespace omniloc::controller {
 namespace {
@@ -45,7 +45,10 @@ double bruteForceArgmin(F f, double lo, double hi, int grid = 20001) {
   const double g = (std::sqrt(5.0) - 1) / 2;
   for (int it = 0; it < 200; ++it) {
     const double c = b - g * (b - a), d = a + g * (b - a);
-    if (f(c) < f(d)) b = d; else a = c;
+    if (f(c) < f(d))
+      b = d;
+    else
+      a = c;
   }
   return 0.5 * (a + b);
 }
@@ -169,8 +172,9 @@ TEST(Statics, LoadsSatisfyEquilibriumAndCompatibility) {
         sum += loads.normal_N(i) * Eigen::Vector3d(1, p.x(), p.y());
         G.row(i) << 1, p.x(), p.y();
       }
-      EXPECT_LT((sum - s.weight_N * Eigen::Vector3d(1, s.p_com_body_m.x(), s.p_com_body_m.y()))
-                    .norm(), 1e-9);
+      EXPECT_LT(
+          (sum - s.weight_N * Eigen::Vector3d(1, s.p_com_body_m.x(), s.p_com_body_m.y())).norm(),
+          1e-9);
       // Chassis heights above the springs lie on one plane.
       const Eigen::Vector4d z = s.floor_height_m - loads.normal_N.cwiseQuotient(s.stiffness_Npm);
       const Eigen::Vector3d plane = G.colPivHouseholderQr().solve(z);
@@ -195,7 +199,8 @@ TEST(Statics, PaperCriterionCollapsesToLeastNormOnFlatFloor) {
   s.p_com_body_m.setZero();
   const Eigen::Vector4d N_equal = wheelNormalLoads(wheels, s).normal_N;
   EXPECT_EQ(alloc.allocate(Allocation::kPaper, Eigen::Vector3d(20, 20, 0), 0.0, N_equal, 0.5, 10.0)
-                .alpha_Nm, 0.0);
+                .alpha_Nm,
+            0.0);
   const Eigen::Vector3d f(10.0, 25.0, 2.0);
   for (double phi : {0.0, 0.7, -2.0}) {
     const AllocationResult paper = alloc.allocate(Allocation::kPaper, f, phi, N, 0.5, 10.0);
@@ -270,10 +275,22 @@ TEST(Statics, LiftedWheelAndTipping) {
   EXPECT_NEAR(loads.normal_N.sum(), 450.0, 1e-9);
   EXPECT_NEAR(-kL * loads.normal_N(2), 450.0 * -0.05, 1e-9);
   EXPECT_NEAR(loads.normal_N(1), loads.normal_N(3), 1e-9);
+  // The lifted wheel gets no torque under min-max; f_d is still reproduced.
   const TorqueAllocator alloc(wheels);
-  EXPECT_THROW(alloc.allocate(Allocation::kMinMax, Eigen::Vector3d(1, 0, 0), 0, loads.normal_N,
-                              0.5, 1.0),
-               std::invalid_argument);
+  const Eigen::Vector3d f(8.0, -5.0, 1.0);
+  const AllocationResult mm = alloc.allocate(Allocation::kMinMax, f, 0.3, loads.normal_N, 0.5, 1.0);
+  EXPECT_EQ(mm.tau_Nm(0), 0.0);
+  const Eigen::Matrix<double, 4, 3> J = data::paperJacobianWorld(kR, kL, 0.3);
+  EXPECT_LT((J.transpose() * mm.tau_Nm - f).norm(), 1e-12);
+  const Eigen::Vector4d C = alloc.frictionCapacity(loads.normal_N, 0.5);
+  EXPECT_TRUE(std::isfinite(peakUtilisation(mm.tau_Nm, C)));
+  EXPECT_TRUE(std::isinf(peakUtilisation(alloc.leastNorm(f, 0.3), C)));
+  EXPECT_THROW(
+      alloc.allocate(Allocation::kMinMax, f, 0.3, Eigen::Vector4d(0, 100, 0, 100), 0.5, 1.0),
+      std::invalid_argument);
+  EXPECT_THROW(
+      alloc.allocate(Allocation::kPaper, f, 0.3, Eigen::Vector4d(-1, 100, 100, 100), 0.5, 1.0),
+      std::invalid_argument);
   s.floor_height_m.setZero();
   s.p_com_body_m = Eigen::Vector2d(0.3, 0.0);  // beyond wheel 1: wheel 3 lifts, then it tips
   EXPECT_THROW(wheelNormalLoads(wheels, s), std::invalid_argument);
@@ -293,9 +310,11 @@ TEST(TorqueControl, ForceCommandIsEq6) {
   const Eigen::Vector3d expected(45 * 0.5 + 80 * -0.02 + 400 * 0.01, 0 + 0 + 400 * -0.02,
                                  1.8 * -1.0 + 10 * 0.3 + 50 * -0.1);
   EXPECT_LT((forceCommand(g, ref, x, xd) - expected).norm(), 1e-9);
-  const TorqueController ctrl(data::paperLayout(kR, kL),
-                              {g, Allocation::kPaper, 0.5, 2.0});
+  TorqueController ctrl(data::paperLayout(kR, kL), {g, Allocation::kPaper, 0.5, 2.0});
+  EXPECT_THROW(ctrl.step(ref, x, xd), std::logic_error);  // loads not set
+  ctrl.setNormalLoads(Eigen::Vector4d(130, 100, 110, 110));
   const AllocationResult r = ctrl.step(ref, x, xd);
+  EXPECT_NE(r.alpha_Nm, 0.0);
   const Eigen::Matrix<double, 4, 3> J = data::paperJacobianWorld(kR, kL, x.z());
   EXPECT_LT((J.transpose() * r.tau_Nm - expected).norm(), 1e-9);
   EXPECT_EQ(parseAllocation("minmax"), Allocation::kMinMax);

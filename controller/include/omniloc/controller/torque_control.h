@@ -26,8 +26,8 @@ Eigen::Vector3d forceCommand(const ForceGains& gains, const ReferenceSample& ref
 struct TorqueControlConfig {
   ForceGains gains;
   Allocation allocation = Allocation::kLeastNorm;
-  double mu = 0.5;                 // friction coefficient (minmax)
-  double alpha_limit_Nm = 1.0;     // bound on the paper's alpha
+  double mu = 0.5;              // friction coefficient (minmax)
+  double alpha_limit_Nm = 1.0;  // bound on the paper's alpha
 };
 
 class TorqueController {
@@ -37,9 +37,10 @@ class TorqueController {
   TorqueController(const std::vector<data::WheelGeometry>& wheels,
                    const TorqueControlConfig& config);
 
-  // Wheel normal loads [N] used by paper and minmax, all > 0 (see statics.h).
+  // Wheel normal loads [N] used by paper and minmax, >= 0, at most one zero (see statics.h).
   void setNormalLoads(const Eigen::Vector4d& normal_N);
-  // Eq. (6) then Eq. (11)/(13): wheel torques for the estimate (x_world, xd_world).
+  // Eq. (6) then Eq. (11)/(13): wheel torques for the estimate (x_world, xd_world). Throws
+  // std::logic_error for paper / minmax before setNormalLoads.
   AllocationResult step(const ReferenceSample& reference, const Eigen::Vector3d& x_world,
                         const Eigen::Vector3d& xd_world) const;
   const TorqueAllocator& allocator() const { return allocator_; }
@@ -47,7 +48,8 @@ class TorqueController {
  private:
   TorqueAllocator allocator_;
   TorqueControlConfig config_;
-  Eigen::Vector4d normal_N_;
+  Eigen::Vector4d normal_N_ = Eigen::Vector4d::Zero();
+  bool has_loads_ = false;
 };
 
 }  // namespace omniloc::controller
