@@ -21,7 +21,7 @@ omniloc_test(test_odometry
 add_dependencies(test_odometry omniloc)
 
 # Every command answers --help.
-foreach(cmd "" import "import optiodom" evaluate replay track camera-calib)
+foreach(cmd "" import "import optiodom" evaluate replay track camera-calib calibrate)
   string(REPLACE " " "_" tname "help_${cmd}")
   separate_arguments(args UNIX_COMMAND "${cmd}")
   add_test(NAME cli.${tname} COMMAND omniloc ${args} --help)
