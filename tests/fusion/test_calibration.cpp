@@ -14,7 +14,7 @@
 #include <gtest/gtest.h>
 
 #include "support/slip_sim.h"
-#include "support/temp_dir.h"
+#include "support/optiodom_runs.h"
 
 namespace omniloc::fusion {
 namespace {
@@ -126,11 +126,7 @@ class RealCalibration : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     dir_ = new test::TempDir();
-    std::vector<std::filesystem::path> runs;
-    for (int i = 1; i <= 4; ++i)
-      runs.push_back(test::optiodomDir() / ("080920201205_run-0" + std::to_string(i) + ".csv"));
-    for (const auto& f : data::importOptiOdom(runs, test::optiodomDir() / "080920201205_metadata.csv", dir_->path()))
-      sets_.push_back(data::loadDataset(f));
+    for (const auto& f : test::importOptiOdomRuns(dir_->path())) sets_.push_back(data::loadDataset(f));
   }
   static void TearDownTestSuite() { delete dir_; }
 
@@ -153,10 +149,8 @@ class RealCalibration : public ::testing::Test {
     double m = 0;
     for (int i : runs) {
       const data::Dataset& d = sets_[static_cast<size_t>(i)];
-      const data::Trajectory odo =
-          odometry::anchorAt(odometry::deadReckon(data::applyCalibration(d.platform, c), d.encoders),
-                             d.groundtruth->t_s.front(), d.groundtruth->T_world_body.front());
-      m = std::max(m, data::evaluate(*d.groundtruth, odo, {data::Alignment::kNone, 0.02, 1.0}).ate_m.max);
+      m = std::max(m, test::scoreDeadReckoning(d, odometry::deadReckon(data::applyCalibration(d.platform, c), d.encoders))
+                          .ate_m.max);
     }
     return m;
   }

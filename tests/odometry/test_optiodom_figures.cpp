@@ -15,7 +15,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "support/temp_dir.h"
+#include "support/optiodom_runs.h"
 
 namespace omniloc {
 namespace {
@@ -24,10 +24,7 @@ class OptiOdomFigures : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     dir_ = new test::TempDir();
-    std::vector<std::filesystem::path> runs;
-    for (int i = 1; i <= 4; ++i)
-      runs.push_back(test::optiodomDir() / ("080920201205_run-0" + std::to_string(i) + ".csv"));
-    folders_ = data::importOptiOdom(runs, test::optiodomDir() / "080920201205_metadata.csv", dir_->path());
+    folders_ = test::importOptiOdomRuns(dir_->path());
   }
   static void TearDownTestSuite() { delete dir_; }
 
@@ -35,9 +32,7 @@ class OptiOdomFigures : public ::testing::Test {
                                               const data::Calibration* calib = nullptr) {
     const data::Dataset d = data::loadDataset(folders_[static_cast<size_t>(run)]);
     const data::Platform p = calib ? data::applyCalibration(d.platform, *calib) : d.platform;
-    const data::Trajectory odo = odometry::anchorAt(odometry::deadReckon(p, d.encoders),
-                                                    d.groundtruth->t_s.front(), d.groundtruth->T_world_body.front());
-    return data::evaluate(*d.groundtruth, odo, opts);
+    return test::scoreDeadReckoning(d, odometry::deadReckon(p, d.encoders), opts.alignment);
   }
 
   static test::TempDir* dir_;

@@ -17,7 +17,7 @@
 
 #include <gtest/gtest.h>
 
-#include "support/temp_dir.h"
+#include "support/optiodom_runs.h"
 
 namespace omniloc::odometry {
 namespace {
@@ -26,15 +26,11 @@ class RobustReal : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     dir_ = new test::TempDir();
-    std::vector<std::filesystem::path> runs;
-    for (int i = 1; i <= 4; ++i)
-      runs.push_back(test::optiodomDir() / ("080920201205_run-0" + std::to_string(i) + ".csv"));
-    folders_ = data::importOptiOdom(runs, test::optiodomDir() / "080920201205_metadata.csv", dir_->path());
+    folders_ = test::importOptiOdomRuns(dir_->path());
   }
   static void TearDownTestSuite() { delete dir_; }
   static double maxError(const data::Dataset& d, const data::Trajectory& odo) {
-    const data::Trajectory a = anchorAt(odo, d.groundtruth->t_s.front(), d.groundtruth->T_world_body.front());
-    return data::evaluate(*d.groundtruth, a, {data::Alignment::kNone, 0.02, 1.0}).ate_m.max;
+    return test::scoreDeadReckoning(d, odo).ate_m.max;
   }
   static test::TempDir* dir_;
   static std::vector<std::filesystem::path> folders_;
