@@ -4,6 +4,8 @@
 #include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <stdexcept>
 
 #include <opencv2/core.hpp>
 
@@ -145,25 +147,21 @@ bool refineSpot(const cv::Mat& g, int c, int r, double background, const Detecto
   if (!(sw > 0)) return false;
   double u = su / sw, v = sv / sw;
   if (o.method == CentreMethod::kCentroid) {
-    double s2 = 0, ssr = 0;
-    for (int dr = -h, k = 0; dr <= h; ++dr)
-      for (int dc = -h; dc <= h; ++dc, ++k) {
-        s2 += (dc - u) * (dc - u) + (dr - v) * (dr - v);
-        (void)k;
-      }
-    // Noise of the window border as the pixel noise.
+    // var(u) = noise^2 sum (c - u)^2 / (sum w)^2 per axis; noise from the window's top and
+    // bottom rows.
+    double s2 = 0;
+    for (int dr = -h; dr <= h; ++dr)
+      for (int dc = -h; dc <= h; ++dc) s2 += (dc - u) * (dc - u) + (dr - v) * (dr - v);
     std::vector<float> border;
     for (int k = 0; k < 2 * h + 1; ++k) {
       border.push_back(static_cast<float>(I[static_cast<size_t>(k)]));
       border.push_back(static_cast<float>(I[static_cast<size_t>(n - 1 - k)]));
     }
-    (void)ssr;
     const double noise = std::max(robustLevel(border).second, 0.3);
-    const double var = noise * noise * s2 / 2 / (sw * sw);
     spot.centre_px = Eigen::Vector2d(c + u, r + v);
-    spot.covariance_px2 = Eigen::Matrix2d::Identity() * var;
+    spot.covariance_px2 = Eigen::Matrix2d::Identity() * (noise * noise * s2 / 2 / (sw * sw));
     spot.amplitude = peak - background;
-    spot.sigma_px = 0;
+    spot.sigma_px = 0;  // not estimated
     spot.background = background;
     spot.noise = noise;
     return true;

@@ -51,9 +51,9 @@ std::vector<Spot> detectSpots(const cv::Mat& frame, const DetectorOptions& optio
 std::vector<Spot> detectSpotsNear(const cv::Mat& frame, const Eigen::Vector2d& centre_px,
                                   int radius_px, const DetectorOptions& options = {});
 
-// Sub-pixel centre of the spot whose brightest pixel is (c, r); false when the fit fails or
-// leaves the window. frame_f32: the single-channel float view of the frame (or a ROI of it,
-// with (c, r) and the result in the ROI's coordinates shifted by offset).
+// Sub-pixel centre of the spot whose brightest pixel is (c, r) of gray_f32 (CV_32FC1, DN on
+// the 8-bit scale; a frame or a patch of it, the result in its coordinates); false when the
+// window leaves the image, the fit fails or its centre leaves the window.
 bool refineSpot(const cv::Mat& gray_f32, int c, int r, double background,
                 const DetectorOptions& options, Spot& spot);
 
