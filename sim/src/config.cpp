@@ -41,6 +41,7 @@ const std::map<std::string, Key>& keys() {
       {"ripple", {1, 0.0, 0.05, "relative roller ripple of the rolling radius", [](ScenarioConfig& c, const std::vector<double>& v) { for (auto& w : c.plant.wheels) w.ripple = v[0]; }}},
       {"arm_mass", {1, 0.0, 500.0, "arm mass [kg]", [](ScenarioConfig& c, const std::vector<double>& v) { c.plant.chassis.arm_mass_kg = v[0]; }}},
       {"arm_com", {2, -1.0, 1.0, "arm centre of mass x, y in the body frame [m]", [](ScenarioConfig& c, const std::vector<double>& v) { c.plant.chassis.arm_com_body_m = Eigen::Vector2d(v[0], v[1]); }}},
+      {"arm_move", {4, -100.0, 1e6, "t_start, t_end [s], arm COM x, y [m]: arm moves (repeatable, in order)", [](ScenarioConfig& c, const std::vector<double>& v) { c.arm_moves.push_back({v[0], v[1], Eigen::Vector2d(v[2], v[3])}); }}},
       {"arm_com_height", {1, 0.0, 3.0, "arm centre of mass height [m]", [](ScenarioConfig& c, const std::vector<double>& v) { c.plant.chassis.arm_com_height_m = v[0]; }}},
       {"floor_heights", {4, -0.05, 0.05, "floor height under wheels 1..4 [m]", [](ScenarioConfig& c, const std::vector<double>& v) { for (size_t i = 0; i < kWheels; ++i) c.plant.wheels[i].floor_height_m = v[i]; }}},
       {"spring_stiffness", {4, 1.0, 1e8, "suspension spring of wheels 1..4 [N/m]", [](ScenarioConfig& c, const std::vector<double>& v) { for (size_t i = 0; i < kWheels; ++i) c.plant.wheels[i].spring_N_per_m = v[i]; }}},
@@ -106,6 +107,12 @@ void applyConfigFile(ScenarioConfig& config, const std::filesystem::path& path) 
     }
     if (values.size() != key.count)
       throw data::InputError(file, line_no, name, fmt::format("expected {} value(s), got {}", key.count, values.size()));
+    if (name == "arm_move") {
+      if (values[0] < 0 || !(values[1] >= values[0])) throw data::InputError(file, line_no, name, "needs 0 <= t_start <= t_end");
+      if (std::abs(values[2]) > 1 || std::abs(values[3]) > 1) throw data::InputError(file, line_no, name, "arm COM outside [-1, 1] m");
+      if (!config.arm_moves.empty() && values[0] < config.arm_moves.back().t_end_s)
+        throw data::InputError(file, line_no, name, "starts before the previous arm move ends");
+    }
     if (name == "occlusion") {
       if (!(values[1] > values[0])) throw data::InputError(file, line_no, name, "t_end must exceed t_start");
       if (values[2] != 1 && values[2] != 2 && values[2] != 3) throw data::InputError(file, line_no, name, "LED must be 1, 2 or 3");

@@ -114,6 +114,14 @@ Plant::Plant(const PlantParams& params, const Eigen::Vector3d& T_world_body_star
 
 Eigen::Vector3d Plant::T_world_body() const { return T_world_body_; }
 
+void Plant::setArmCom(const Eigen::Vector2d& arm_com_body_m) {
+  const Eigen::Vector2d v_origin = v_com_body_ + omega_radps_ * Eigen::Vector2d(c_body_.y(), -c_body_.x());
+  p_.chassis.arm_com_body_m = arm_com_body_m;
+  c_body_ = p_.comBody();
+  inertia_ = p_.yawInertiaAboutCom();
+  v_com_body_ = v_origin - omega_radps_ * Eigen::Vector2d(c_body_.y(), -c_body_.x());
+}
+
 Eigen::Vector3d Plant::twistWorld() const {
   const Eigen::Vector2d v_origin = v_com_body_ + omega_radps_ * Eigen::Vector2d(c_body_.y(), -c_body_.x());
   const Eigen::Vector2d v = rotation(T_world_body_.z()) * v_origin;

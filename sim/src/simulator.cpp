@@ -102,8 +102,19 @@ SimResult simulate(const ScenarioConfig& c, const StepObserver& observer) {
   truth(0.0);
 
   const Eigen::Matrix<double, kWheels, 3> J_true = data::wheelJacobian(c.plant.trueLayout());
+  Eigen::Vector2d arm_from = c.plant.chassis.arm_com_body_m;
+  size_t move = 0;
   for (int64_t k = 0; k < steps; ++k) {
     const double t = static_cast<double>(k) * dt;
+    if (move < c.arm_moves.size() && t >= c.arm_moves[move].t_start_s) {
+      const ArmMove& m = c.arm_moves[move];
+      const double f = std::min(1.0, (t - m.t_start_s) / std::max(m.t_end_s - m.t_start_s, dt));
+      plant.setArmCom(arm_from + f * (m.arm_com_body_m - arm_from));
+      if (f >= 1.0) {
+        arm_from = m.arm_com_body_m;
+        ++move;
+      }
+    }
     const controller::ReferenceSample ref = c.reference.sample(t);
     // Eq. (1): wheel rates of the reference motion through the nominal Jacobian.
     Eigen::Vector4d wheel_rate;

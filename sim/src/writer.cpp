@@ -36,6 +36,9 @@ std::string truthJson(const ScenarioConfig& c, const SimResult& r) {
   j["mu_static"] = c.plant.friction.mu_static;
   j["mu_kinetic"] = c.plant.friction.mu_kinetic;
   j["arm_com_body_m"] = {c.plant.chassis.arm_com_body_m.x(), c.plant.chassis.arm_com_body_m.y()};
+  nlohmann::json moves = nlohmann::json::array();
+  for (const ArmMove& m : c.arm_moves) moves.push_back({m.t_start_s, m.t_end_s, m.arm_com_body_m.x(), m.arm_com_body_m.y()});
+  j["arm_moves"] = moves;  // [t_start, t_end, x, y]
   WheelArray floor{};
   for (size_t i = 0; i < kWheels; ++i) floor[i] = c.plant.wheels[i].floor_height_m;
   j["floor_heights_m"] = array(floor);

@@ -184,6 +184,23 @@ TEST(Sim, UnevenFloorLoadsMatchStatics) {
   std::printf("[sim] uneven floor (wheel 2 +%.0f mm): loads %.1f %.1f %.1f %.1f N\n", h * 1e3, S[0], S[1], S[2], S[3]);
 }
 
+// The arm's COM moves while the platform waits: the loads follow the statics of the new COM.
+TEST(Sim, MovingArmShiftsLoadsAsStaticsPredict) {
+  ScenarioConfig c = makeScenario("square", 1);
+  c.duration_s = 0.45;  // the square waits 0.5 s first
+  c.arm_moves = {{0.05, 0.25, Eigen::Vector2d(0.12, -0.08)}};
+  WheelArray last{};
+  const SimResult r = simulate(c, [&](double, const Plant& p) { last = p.normalLoad(); });
+  ScenarioConfig moved = c;
+  moved.plant.chassis.arm_com_body_m = Eigen::Vector2d(0.12, -0.08);
+  const WheelArray before = normalLoads(c.plant, Eigen::Vector2d::Zero());
+  const WheelArray after = normalLoads(moved.plant, Eigen::Vector2d::Zero());
+  for (size_t i = 0; i < kWheels; ++i) EXPECT_NEAR(last[i], after[i], 1e-6);
+  EXPECT_GT(std::abs(after[0] - before[0]), 10.0);  // a visible shift (N)
+  EXPECT_GT(std::abs(after[1] - before[1]), 10.0);
+  EXPECT_TRUE(r.slips.empty());
+}
+
 TEST(Sim, ConfigErrorsNameFileLineAndKey) {
   test::TempDir dir;
   ScenarioConfig c = makeScenario("square", 1);

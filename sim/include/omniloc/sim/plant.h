@@ -41,7 +41,7 @@ struct ChassisParams {
   double platform_com_height_m = 0.12;
   double arm_mass_kg = 30.0;            // paper: MOVE MASTER RV-E3 about 30 kg
   double arm_yaw_inertia_kgm2 = 0.15;   // about the arm's own COM
-  Eigen::Vector2d arm_com_body_m = Eigen::Vector2d::Zero();
+  Eigen::Vector2d arm_com_body_m = Eigen::Vector2d::Zero();  // at the start (Plant::setArmCom moves it)
   double arm_com_height_m = 0.45;
 };
 
@@ -107,6 +107,9 @@ class Plant {
   Plant(const PlantParams& params, const Eigen::Vector3d& T_world_body_start);
 
   void step(double dt_s, const DriveArray& drive);
+  // Moves the arm's centre of mass (body frame) quasi-statically: the body-origin twist is
+  // kept, the COM, yaw inertia and loads follow (the arm's own reaction forces are neglected).
+  void setArmCom(const Eigen::Vector2d& arm_com_body_m);
 
   Eigen::Vector3d T_world_body() const;   // body-origin pose (x, y, phi)
   Eigen::Vector3d twistWorld() const;     // body-origin velocity (vx, vy, omega), world frame

@@ -44,6 +44,12 @@ struct Interval {
   int index;                        // 1-based wheel or LED
 };
 
+// The arm's COM moves linearly from wherever it is to `arm_com_body_m` over [t_start, t_end].
+struct ArmMove {
+  double t_start_s, t_end_s;
+  Eigen::Vector2d arm_com_body_m;
+};
+
 struct CameraSimParams {
   double fps = 30.0;
   double exposure_s = 0.008;
@@ -65,6 +71,7 @@ struct ScenarioConfig {
   double dt_s = 1e-3;
   double duration_s = 0.0;           // 0 = reference duration + 1 s
   PlantParams plant;
+  std::vector<ArmMove> arm_moves;    // in time order, not overlapping
   ServoParams servo;
   data::Platform nominal;            // written to platform.yaml
   controller::Path reference{Eigen::Vector3d::Zero()};  // x_d(t) of the body origin
