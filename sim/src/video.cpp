@@ -5,6 +5,8 @@
 
 #include <cmath>
 #include <cstdio>
+#include <future>
+#include <random>
 #include <stdexcept>
 
 #include <opencv2/videoio.hpp>
@@ -29,30 +31,51 @@ size_t writeVideo(const ScenarioConfig& c, const SimResult& r, const std::filesy
   render::CameraEffects fx;
   fx.reflections_world = c.camera.reflections_world;
   fx.noise_sigma = c.camera.noise_sigma;
-  std::mt19937 rng(static_cast<std::mt19937::result_type>(c.seed * 2654435761u + 17u));
   const bool bar = progress && isatty(fileno(stderr));
   const size_t n = r.frames.size();
   const int steps = std::max(1, static_cast<int>(std::lround(c.camera.exposure_s / c.dt_s)));
-  render::FrameScene scene;
-  for (size_t k = 0; k < n; ++k) {
+
+  // Frame k: its own noise generator (seed, k), so the video does not depend on threading.
+  auto renderOne = [&](size_t k) {
     const double t = r.frames.t_camera_s[k] + c.camera.time_offset_s;  // exposure middle, encoder clock
-    scene.T_world_body_exposure.clear();
+    render::FrameScene scene;
     for (int s = 0; s <= steps; ++s) {
       mrpt::math::TPose2D pose;
       const double ts = t - 0.5 * c.camera.exposure_s + c.camera.exposure_s * s / steps;
       if (!data::interpolate(r.truth_1khz, ts, pose)) throw std::logic_error("writeVideo: frame outside the simulated time");
       scene.T_world_body_exposure.push_back(pose);
     }
-    scene.led_visible = {true, true, true};
     for (const Interval& o : r.occlusions)
       if (t >= o.t_start_s && t <= o.t_end_s) scene.led_visible[static_cast<size_t>(o.index - 1)] = false;
     scene.distractors_world = {distractorWorld(c.camera, t)};
-    writer.write(render::renderFrame(camera, c.nominal, scene, fx, rng));
-    if (bar && (k % 10 == 0 || k + 1 == n)) {
-      const int filled = static_cast<int>(40 * (k + 1) / n);
+    std::seed_seq seq{static_cast<uint32_t>(c.seed), static_cast<uint32_t>(c.seed >> 32), static_cast<uint32_t>(k)};
+    std::mt19937 rng(seq);
+    return render::renderFrame(camera, c.nominal, scene, fx, rng);
+  };
+  // Chunks rendered on two threads while the previous chunk is encoded.
+  constexpr size_t kChunk = 16;
+  auto renderChunk = [&](size_t start) {
+    const size_t end = std::min(n, start + kChunk), mid = start + (end - start) / 2;
+    std::vector<cv::Mat> out(end - start);
+    auto half = std::async(std::launch::async, [&, start, mid] {
+      for (size_t k = start; k < mid; ++k) out[k - start] = renderOne(k);
+    });
+    for (size_t k = mid; k < end; ++k) out[k - start] = renderOne(k);
+    half.get();
+    return out;
+  };
+  std::future<std::vector<cv::Mat>> next;
+  if (n > 0) next = std::async(std::launch::async, renderChunk, size_t{0});
+  for (size_t start = 0; start < n; start += kChunk) {
+    const std::vector<cv::Mat> chunk = next.get();
+    if (start + kChunk < n) next = std::async(std::launch::async, renderChunk, start + kChunk);
+    for (const cv::Mat& image : chunk) writer.write(image);
+    const size_t done = start + chunk.size();
+    if (bar) {
+      const int filled = static_cast<int>(40 * done / n);
       std::fprintf(stderr, "\rrendering [%.*s%*s] %3d%% %zu/%zu", filled, "########################################",
-                   40 - filled, "", static_cast<int>(100 * (k + 1) / n), k + 1, n);
-      if (k + 1 == n) std::fprintf(stderr, "\n");
+                   40 - filled, "", static_cast<int>(100 * done / n), done, n);
+      if (done == n) std::fprintf(stderr, "\n");
     }
   }
   writer.release();
