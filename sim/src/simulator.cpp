@@ -90,7 +90,8 @@ SimResult simulate(const ScenarioConfig& c, const StepObserver& observer) {
   auto log = [&](double t) {
     const Eigen::Vector3d T = plant.T_world_body();
     res.groundtruth.push_back(t, mrpt::math::TPose2D(T.x(), T.y(), T.z()));
-    res.encoders.t_encoder_s.push_back(t + jitter(rng));  // increasing: jitter < period / 2
+    // Jitter < period / 2 keeps the stamps increasing; the first sample is the log's time origin.
+    res.encoders.t_encoder_s.push_back(res.encoders.t_encoder_s.empty() ? t : t + jitter(rng));
     for (int i = 0; i < kWheels; ++i)
       res.encoders.ticks.push_back(wrapCounter(counts(i) + res.start_counts[static_cast<size_t>(i)], nom.encoder_bits));
   };

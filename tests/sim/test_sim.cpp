@@ -48,9 +48,10 @@ TEST(Sim, EncodersAreByteIdenticalForASeed) {
   EXPECT_EQ(ea, slurp(b / "encoders.csv"));
   EXPECT_EQ(slurp(a / "truth.json"), slurp(b / "truth.json"));
   EXPECT_NE(ea, slurp(c / "encoders.csv"));
-  // The folder reads back with the dataset readers.
+  // The folder reads back with the dataset readers; `replay` anchors on groundtruth.tum.
   const data::EncoderLog log = data::readEncoders(a / "encoders.csv");
   EXPECT_EQ(log.wheel_count, 4);
+  for (const auto& d : {a, b, c}) EXPECT_EQ(runCli("replay " + d.string() + " --out " + (d / "odo").string()), 0);
 }
 
 // High friction, equal loads, no ripple: every wheel rolls, so the encoder increments equal

@@ -35,7 +35,7 @@ struct ServoParams {
 
 struct EncoderSimParams {
   double rate_hz = 200.0;           // logging rate (the servos run at 1 kHz)
-  double jitter_s = 2e-4;           // timestamp jitter, uniform +-jitter
+  double jitter_s = 2e-4;           // timestamp jitter, uniform +-jitter (not on the first sample, t = 0)
   bool random_start = true;         // counters start at a random value
 };
 
