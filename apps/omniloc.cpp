@@ -29,8 +29,10 @@ int main(int argc, char** argv) {
       omniloc::apps::addImportCommand(app),
       omniloc::apps::addReplayCommand(app),
       omniloc::apps::addEvaluateCommand(app),
+      omniloc::apps::addCalibrateCommand(app),
       omniloc::apps::addTrackCommand(app),
       omniloc::apps::addSimCommand(app),
+      omniloc::apps::addCameraCalibCommand(app),
   };
 
   try {

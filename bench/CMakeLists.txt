@@ -5,7 +5,21 @@ add_executable(bench_controller bench_controller.cpp)
 target_link_libraries(bench_controller PRIVATE omniloc::controller benchmark::benchmark_main)
 omniloc_warnings(bench_controller)
 
+# fusion (issue 6): calibrating a 10-minute recording vs loading it.
+add_executable(bench_fusion bench_fusion.cpp)
+target_include_directories(bench_fusion PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(bench_fusion PRIVATE omniloc::fusion benchmark::benchmark_main)
+omniloc_warnings(bench_fusion)
+find_package(apriltag CONFIG REQUIRED)
+add_executable(bench_vision bench_vision.cpp)
+target_link_libraries(bench_vision PRIVATE omniloc::vision omniloc::render opencv_imgproc
+  opencv_features2d apriltag::apriltag benchmark::benchmark)
+omniloc_warnings(bench_vision)
 # sim (issue 4): a 48 s scenario with video vs without video and physics alone.
 add_executable(bench_sim bench_sim.cpp)
 target_link_libraries(bench_sim PRIVATE omniloc::sim benchmark::benchmark_main)
 omniloc_warnings(bench_sim)
+add_executable(bench_odometry bench_odometry.cpp)
+target_link_libraries(bench_odometry PRIVATE omniloc::odometry mrpt::poses benchmark::benchmark)
+target_include_directories(bench_odometry PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+omniloc_warnings(bench_odometry)

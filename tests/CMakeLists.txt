@@ -21,7 +21,7 @@ omniloc_test(test_odometry
 add_dependencies(test_odometry omniloc)
 
 # Every command answers --help.
-foreach(cmd "" import "import optiodom" evaluate replay track)
+foreach(cmd "" import "import optiodom" evaluate replay track camera-calib)
   string(REPLACE " " "_" tname "help_${cmd}")
   separate_arguments(args UNIX_COMMAND "${cmd}")
   add_test(NAME cli.${tname} COMMAND omniloc ${args} --help)
@@ -38,7 +38,9 @@ omniloc_test(test_render
   LIBS omniloc::render opencv_calib3d)
 omniloc_test(test_vision
   SOURCES vision/test_detector.cpp vision/test_led_pose.cpp vision/test_tracker.cpp
-  LIBS omniloc::vision omniloc::render opencv_imgproc opencv_calib3d fmt::fmt Ceres::ceres)
+    vision/test_camera_calib.cpp
+  LIBS omniloc::vision omniloc::render opencv_imgproc opencv_calib3d opencv_imgcodecs fmt::fmt Ceres::ceres)
+add_dependencies(test_vision omniloc)
 omniloc_test(test_track_command
   SOURCES vision/test_track_command.cpp
   LIBS omniloc::render opencv_videoio)
@@ -52,6 +54,9 @@ omniloc_test(test_sim
   LIBS omniloc::sim omniloc::odometry nlohmann_json::nlohmann_json)
 add_dependencies(test_sim omniloc)
 add_test(NAME cli.help_sim COMMAND omniloc sim --help)
+omniloc_test(test_fusion
+  SOURCES fusion/test_calibration.cpp
+  LIBS omniloc::fusion mrpt::poses)
 omniloc_test(test_sim_video
   SOURCES sim/test_sim_video.cpp
   LIBS omniloc::data omniloc::render opencv_videoio opencv_imgproc mrpt::poses nlohmann_json::nlohmann_json)

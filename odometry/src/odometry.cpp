@@ -2,6 +2,8 @@
 
 #include <omniloc/odometry/integrator.h>
 
+#include <algorithm>
+
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <fmt/format.h>
@@ -10,6 +12,8 @@
 namespace omniloc::odometry {
 
 namespace {
+
+using Mat3X = Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, 32>;  // on the stack (N <= 32)
 
 // Least-squares fit J_m^+ (3 x N, zero columns for the excluded wheels) per exclusion mask;
 // invalid when the remaining wheels do not see all three body velocities.
@@ -67,75 +71,114 @@ class MaskedFits {
 OdometryResult robustOdometry(const data::Platform& platform, const data::EncoderLog& log,
                               const OdometryOptions& opt) {
   OdometryResult res;
-  res.decoded = decodeEncoders(log, platform, opt.decode);
+  robustOdometry(platform, log, opt, res);
+  return res;
+}
+
+void robustOdometry(const data::Platform& platform, const data::EncoderLog& log, const OdometryOptions& opt,
+                    OdometryResult& res) {
+  decodeEncoders(log, platform, opt.decode, res.decoded);
   const DecodedEncoders& dec = res.decoded;
   const int n = log.wheel_count;
   const size_t K = dec.size();
   const Eigen::MatrixX3d J = data::wheelJacobian(platform.layout());
+  res.slips.clear();
+  res.held_samples = 0;
   if (opt.slip.enabled && n == 4) res.slips = detectSlip(dec, platform, opt.slip);
-
-  std::vector<uint32_t> mask = dec.excluded;
-  std::vector<int> slip_of(opt.covariance ? K : 0, -1);
-  if (opt.exclude_slipping_wheel)
-    for (size_t s = 0; s < res.slips.size(); ++s)
-      for (size_t k = res.slips[s].first; k <= res.slips[s].last; ++k) {
-        mask[k] |= 1u << res.slips[s].wheel;
-        if (opt.covariance) slip_of[k] = static_cast<int>(s);
-      }
 
   MaskedFits fits(J);
   res.trajectory.t_s = dec.t_s;
   res.trajectory.T_world_body.resize(K);
-  if (K == 0) return res;
-  if (opt.covariance) res.covariance.assign(K, Eigen::Matrix3d::Zero());
+  res.covariance.resize(opt.covariance ? K : 0);
+  if (K == 0) return;
 
   const double q = platform.radPerCount();
   const double var_w = q * q / 6.0;
   const double sr2 = opt.slip.radius_tolerance * opt.slip.radius_tolerance;
   ArcIntegrator arc({0, 0, 0});
   res.trajectory.T_world_body[0] = arc.pose();
+  if (opt.covariance) res.covariance[0].setZero();
   Eigen::Matrix3d P = Eigen::Matrix3d::Zero();
-  Eigen::Matrix3Xd C = Eigen::Matrix3Xd::Zero(3, n);
-  double rate[3] = {0, 0, 0};  // last fitted body twist [m/s, m/s, rad/s]
+  Mat3X C = Mat3X::Zero(3, n);
+  double xi_last[3] = {0, 0, 0};  // last fitted increment, at sample k_last
+  size_t k_last = 0;
   const double* d = dec.dtheta.data();
+  const double* F0 = fits.get(0);
+  const bool four = n == 4 && F0 != nullptr;
+  // Slip intervals are sorted and disjoint: a cursor gives the interval of each sample.
+  size_t next_slip = 0;
+  const auto nslips = res.slips.size();
+  mrpt::math::TPose2D* poses = res.trajectory.T_world_body.data();
+  const uint32_t* excluded = dec.excluded.data();
+  const bool fast = four && !opt.covariance;
+  double F[12] = {};
+  if (four) std::copy(F0, F0 + 12, F);
   for (size_t k = 1; k < K; ++k) {
+    while (next_slip < nslips && res.slips[next_slip].last < k) ++next_slip;
+    if (fast) {  // tight loop over samples outside slip intervals with all wheels valid
+      const size_t end = opt.exclude_slipping_wheel && next_slip < nslips ? res.slips[next_slip].first : K;
+      size_t j = k;
+      for (; j < end && excluded[j] == 0; ++j) {
+        const double* dj = d + 4 * j;
+        const double x0 = F[0] * dj[0] + F[1] * dj[1] + F[2] * dj[2] + F[3] * dj[3];
+        const double x1 = F[4] * dj[0] + F[5] * dj[1] + F[6] * dj[2] + F[7] * dj[3];
+        const double x2 = F[8] * dj[0] + F[9] * dj[1] + F[10] * dj[2] + F[11] * dj[3];
+        arc.step(x0, x1, x2);
+        poses[j] = arc.pose();
+      }
+      if (j > k) {
+        k_last = j - 1;
+        const double* dl = d + 4 * k_last;
+        for (int r = 0; r < 3; ++r)
+          xi_last[r] = F[4 * r] * dl[0] + F[4 * r + 1] * dl[1] + F[4 * r + 2] * dl[2] + F[4 * r + 3] * dl[3];
+        k = j - 1;
+        continue;
+      }
+    }
     const double* dk = d + static_cast<size_t>(n) * k;
-    const double dt = dec.t_s[k] - dec.t_s[k - 1];
-    const double* F = fits.get(mask[k]);
+    const bool in_slip = opt.exclude_slipping_wheel && next_slip < nslips && res.slips[next_slip].first <= k;
+    const uint32_t mask = excluded[k] | (in_slip ? 1u << res.slips[next_slip].wheel : 0u);
     double xi[3];
-    if (F) {
+    const double* Fk = fits.get(mask);
+    if (Fk) {
       for (int r = 0; r < 3; ++r) {
         double acc = 0;
-        for (int i = 0; i < n; ++i) acc += F[r * n + i] * dk[i];
-        xi[r] = acc;
-        rate[r] = acc / dt;
+        for (int i = 0; i < n; ++i) acc += Fk[r * n + i] * dk[i];
+        xi_last[r] = xi[r] = acc;
       }
-    } else {
-      for (int r = 0; r < 3; ++r) xi[r] = rate[r] * dt;
+      k_last = k;
+    } else {  // hold the last fitted twist (zero before the first fit)
+      const double scale = k_last == 0 ? 0.0 : (dec.t_s[k] - dec.t_s[k - 1]) / (dec.t_s[k_last] - dec.t_s[k_last - 1]);
+      for (int r = 0; r < 3; ++r) xi[r] = xi_last[r] * scale;
       ++res.held_samples;
     }
     if (opt.covariance) {
       Eigen::Matrix3d A, B;
       composeArcJacobians(arc.pose(), Eigen::Vector3d(xi[0], xi[1], xi[2]), A, B);
-      if (F) {
-        const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> Fm(F, 3, n);
-        const Eigen::Map<const Eigen::VectorXd> dth(dk, n);
-        const Eigen::Matrix3Xd BG = B * (Fm * dth.asDiagonal());
-        Eigen::Matrix3d Qxi = var_w * Fm * Fm.transpose();
-        if (slip_of[k] >= 0) {
-          const SlipInterval& iv = res.slips[static_cast<size_t>(slip_of[k])];
-          const Eigen::Vector3d xi_used(xi[0], xi[1], xi[2]);
+      if (Fk) {
+        // Column sums instead of dynamic-size products: no heap in the loop.
+        Eigen::Matrix3d Qxi = Eigen::Matrix3d::Zero(), AC_BGt = Eigen::Matrix3d::Zero(), BGBGt = Eigen::Matrix3d::Zero();
+        Mat3X BG(3, n);
+        const Mat3X AC = A * C;
+        for (int i = 0; i < n; ++i) {
+          const Eigen::Vector3d Fi(Fk[i], Fk[n + i], Fk[2 * n + i]);
+          Qxi.noalias() += var_w * Fi * Fi.transpose();
+          BG.col(i) = B * Fi * dk[i];
+          AC_BGt.noalias() += AC.col(i) * BG.col(i).transpose();
+          BGBGt.noalias() += BG.col(i) * BG.col(i).transpose();
+        }
+        if (in_slip) {
+          const SlipInterval& iv = res.slips[next_slip];
           for (int h = 0; h < n; ++h) {
             const double* Fh = fits.get(dec.excluded[k] | (1u << h));
             if (!Fh) continue;
-            const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> Fhm(Fh, 3, n);
-            const Eigen::Vector3d diff = Fhm * dth - xi_used;
+            Eigen::Vector3d diff(-xi[0], -xi[1], -xi[2]);
+            for (int i = 0; i < n; ++i) diff += Eigen::Vector3d(Fh[i], Fh[n + i], Fh[2 * n + i]) * dk[i];
             Qxi += iv.wheel_probability[static_cast<size_t>(h)] * diff * diff.transpose();
           }
         }
-        const Eigen::Matrix3d AC_BGt = A * C * BG.transpose();
-        P = A * P * A.transpose() + AC_BGt + AC_BGt.transpose() + sr2 * BG * BG.transpose() + B * Qxi * B.transpose();
-        C = A * C + sr2 * BG;
+        P = A * P * A.transpose() + AC_BGt + AC_BGt.transpose() + sr2 * BGBGt + B * Qxi * B.transpose();
+        C = AC + sr2 * BG;
       } else {
         P = A * P * A.transpose();  // held twist: no wheel information (uncertainty not modelled)
         C = A * C;
@@ -143,9 +186,8 @@ OdometryResult robustOdometry(const data::Platform& platform, const data::Encode
       res.covariance[k] = P;
     }
     arc.step(xi[0], xi[1], xi[2]);
-    res.trajectory.T_world_body[k] = arc.pose();
+    poses[k] = arc.pose();
   }
-  return res;
 }
 
 void writeCovarianceCsv(const data::Trajectory& traj, const std::vector<Eigen::Matrix3d>& cov,

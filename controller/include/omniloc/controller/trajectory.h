@@ -52,7 +52,8 @@ class Path {
   // Path starting at rest at x_start_world; throws std::invalid_argument if not finite.
   explicit Path(const Eigen::Vector3d& x_start_world);
 
-  // Each appender throws std::invalid_argument for non-finite targets or non-positive limits.
+  // Each appender throws std::invalid_argument for non-finite targets or non-positive limits;
+  // a move to the current pose (or an arc of zero sweep) adds no segment.
   Path& moveTo(const Eigen::Vector3d& x_goal_world, const MotionLimits& limits);
   Path& line(const Eigen::Vector2d& p_goal_world_m, const MotionLimits& limits);  // phi kept
   Path& spin(double dphi_rad, const MotionLimits& limits);                        // in place
@@ -78,10 +79,10 @@ class Path {
   struct Segment {
     Kind kind = Kind::kWait;
     double t_start_s = 0.0, t_end_s = 0.0;
-    TrapezoidProfile profile;              // kMove: s in [0, 1]; kArc: arc length [m]
-    Eigen::Vector3d x0 = Eigen::Vector3d::Zero();     // start pose
-    Eigen::Vector3d delta = Eigen::Vector3d::Zero();  // kMove: goal - start
-    Eigen::Vector2d centre = Eigen::Vector2d::Zero(); // kArc
+    TrapezoidProfile profile;                          // kMove: s in [0, 1]; kArc: arc length [m]
+    Eigen::Vector3d x0 = Eigen::Vector3d::Zero();      // start pose
+    Eigen::Vector3d delta = Eigen::Vector3d::Zero();   // kMove: goal - start
+    Eigen::Vector2d centre = Eigen::Vector2d::Zero();  // kArc
     double radius_m = 0.0, angle0_rad = 0.0, direction = 1.0;  // kArc: sign of sweep
     bool heading_follows = false;
   };

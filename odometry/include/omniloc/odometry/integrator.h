@@ -24,17 +24,20 @@ void composeArcJacobians(const mrpt::math::TPose2D& T_world_body, const Eigen::V
                          Eigen::Matrix3d& J_out_pose, Eigen::Matrix3d& J_out_xi);
 
 // composeArc without per-sample trigonometry: the heading's (cos, sin) is carried and rotated
-// by each increment (series for |dphi| < 0.1, renormalised every step), phi is summed
+// by each increment (series for |dphi| < 0.1, renormalised every 16 steps), phi is summed
 // unwrapped. Agrees with chained composeArc to rounding.
 class ArcIntegrator {
  public:
   explicit ArcIntegrator(const mrpt::math::TPose2D& start);
-  void step(double dx, double dy, double dphi) {
+  [[gnu::always_inline]] void step(double dx, double dy, double dphi) {
     double s_a, c_a;  // sin(a)/a, (1 - cos(a))/a
     const double a = dphi, a2 = a * a;
     if (a2 < 1e-2) {  // truncation below 3e-18 (s_a) and 2e-20 (c_a)
-      s_a = 1.0 - a2 / 6.0 * (1.0 - a2 / 20.0 * (1.0 - a2 / 42.0 * (1.0 - a2 / 72.0)));
-      c_a = a / 2.0 * (1.0 - a2 / 12.0 * (1.0 - a2 / 30.0 * (1.0 - a2 / 56.0 * (1.0 - a2 / 90.0))));
+      // Horner form with reciprocal constants (no divisions in the hot loop).
+      constexpr double k6 = 1.0 / 6, k20 = 1.0 / 20, k42 = 1.0 / 42, k72 = 1.0 / 72;
+      constexpr double k12 = 1.0 / 12, k30 = 1.0 / 30, k56 = 1.0 / 56, k90 = 1.0 / 90;
+      s_a = 1.0 - a2 * k6 * (1.0 - a2 * k20 * (1.0 - a2 * k42 * (1.0 - a2 * k72)));
+      c_a = 0.5 * a * (1.0 - a2 * k12 * (1.0 - a2 * k30 * (1.0 - a2 * k56 * (1.0 - a2 * k90))));
     } else {
       s_a = std::sin(a) / a;
       c_a = (1.0 - std::cos(a)) / a;
@@ -45,14 +48,20 @@ class ArcIntegrator {
     phi_ += a;
     const double ca = 1.0 - a * c_a, sa = a * s_a;
     const double c = c_ * ca - s_ * sa, s = s_ * ca + c_ * sa;
-    const double k = 1.5 - 0.5 * (c * c + s * s);
-    c_ = k * c;
-    s_ = k * s;
+    if ((++steps_ & 15u) == 0) {  // renormalise: |(c, s)| drifts ~1e-16 per step
+      const double k = 1.5 - 0.5 * (c * c + s * s);
+      c_ = k * c;
+      s_ = k * s;
+    } else {
+      c_ = c;
+      s_ = s;
+    }
   }
   mrpt::math::TPose2D pose() const { return {x_, y_, phi_}; }
 
  private:
   double x_, y_, phi_, c_, s_;
+  unsigned steps_ = 0;
 };
 
 // Least-squares dead reckoning of every encoder sample, starting at the identity at the
