@@ -1,5 +1,7 @@
 #include <omniloc/data/calibration.h>
 #include <omniloc/data/dataset.h>
+#include <omniloc/data/error.h>
+#include <omniloc/fusion/smoother.h>
 #include <omniloc/odometry/integrator.h>
 #include <omniloc/odometry/odometry.h>
 
@@ -33,6 +35,18 @@ mrpt::math::TPose2D parsePose(const std::string& text) {
   return mrpt::math::TPose2D(v[0], v[1], v[2]);
 }
 
+// OUT/fused.tum: RTS smoothing of the odometry increments and `poses` (encoder clock).
+void writeFused(const data::Platform& platform, const odometry::OdometryResult& r, const data::Trajectory& poses,
+                double sigma_xy_m, double sigma_phi_rad, const std::filesystem::path& path) {
+  const Eigen::Matrix3d R =
+      Eigen::Vector3d(sigma_xy_m * sigma_xy_m, sigma_xy_m * sigma_xy_m, sigma_phi_rad * sigma_phi_rad).asDiagonal();
+  const fusion::SmootherResult f =
+      fusion::smoothTrajectory(fusion::odometryIncrements(platform, r), r.trajectory.t_s.front(), poses, {R});
+  data::writeTum(f.fused, path);
+  fmt::print("wrote {} ({} poses; {} frames used, {} rejected by the gate, {} outside the encoder span)\n",
+             path.string(), f.fused.size(), f.camera_used, f.camera_rejected, f.camera_outside);
+}
+
 }  // namespace
 
 Command addReplayCommand(CLI::App& app) {
@@ -60,6 +74,8 @@ Command addReplayCommand(CLI::App& app) {
       "twist is re-fitted from the other three wheels, with the covariance inflated.\n"
       "With a video, also tracks the LEDs into OUT/camera.tum (as 'omniloc track'), on the\n"
       "encoder clock when --calib has camera_time_offset, else on the camera clock.\n"
+      "  OUT/fused.tum (with a video): odometry and camera track smoothed at the encoder rate\n"
+      "    (fusion/smoother.h).\n"
       "Example: omniloc replay runs/run-01 --out out/run-01 --robust");
   auto dataset = std::make_shared<std::string>();
   auto out = std::make_shared<std::string>();
@@ -72,6 +88,8 @@ Command addReplayCommand(CLI::App& app) {
   auto opt = std::make_shared<odometry::OdometryOptions>();
   auto robust = std::make_shared<bool>(false);
   auto lenient = std::make_shared<bool>(false);
+  auto fuse_gt = std::make_shared<bool>(false);
+  auto cam_sigma = std::make_shared<std::pair<double, double>>(0.003, 0.01);
   cmd->add_flag("--robust", *robust, "Apply the glitch rules and exclude slipping wheels (see above)");
   cmd->add_flag("--lenient-time", *lenient,
                 "Accept encoders.csv rows whose t does not increase (reported in glitches.csv, dropped)");
@@ -87,6 +105,10 @@ Command addReplayCommand(CLI::App& app) {
   cmd->add_option("--stuck-counts", opt->decode.stuck_min_counts,
                   "A counter unchanged while the others turn it by more counts is stuck")
       ->capture_default_str()->check(CLI::PositiveNumber);
+  cmd->add_flag("--fuse-groundtruth", *fuse_gt,
+                "Testing only: write OUT/fused.tum fusing groundtruth.tum instead of the camera track");
+  cmd->add_option("--camera-sigma", *cam_sigma, "Camera pose noise for fused.tum: xy [m] phi [rad]")
+      ->capture_default_str();
   return {cmd, [=]() {
     const data::Dataset d = data::loadDataset(*dataset, data::EncoderReadOptions{*lenient});
     data::Platform platform = d.platform;
@@ -98,6 +120,8 @@ Command addReplayCommand(CLI::App& app) {
       std::filesystem::create_directories(*out);
       writeCameraTrack(d, *calib, *out);  // OUT/camera.tum (cmd_track.cpp)
     }
+    if (*fuse_gt && !d.groundtruth)
+      throw data::InputError((d.folder / "groundtruth.tum").string(), 0, "", "missing: needed by --fuse-groundtruth");
     odometry::OdometryOptions o = *opt;
     o.decode.report_only = !*robust;
     o.exclude_slipping_wheel = *robust;
@@ -127,6 +151,14 @@ Command addReplayCommand(CLI::App& app) {
       odometry::writeSlipCsv(r.slips, dir / "slip.csv");
       fmt::print("wrote {} ({} slip intervals{})\n", (dir / "slip.csv").string(), r.slips.size(),
                  *robust ? ", slipping wheels excluded" : ", reported only (no --robust)");
+    }
+    if (*fuse_gt) {
+      spdlog::warn("--fuse-groundtruth: fusing ground truth as if it were the camera (testing only)");
+      writeFused(platform, r, *d.groundtruth, cam_sigma->first, cam_sigma->second, dir / "fused.tum");
+    } else if (d.video) {
+      if (calib->empty()) spdlog::warn("fused.tum: no --calib camera_time_offset, camera clock taken as encoder clock");
+      writeFused(platform, r, data::readTum(dir / "camera.tum"), cam_sigma->first, cam_sigma->second,
+                 dir / "fused.tum");
     }
     if (r.held_samples) spdlog::warn("{} samples without enough wheels for a fit: previous twist held", r.held_samples);
     const Eigen::Matrix3d& P = r.covariance.back();

@@ -61,3 +61,7 @@ omniloc_test(test_sim_video
   SOURCES sim/test_sim_video.cpp
   LIBS omniloc::data omniloc::render opencv_videoio opencv_imgproc mrpt::poses nlohmann_json::nlohmann_json)
 add_dependencies(test_sim_video omniloc)
+# fused trajectory and online estimator (issue 6)
+omniloc_test(test_fused
+  SOURCES fusion/test_smoother.cpp
+  LIBS omniloc::fusion omniloc::controller mrpt::poses)
