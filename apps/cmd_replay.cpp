@@ -116,9 +116,10 @@ Command addReplayCommand(CLI::App& app) {
       platform = data::applyCalibration(platform, data::readCalibration(*calib), *calib);
       spdlog::info("applied calibration {}", *calib);
     }
+    std::optional<data::Trajectory> camera;  // on the encoder clock
     if (d.video) {
       std::filesystem::create_directories(*out);
-      writeCameraTrack(d, *calib, *out);  // OUT/camera.tum (cmd_track.cpp)
+      camera = writeCameraTrack(d, *calib, *out);  // OUT/camera.tum (cmd_track.cpp)
     }
     if (*fuse_gt && !d.groundtruth)
       throw data::InputError((d.folder / "groundtruth.tum").string(), 0, "", "missing: needed by --fuse-groundtruth");
@@ -133,6 +134,10 @@ Command addReplayCommand(CLI::App& app) {
     data::Trajectory odo = r.trajectory;
     if (!initial->empty()) {
       odo = odometry::anchorAt(odo, odo.t_s.front(), parsePose(*initial));
+    } else if (camera && !camera->empty() && camera->t_s.front() >= odo.t_s.front() &&
+               camera->t_s.front() <= odo.t_s.back()) {
+      odo = odometry::anchorAt(odo, camera->t_s.front(), camera->T_world_body.front());
+      spdlog::info("odometry starts at the first camera pose (t = {:.3f} s)", camera->t_s.front());
     } else if (d.groundtruth) {
       odo = odometry::anchorAt(odo, d.groundtruth->t_s.front(), d.groundtruth->T_world_body.front());
       spdlog::info("odometry starts at the first ground-truth pose (t = {:.3f} s)", d.groundtruth->t_s.front());

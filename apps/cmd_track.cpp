@@ -17,7 +17,8 @@
 
 namespace omniloc::apps {
 
-void writeCameraTrack(const data::Dataset& d, const std::string& calib_file, const std::string& out_dir) {
+std::optional<data::Trajectory> writeCameraTrack(const data::Dataset& d, const std::string& calib_file,
+                                                 const std::string& out_dir) {
   if (!d.camera) throw data::InputError((d.folder / "camera.yaml").string(), 0, "", "missing: needed to track the video");
   double offset = 0.0;
   std::optional<double> calibrated;
@@ -32,6 +33,8 @@ void writeCameraTrack(const data::Dataset& d, const std::string& calib_file, con
   data::writeTum(camera, path);
   fmt::print("wrote {} ({} poses from {} frames, {} clock)\n", path.string(), camera.size(), summary.frames,
              calibrated ? "encoder" : "camera");
+  if (!calibrated) return std::nullopt;
+  return camera;
 }
 
 Command addTrackCommand(CLI::App& app) {

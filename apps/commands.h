@@ -5,6 +5,7 @@
 #include <omniloc/data/dataset.h>
 
 #include <functional>
+#include <optional>
 #include <string>
 
 #include <CLI/CLI.hpp>
@@ -25,7 +26,9 @@ Command addSimCommand(CLI::App& app);
 Command addCameraCalibCommand(CLI::App& app);
 
 // replay: tracks the dataset's video into OUT/camera.tum, on the encoder clock when calib_file
-// (may be empty) has camera_time_offset, else on the camera clock (with a warning).
-void writeCameraTrack(const data::Dataset& dataset, const std::string& calib_file, const std::string& out_dir);
+// (may be empty) has camera_time_offset, else on the camera clock (with a warning). Returns the
+// poses when they are on the encoder clock.
+std::optional<data::Trajectory> writeCameraTrack(const data::Dataset& dataset, const std::string& calib_file,
+                                                 const std::string& out_dir);
 
 }  // namespace omniloc::apps
