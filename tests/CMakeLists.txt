@@ -63,5 +63,5 @@ omniloc_test(test_sim_video
 add_dependencies(test_sim_video omniloc)
 # fused trajectory and online estimator (issue 6)
 omniloc_test(test_fused
-  SOURCES fusion/test_smoother.cpp
+  SOURCES fusion/test_smoother.cpp fusion/test_online_estimator.cpp
   LIBS omniloc::fusion omniloc::controller mrpt::poses)

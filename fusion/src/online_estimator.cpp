@@ -206,6 +206,7 @@ void OnlineEstimator::addCamera(double t_s, const Eigen::Vector3d& z_world, cons
 void OnlineEstimator::replayFrom(size_t i) {
   PoseBelief belief = samples_[i].after;
   bool valid = samples_[i].valid;
+  int rejections = samples_[i].rejections;
   auto f = std::upper_bound(frames_.begin(), frames_.end(), samples_[i].t_s,
                             [](double t, const Frame& fr) { return t < fr.t_s; });
   for (size_t j = i + 1; j < samples_.size(); ++j) {
@@ -220,7 +221,17 @@ void OnlineEstimator::replayFrom(size_t i) {
         f->state = 1;
       } else {
         if (a > done) predict(belief, (a - done) * s.xi, (a - done) * s.Q, f->t_s);
-        f->state = cameraUpdate(belief, f->z, f->R, gate_d2_) ? 1 : -1;
+        if (options_.reset_after_rejections > 0 && rejections >= options_.reset_after_rejections) {
+          belief = {f->t_s, f->z, f->R};
+          f->state = 2;
+          rejections = 0;
+        } else if (cameraUpdate(belief, f->z, f->R, gate_d2_)) {
+          f->state = 1;
+          rejections = 0;
+        } else {
+          f->state = -1;
+          ++rejections;
+        }
       }
       done = a;
     }
@@ -228,6 +239,7 @@ void OnlineEstimator::replayFrom(size_t i) {
     belief.t_s = s.t_s;
     s.after = belief;
     s.valid = valid;
+    s.rejections = rejections;
   }
 }
 
@@ -238,6 +250,7 @@ void OnlineEstimator::trim() {
     while (!frames_.empty() && frames_.front().t_s <= samples_.front().t_s) {
       if (frames_.front().state == 1) ++accepted_trimmed_;
       if (frames_.front().state == -1) ++rejected_trimmed_;
+      if (frames_.front().state == 2) ++resets_trimmed_;
       frames_.pop_front();
     }
   }
@@ -253,6 +266,11 @@ const PoseBelief* OnlineEstimator::stateAt(double t_s) const {
 size_t OnlineEstimator::rejected() const {
   return rejected_trimmed_ + static_cast<size_t>(std::count_if(frames_.begin(), frames_.end(),
                                                                [](const Frame& f) { return f.state == -1; }));
+}
+
+size_t OnlineEstimator::resets() const {
+  return resets_trimmed_ + static_cast<size_t>(std::count_if(frames_.begin(), frames_.end(),
+                                                             [](const Frame& f) { return f.state == 2; }));
 }
 
 size_t OnlineEstimator::accepted() const {

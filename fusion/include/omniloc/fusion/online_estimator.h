@@ -80,6 +80,10 @@ bool cameraUpdate(PoseBelief& belief, const Eigen::Vector3d& z_world, const Eige
 struct OnlineOptions {
   double buffer_s = 0.5;             // encoder history kept for late frames
   double gate_probability = 0.999;   // chi-square(3) gate; 1 = no gate
+  // After this many consecutive gated frames the filter is assumed lost (odometry error beyond
+  // its covariance, e.g. an undetected slip): the next frame re-initialises it (counted in
+  // resets()). 0 = never.
+  int reset_after_rejections = 5;
 };
 
 class OnlineEstimator {
@@ -105,6 +109,7 @@ class OnlineEstimator {
   const PoseBelief* stateAt(double t_s) const;
   size_t rejected() const;               // frames rejected by the gate
   size_t tooLate() const { return too_late_; }
+  size_t resets() const;
   size_t accepted() const;
 
  private:
@@ -114,12 +119,13 @@ class OnlineEstimator {
     Eigen::Matrix3d Q;
     PoseBelief after;
     bool valid;
+    int rejections = 0;  // consecutive gated frames up to this sample
   };
   struct Frame {
     double t_s;
     Eigen::Vector3d z;
     Eigen::Matrix3d R;
-    int state;  // 0 pending, 1 accepted, -1 rejected
+    int state;  // 0 pending, 1 accepted, -1 rejected, 2 re-initialised the filter
   };
   void replayFrom(size_t i);
   void trim();
@@ -128,7 +134,7 @@ class OnlineEstimator {
   double gate_d2_;
   std::deque<Sample> samples_;
   std::deque<Frame> frames_;  // by time
-  size_t too_late_ = 0, rejected_trimmed_ = 0, accepted_trimmed_ = 0;
+  size_t too_late_ = 0, rejected_trimmed_ = 0, accepted_trimmed_ = 0, resets_trimmed_ = 0;
 };
 
 }  // namespace omniloc::fusion
