@@ -23,3 +23,9 @@ add_executable(bench_odometry bench_odometry.cpp)
 target_link_libraries(bench_odometry PRIVATE omniloc::odometry mrpt::poses benchmark::benchmark)
 target_include_directories(bench_odometry PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 omniloc_warnings(bench_odometry)
+
+# online estimator (issue 6, fused): per encoder sample and per late camera frame vs a plain EKF.
+add_executable(bench_online bench_online.cpp)
+target_include_directories(bench_online PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(bench_online PRIVATE omniloc::fusion benchmark::benchmark_main)
+omniloc_warnings(bench_online)
