@@ -37,14 +37,15 @@ mrpt::math::TPose2D parsePose(const std::string& text) {
 
 // OUT/fused.tum: RTS smoothing of the odometry increments and `poses` (encoder clock).
 void writeFused(const data::Platform& platform, const odometry::OdometryResult& r, const data::Trajectory& poses,
-                double sigma_xy_m, double sigma_phi_rad, const std::filesystem::path& path) {
+                double sigma_xy_m, double sigma_phi_rad, double radius_sigma, const std::filesystem::path& path) {
   const Eigen::Matrix3d R =
       Eigen::Vector3d(sigma_xy_m * sigma_xy_m, sigma_xy_m * sigma_xy_m, sigma_phi_rad * sigma_phi_rad).asDiagonal();
   const fusion::SmootherResult f =
-      fusion::smoothTrajectory(fusion::odometryIncrements(platform, r), r.trajectory.t_s.front(), poses, {R});
+      fusion::smoothTrajectory(fusion::odometryIncrements(platform, r, {.radius_sigma = radius_sigma}),
+                               r.trajectory.t_s.front(), poses, {R});
   data::writeTum(f.fused, path);
-  fmt::print("wrote {} ({} poses; {} frames used, {} rejected by the gate, {} outside the encoder span)\n",
-             path.string(), f.fused.size(), f.camera_used, f.camera_rejected, f.camera_outside);
+  fmt::print("wrote {} ({} poses; {} frames used, {} rejected by the gate, {} resets, {} outside the encoder span)\n",
+             path.string(), f.fused.size(), f.camera_used, f.camera_rejected, f.resets, f.camera_outside);
 }
 
 }  // namespace
@@ -152,13 +153,15 @@ Command addReplayCommand(CLI::App& app) {
       fmt::print("wrote {} ({} slip intervals{})\n", (dir / "slip.csv").string(), r.slips.size(),
                  *robust ? ", slipping wheels excluded" : ", reported only (no --robust)");
     }
+    // Uncalibrated radii: the --radius-tolerance; calibrated: the increments' default (5e-4).
+    const double radius_sigma = calib->empty() ? o.slip.radius_tolerance : fusion::IncrementOptions{}.radius_sigma;
     if (*fuse_gt) {
       spdlog::warn("--fuse-groundtruth: fusing ground truth as if it were the camera (testing only)");
-      writeFused(platform, r, *d.groundtruth, cam_sigma->first, cam_sigma->second, dir / "fused.tum");
+      writeFused(platform, r, *d.groundtruth, cam_sigma->first, cam_sigma->second, radius_sigma, dir / "fused.tum");
     } else if (d.video) {
       if (calib->empty()) spdlog::warn("fused.tum: no --calib camera_time_offset, camera clock taken as encoder clock");
       writeFused(platform, r, data::readTum(dir / "camera.tum"), cam_sigma->first, cam_sigma->second,
-                 dir / "fused.tum");
+                 radius_sigma, dir / "fused.tum");
     }
     if (r.held_samples) spdlog::warn("{} samples without enough wheels for a fit: previous twist held", r.held_samples);
     const Eigen::Matrix3d& P = r.covariance.back();

@@ -48,6 +48,7 @@ SmootherResult smoothTrajectory(const std::vector<OdometryIncrement>& increments
   PoseBelief belief;
   bool valid = false;
   size_t c = 0;
+  int rejections = 0;
   while (c < camera.size() && camera.t_s[c] <= t_first_s) ++c, ++out.camera_outside;
   auto R_of = [&](size_t i) -> const Eigen::Matrix3d& {
     return camera_covariance.size() == 1 ? camera_covariance[0] : camera_covariance[i];
@@ -81,11 +82,20 @@ SmootherResult smoothTrajectory(const std::vector<OdometryIncrement>& increments
         nodes.push_back(n);
       } else {
         step(inc, a - done, camera.t_s[c], false);  // a > done: camera times increase
-        if (cameraUpdate(belief, z, R_of(c), gate)) {
+        const bool reset = options.reset_after_rejections > 0 && rejections >= options.reset_after_rejections;
+        if (reset) {
+          belief.covariance += options.reset_variance * Eigen::Matrix3d::Identity();
+          nodes.back().P_pred = belief.covariance;
+          ++out.resets;
+          rejections = 0;
+        }
+        if (cameraUpdate(belief, z, R_of(c), reset ? std::numeric_limits<double>::infinity() : gate)) {
+          rejections = 0;
           ++out.camera_used;
           nodes.back().x_filt = belief.x_world;
           nodes.back().P_filt = belief.covariance;
         } else {
+          ++rejections;
           ++out.camera_rejected;
         }
       }

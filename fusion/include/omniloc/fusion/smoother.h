@@ -27,6 +27,11 @@ namespace omniloc::fusion {
 
 struct SmootherOptions {
   double gate_probability = 0.999;  // chi-square(3) gate of camera frames; 1 = none
+  // After this many consecutive gated frames the forward pass is assumed lost (odometry error
+  // beyond its covariance): the covariance is inflated by reset_variance * I (a process-noise
+  // jump, so the backward pass stays consistent) and the next frame applied ungated. 0 = never.
+  int reset_after_rejections = 5;
+  double reset_variance = 1.0;  // [m^2, m^2, rad^2]
 };
 
 struct SmootherResult {
@@ -34,7 +39,7 @@ struct SmootherResult {
   std::vector<Eigen::Matrix3d> covariance;   // per fused pose, (x, y, phi)
   std::vector<Eigen::Matrix3d> filtered_covariance;  // forward-pass covariance at the same poses
   data::Trajectory filtered;                 // forward (causal) pass at the same times
-  size_t camera_used = 0, camera_rejected = 0, camera_outside = 0;
+  size_t camera_used = 0, camera_rejected = 0, camera_outside = 0, resets = 0;
 };
 
 // camera: poses on the encoder clock; camera_covariance: one per camera pose, or a single
