@@ -130,6 +130,9 @@ SmootherResult smoothTrajectory(const std::vector<OdometryIncrement>& increments
   }
   for (size_t n = 0; n < N; ++n) {
     if (!nodes[n].sample) continue;
+    if (!xs[n].allFinite() || !Ps[n].allFinite())
+      throw std::runtime_error("smoothTrajectory: non-finite smoothed pose at t = " + std::to_string(nodes[n].t_s) +
+                               " s (singular predicted covariance)");
     out.fused.push_back(nodes[n].t_s, {xs[n](0), xs[n](1), xs[n](2)});
     out.covariance.push_back(Ps[n]);
     out.filtered.push_back(nodes[n].t_s, {nodes[n].x_filt(0), nodes[n].x_filt(1), nodes[n].x_filt(2)});
