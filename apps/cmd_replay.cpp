@@ -90,7 +90,8 @@ Command addReplayCommand(CLI::App& app) {
   auto robust = std::make_shared<bool>(false);
   auto lenient = std::make_shared<bool>(false);
   auto fuse_gt = std::make_shared<bool>(false);
-  auto cam_sigma = std::make_shared<std::pair<double, double>>(0.003, 0.01);
+  // Default: about the tracker's measured error on the simulator's 3 m ceiling camera (0.36 mm ATE).
+  auto cam_sigma = std::make_shared<std::pair<double, double>>(0.0003, 0.0003);
   cmd->add_flag("--robust", *robust, "Apply the glitch rules and exclude slipping wheels (see above)");
   cmd->add_flag("--lenient-time", *lenient,
                 "Accept encoders.csv rows whose t does not increase (reported in glitches.csv, dropped)");
