@@ -23,7 +23,18 @@ struct WheelModel {
   std::vector<double> dx, dy, px, py, tan_roller;
 };
 
-// T_a_b <- T_a_b * exp(u * xi), exact arc.
+// (x, y, phi) <- (x, y, phi) * (dx, dy, dphi): SE(2) composition with a relative motion.
+template <typename T>
+void compose(T& x, T& y, T& phi, const T& dx, const T& dy, const T& dphi) {
+  using std::cos;
+  using std::sin;
+  const T c = cos(phi), s = sin(phi);
+  x += c * dx - s * dy;
+  y += s * dx + c * dy;
+  phi += dphi;
+}
+
+// T_a_b <- T_a_b * exp(xi), exact arc.
 template <typename T>
 void composeArc(T& x, T& y, T& phi, const T& dx, const T& dy, const T& dphi) {
   T s_over_a, one_minus_c_over_a;
@@ -37,14 +48,7 @@ void composeArc(T& x, T& y, T& phi, const T& dx, const T& dy, const T& dphi) {
     s_over_a = sin(dphi) / dphi;
     one_minus_c_over_a = (T(1.0) - cos(dphi)) / dphi;
   }
-  const T bx = s_over_a * dx - one_minus_c_over_a * dy;
-  const T by = one_minus_c_over_a * dx + s_over_a * dy;
-  using std::cos;
-  using std::sin;
-  const T c = cos(phi), s = sin(phi);
-  x += c * bx - s * by;
-  y += s * bx + c * by;
-  phi += dphi;
+  compose(x, y, phi, s_over_a * dx - one_minus_c_over_a * dy, one_minus_c_over_a * dx + s_over_a * dy, dphi);
 }
 
 // J_twist_wheels = J^+ for the parametrised wheel rows [a_x, a_y, s * moment] / (r_i cos gamma_i).
@@ -160,12 +164,7 @@ class TrajectoryCost {
       if (!odometryMotion(J_twist_wheels, *dtheta_, *t_enc_, T(t_ref_[k]) + offset, T(t_ref_[k + 1]) + offset, dx,
                           dy, dphi))
         return false;
-      using std::cos;
-      using std::sin;
-      const T c = cos(phi), s = sin(phi);
-      x += c * dx - s * dy;
-      y += s * dx + c * dy;
-      phi += dphi;
+      compose(x, y, phi, dx, dy, dphi);
       residual[3 * k] = (x - z_[k](0)) * inv_sigma_xy_;
       residual[3 * k + 1] = (y - z_[k](1)) * inv_sigma_xy_;
       residual[3 * k + 2] = (phi - z_[k](2)) * inv_sigma_phi_;

@@ -118,15 +118,17 @@ std::optional<PoseFit> fitPose(const Eigen::Matrix<double, 3, 2>& P,
   }
   double phi = std::atan2(ss, sc);
   Eigen::Vector2d t = qm - Eigen::Rotation2Dd(phi) * pm;
-  // Gauss-Newton on (x, y, phi).
+  // Gauss-Newton on (x, y, phi); linearise() fills the information H, gradient g and chi2 at
+  // (t, phi), the last call at the optimum.
   Eigen::Matrix3d H;
+  Eigen::Vector3d g;
   double chi2 = 0;
-  for (int it = 0; it < 10; ++it) {
+  auto linearise = [&]() {
     const Eigen::Matrix2d R = Eigen::Rotation2Dd(phi).toRotationMatrix();
     Eigen::Matrix2d dR;
     dR << -R(1, 0), -R(0, 0), R(0, 0), -R(1, 0);  // dR/dphi = R [0 -1; 1 0]
     H.setZero();
-    Eigen::Vector3d g = Eigen::Vector3d::Zero();
+    g.setZero();
     chi2 = 0;
     for (size_t i = 0; i < obs.size(); ++i) {
       const Eigen::Vector2d p = P.row(obs[i].led).transpose();
@@ -137,25 +139,15 @@ std::optional<PoseFit> fitPose(const Eigen::Matrix<double, 3, 2>& P,
       g += J.transpose() * W[i] * r;
       chi2 += r.dot(W[i] * r);
     }
+  };
+  for (int it = 0; it < 10; ++it) {
+    linearise();
     const Eigen::Vector3d step = -H.ldlt().solve(g);
     t += step.head<2>();
     phi += step.z();
     if (step.norm() < 1e-13) break;
   }
-  // Final residual and information at the optimum.
-  const Eigen::Matrix2d R = Eigen::Rotation2Dd(phi).toRotationMatrix();
-  Eigen::Matrix2d dR;
-  dR << -R(1, 0), -R(0, 0), R(0, 0), -R(1, 0);
-  H.setZero();
-  chi2 = 0;
-  for (size_t i = 0; i < obs.size(); ++i) {
-    const Eigen::Vector2d p = P.row(obs[i].led).transpose();
-    const Eigen::Vector2d r = t + R * p - obs[i].q_world;
-    Eigen::Matrix<double, 2, 3> J;
-    J << 1, 0, (dR * p).x(), 0, 1, (dR * p).y();
-    H += J.transpose() * W[i] * J;
-    chi2 += r.dot(W[i] * r);
-  }
+  linearise();  // residual and information at the optimum
   PoseFit fit;
   fit.T_world_body = mrpt::math::TPose2D(t.x(), t.y(), std::remainder(phi, 2 * M_PI));
   fit.covariance = H.inverse();
