@@ -20,7 +20,6 @@ namespace {
 
 struct Segment {
   size_t recording;
-  bool chained;            // kTrajectory: z is relative to the recording's first pose
   double t_a, t_b;         // reference clock
   Eigen::Vector3d z;       // reference motion a -> b in frame a
 };
@@ -72,7 +71,7 @@ CalibrationResult calibrate(const data::Platform& platform,
                                               in.encoders->wheel_count, n));
     rec[r].dtheta = odometry::wheelIncrements(*in.encoders, platform);
     rec[r].t_enc = &in.encoders->t_encoder_s;
-    rec[r].offset = in.estimate_time_offset ? in.initial_time_offset_s : in.initial_time_offset_s;
+    rec[r].offset = in.initial_time_offset_s;
     for (int i = 0; i < n; ++i)
       wheel_travel[static_cast<size_t>(i)] += rec[r].dtheta.row(i).cwiseAbs().sum() * radii[static_cast<size_t>(i)];
     const double margin = in.estimate_time_offset ? options.max_time_offset_s : 0.0;
@@ -106,7 +105,7 @@ CalibrationResult calibrate(const data::Platform& platform,
       const mrpt::math::TPose2D& pb = ref.T_world_body[b];
       const double c = std::cos(pa.phi), s = std::sin(pa.phi);
       const double dx = pb.x - pa.x, dy = pb.y - pa.y;
-      segments.push_back({r, false, ref.t_s[a], ref.t_s[b],
+      segments.push_back({r, ref.t_s[a], ref.t_s[b],
                           Eigen::Vector3d(c * dx + s * dy, -s * dx + c * dy,
                                           heading[b] - heading[a])});
     }

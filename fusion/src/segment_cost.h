@@ -120,11 +120,6 @@ class SegmentCost {
     return true;
   }
 
-  void setSigmas(double sigma_xy, double sigma_phi) {
-    inv_sigma_xy_ = 1.0 / sigma_xy;
-    inv_sigma_phi_ = 1.0 / sigma_phi;
-  }
-
  private:
   const WheelModel* model_;
   const Eigen::MatrixXd* dtheta_;
