@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages omniloc needs, and only those that are missing.
-# Usage: scripts/install-deps.sh        (as root, or with sudo available)
+# Usage: scripts/install-deps.sh [--browser]   (as root, or with sudo available)
+#   --browser  also Debian's chromium, used only to screenshot report.html (scripts/report-screenshot.sh)
 set -euo pipefail
 
 packages=(
@@ -11,7 +12,12 @@ packages=(
   libcli11-dev nlohmann-json3-dev libspdlog-dev libfmt-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libapriltag-dev
+  libmrpt-obs-dev libmrpt-bayes-dev
+  gnuplot-nox xvfb xauth
 )
+if [ "${1:-}" = --browser ]; then
+  packages+=(chromium fonts-dejavu-core)
+fi
 
 missing=()
 for p in "${packages[@]}"; do
