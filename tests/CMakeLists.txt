@@ -50,7 +50,7 @@ omniloc_test(test_odometry_robust
   LIBS omniloc::odometry mrpt::poses fmt::fmt)
 add_dependencies(test_odometry_robust omniloc)
 omniloc_test(test_sim
-  SOURCES sim/test_sim.cpp
+  SOURCES sim/test_sim.cpp sim/test_sim_calibration.cpp
   LIBS omniloc::sim omniloc::odometry nlohmann_json::nlohmann_json)
 add_dependencies(test_sim omniloc)
 add_test(NAME cli.help_sim COMMAND omniloc sim --help)

@@ -194,8 +194,19 @@ void Plant::step(double dt, const DriveArray& drive) {
   for (size_t i = 0; i < kWheels; ++i)
     u0(static_cast<Eigen::Index>(i)) = (v + omega * Eigen::Vector2d(-rho[i].y(), rho[i].x())).dot(d[i]) - r_eff[i] * rate[i];
   Eigen::Vector4d limit, P;
+  const Eigen::Matrix2d R_world_body = rotation(T_world_body_.z());
   for (size_t i = 0; i < kWheels; ++i) {
-    const double mu = slipping_[i] ? p_.friction.mu_kinetic : p_.friction.mu_static;
+    const Eigen::Vector2d p_world = T_world_body_.head<2>() + R_world_body * layout_[i].p_body_m;
+    patch_under_[i] = -1;
+    for (size_t k = 0; k < p_.friction.patches.size() && patch_under_[i] < 0; ++k)
+      if ((p_world - p_.friction.patches[k].centre_world_m).norm() <= p_.friction.patches[k].radius_m)
+        patch_under_[i] = static_cast<int>(k);
+    double mu_s = p_.friction.mu_static, mu_k = p_.friction.mu_kinetic;
+    if (patch_under_[i] >= 0) {
+      mu_s = p_.friction.patches[static_cast<size_t>(patch_under_[i])].mu_static;
+      mu_k = p_.friction.patches[static_cast<size_t>(patch_under_[i])].mu_kinetic;
+    }
+    const double mu = slipping_[i] ? mu_k : mu_s;
     limit(static_cast<Eigen::Index>(i)) = mu * load_N_[i] * dt;
     P(static_cast<Eigen::Index>(i)) = std::clamp(impulse_warm_[i], -limit(static_cast<Eigen::Index>(i)), limit(static_cast<Eigen::Index>(i)));
   }

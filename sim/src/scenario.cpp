@@ -53,6 +53,7 @@ const std::vector<ScenarioInfo>& scenarioCatalogue() {
       {"spin", "turn on the spot +360 deg and back (1.2 rad/s)"},
       {"slippery", "low friction (mu 0.2) with aggressive 2.5 m/s^2 moves"},
       {"uneven-floor", "1 m square with wheel 2 on a 10 mm bump (loads shift to the 2-4 diagonal)"},
+      {"calibration", "48 s: exp1 line, exp2 diagonal, square legs, spins both ways; 4 low-friction patches (mu 0.05), one per wheel"},
       {"random", "seeded random waypoints and headings in a 1.4 m box, random speeds"},
   };
   return list;
@@ -87,6 +88,35 @@ ScenarioConfig makeScenario(const std::string& name, uint64_t seed) {
     for (int rep = 0; rep < 3; ++rep)
       c.reference.moveTo(Eigen::Vector3d(0.6, 0.0, 0.0), hard).moveTo(Eigen::Vector3d(0.6, 0.4, 0.5), hard).moveTo(kOrigin, hard);
     c.reference.wait(0.5);
+  } else if (name == "calibration") {
+    // Paper-like motions, heading 0 except in the spins; each low-friction patch lies where
+    // one wheel's contact point passes while that wheel drives (contacts: body + (L,0),
+    // (0,-L), (-L,0), (0,L)) and no other wheel's contact passes.
+    const MotionLimits exp1{0.05, 0.3, 1.2, 2.0}, exp2{0.1, 0.3, 1.2, 2.0}, leg{0.2, 0.5, 0.8, 1.0};
+    c.reference = Path(Eigen::Vector3d(0.0, -0.4, 0.0));
+    c.reference.wait(1.0)
+        .line(Eigen::Vector2d(0.0, 0.0), exp1).wait(0.8)      // paper exp1: along y
+        .line(Eigen::Vector2d(0.4, 0.4), exp2).wait(0.8)      // paper exp2: along x = y
+        .line(Eigen::Vector2d(-0.4, 0.4), leg).wait(0.8)      // square legs -x, -y
+        .line(Eigen::Vector2d(-0.4, -0.4), leg).wait(0.8)
+        .spin(2.0 * std::numbers::pi, leg).wait(0.8)
+        .spin(-2.0 * std::numbers::pi, leg).wait(0.8);
+    // Grippy floor and a centred arm: the servos' fight over the nominal-Jacobian targets
+    // (true radii differ by up to 1.3 %) saturates the motors at about 87 N of traction per
+    // wheel, which on the default floor (mu 0.8, wheel 3 unloaded by the forward arm) makes
+    // wheel 3 creep; here only the patches make a wheel slip.
+    c.plant.friction.mu_static = 1.1;
+    c.plant.friction.mu_kinetic = 1.0;
+    c.plant.chassis.arm_com_body_m.setZero();
+    const double L = c.plant.half_base_m;
+    auto patch = [](double x, double y) { return FrictionPatch{Eigen::Vector2d(x, y), 0.05, 0.05, 0.04}; };
+    c.plant.friction.patches = {
+        patch(L, -0.2),            // wheel 1 in exp1 (body at (0, -0.2))
+        patch(0.12, 0.12 - L),     // wheel 2 in exp2 (body at (0.12, 0.12); wheel 1 passes that line 0.25 m later)
+        patch(-0.4 - L, 0.0),      // wheel 3 on the -y leg (body at (-0.4, 0))
+        patch(0.0, 0.4 + L),       // wheel 4 on the -x leg (body at (0, 0.4))
+    };
+    c.duration_s = 48.0;
   } else if (name == "random") {
     std::mt19937_64 rng(seed);
     std::uniform_real_distribution<double> pos(-0.7, 0.7), yaw(-std::numbers::pi, std::numbers::pi), speed(0.15, 0.4);

@@ -47,6 +47,10 @@ std::string truthJson(const ScenarioConfig& c, const SimResult& r) {
   j["ideal_servos"] = c.servo.ideal;
   j["powered_wheels"] = array(c.servo.powered);
   j["encoder_start_counts"] = array(r.start_counts);
+  nlohmann::json patches = nlohmann::json::array();
+  for (const FrictionPatch& p : c.plant.friction.patches)
+    patches.push_back({p.centre_world_m.x(), p.centre_world_m.y(), p.radius_m, p.mu_static, p.mu_kinetic});
+  j["friction_patches"] = patches;  // [x, y, radius, mu_static, mu_kinetic], world [m]
   j["slip_threshold_mps"] = c.plant.friction.slip_threshold_mps;
   j["slip_intervals"] = intervals(r.slips);  // [t_start, t_end, wheel 1..4], encoder clock
   j["slip_distance_m"] = array(r.slip_distance_m);

@@ -12,7 +12,8 @@
 //   r_eff_i = r_i (1 + ripple * cos(12 theta_i + phase_i))   (roller ripple)
 //   traction impulse P_i along d_i (on the chassis; -r_eff_i P_i on the wheel) solves u_i = 0
 //   (rolling) subject to |P_i| <= mu_static N_i dt; a wheel that slid in the previous step
-//   is limited by mu_kinetic N_i dt. A clamped wheel slips: spin when the wheel surface
+//   is limited by mu_kinetic N_i dt (a friction patch under the wheel's contact point
+//   replaces both coefficients). A clamped wheel slips: spin when the wheel surface
 //   outruns the ground (r dtheta beyond the contact speed), skid otherwise. Solved jointly for the
 //   four wheels (projected Gauss-Seidel on the 4x4 contact mass matrix).
 //   Rollers: lateral force -c_roller * (contact velocity . n_i), at most mu_kinetic N_i.
@@ -67,11 +68,21 @@ struct MotorParams {
   double coulomb_Nm = 0.15;          // wheel-side gear Coulomb friction
 };
 
+// A disc of floor with its own friction (e.g. a wet or polished spot): a wheel whose contact
+// point (wheel centre projected on the floor) lies inside uses these coefficients.
+struct FrictionPatch {
+  Eigen::Vector2d centre_world_m = Eigen::Vector2d::Zero();
+  double radius_m = 0.0;
+  double mu_static = 0.05;
+  double mu_kinetic = 0.04;
+};
+
 struct FrictionParams {
   double mu_static = 0.8;
   double mu_kinetic = 0.7;
   double roller_damping_Ns_per_m = 5.0;
   double slip_threshold_mps = 1e-4;  // |u| above this while clamped counts as slip
+  std::vector<FrictionPatch> patches;  // low-friction spots; the first one containing the contact wins
 };
 
 struct PlantParams {
@@ -120,6 +131,8 @@ class Plant {
   const WheelArray& slipVelocity() const { return slip_mps_; }   // u_i after the last step
   const std::array<bool, kWheels>& slipping() const { return slipping_; }
   const WheelArray& motorTorque() const { return motor_torque_Nm_; }  // after limits
+  // Index into params().friction.patches of the patch under each wheel in the last step, -1 none.
+  const std::array<int, kWheels>& patchUnder() const { return patch_under_; }
   const PlantParams& params() const { return p_; }
 
  private:
@@ -133,6 +146,7 @@ class Plant {
   Eigen::Vector2d a_body_filtered_ = Eigen::Vector2d::Zero();
   WheelArray theta_rad_{}, dtheta_radps_{}, load_N_{}, traction_N_{}, slip_mps_{}, motor_torque_Nm_{};
   std::array<bool, kWheels> slipping_{};
+  std::array<int, kWheels> patch_under_{-1, -1, -1, -1};
   WheelArray impulse_warm_{};
 };
 
