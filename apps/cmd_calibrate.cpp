@@ -4,6 +4,7 @@
 #include <omniloc/data/metrics.h>
 #include <omniloc/fusion/calibration.h>
 #include <omniloc/odometry/integrator.h>
+#include <omniloc/odometry/slip.h>
 #include <omniloc/vision/track_video.h>
 
 #include <filesystem>
@@ -58,6 +59,18 @@ Command addCalibrateCommand(CLI::App& app) {
   auto fix_roller = std::make_shared<bool>(false);
   cmd->add_flag("--fix-roller-angle", *fix_roller,
                 "Mecanum layouts: keep the roller angles nominal (else their tangent is scaled by a fitted factor)");
+  auto slip_handling = std::make_shared<std::string>("exclude");
+  cmd->add_option("--slip", *slip_handling,
+                  "exclude: segments overlapping a detected slip interval (slip.h, widened by\n"
+                  "--slip-margin) are left out, and the Cauchy loss bounds undetected slip;\n"
+                  "keep: only the Cauchy loss (--robust-scale 0 as well: no slip handling at all)")
+      ->capture_default_str()->check(CLI::IsMember({"exclude", "keep"}));
+  auto slip_margin = std::make_shared<double>(0.1);
+  cmd->add_option("--slip-margin", *slip_margin, "Widening of each detected slip interval, each side [s]")
+      ->capture_default_str()->check(CLI::NonNegativeNumber);
+  auto tracks_out = std::make_shared<std::string>();
+  cmd->add_option("--tracks-out", *tracks_out,
+                  "Also write each camera track used (camera clock) to DIR/<dataset folder name>.tum");
   cmd->add_flag("--verbose-solver", opts->verbose, "Print Ceres iterations");
   return {cmd, [=]() {
     std::vector<data::Dataset> sets;
@@ -87,7 +100,21 @@ Command addCalibrateCommand(CLI::App& app) {
         r.reference = vision::trackVideo(*d.video, *d.frames, d.folder / "frames.csv", *d.camera,
                                          d.folder / "camera.yaml", d.platform, 0.0, vision::TrackerOptions{}, &summary);
         spdlog::info("{} frames, {} with a pose", summary.frames, r.reference.size());
+        if (!tracks_out->empty()) {
+          std::filesystem::create_directories(*tracks_out);
+          const std::filesystem::path name = d.folder.has_filename() ? d.folder.filename() : d.folder.parent_path().filename();
+          const std::filesystem::path file = std::filesystem::path(*tracks_out) / (name.string() + ".tum");
+          data::writeTum(r.reference, file);
+          spdlog::info("wrote {}", file.string());
+        }
         r.estimate_time_offset = true;
+      }
+      if (*slip_handling == "exclude" && d.platform.wheelCount() == 4) {
+        const odometry::DecodedEncoders decoded = odometry::decodeEncoders(d.encoders, d.platform, {});
+        for (const odometry::SlipInterval& s : odometry::detectSlip(decoded, d.platform))
+          r.excluded.push_back({s.t_start_s - *slip_margin, s.t_end_s + *slip_margin});
+        spdlog::info("{}: {} slip intervals detected, overlapping segments excluded", d.folder.string(),
+                     r.excluded.size());
       }
       recs.push_back(std::move(r));
     }

@@ -65,3 +65,19 @@ add_dependencies(test_sim_video omniloc)
 omniloc_test(test_fused
   SOURCES fusion/test_smoother.cpp fusion/test_online_estimator.cpp
   LIBS omniloc::fusion omniloc::controller mrpt::poses)
+# issue 6 acceptance on the simulator's `calibration` recording with video (fixture fusion_sim:
+# generated once, calibrated once with `omniloc calibrate`, read by the tests)
+set(OMNILOC_FUSION_SIM_DIR ${CMAKE_CURRENT_BINARY_DIR}/fusion_sim)
+add_test(NAME fusion_sim.generate
+  COMMAND omniloc sim --scenario calibration --out ${OMNILOC_FUSION_SIM_DIR}/recording)
+add_test(NAME fusion_sim.calibrate
+  COMMAND omniloc calibrate ${OMNILOC_FUSION_SIM_DIR}/recording --out ${OMNILOC_FUSION_SIM_DIR}/calib.yaml
+          --tracks-out ${OMNILOC_FUSION_SIM_DIR}/tracks)
+set_tests_properties(fusion_sim.generate PROPERTIES FIXTURES_SETUP fusion_sim_video)
+set_tests_properties(fusion_sim.calibrate PROPERTIES FIXTURES_SETUP fusion_sim FIXTURES_REQUIRED fusion_sim_video)
+add_executable(test_calibration_sim fusion/test_calibration_sim.cpp)
+target_link_libraries(test_calibration_sim PRIVATE omniloc::fusion nlohmann_json::nlohmann_json omniloc_test_support GTest::gtest_main)
+target_compile_definitions(test_calibration_sim PRIVATE OMNILOC_FUSION_SIM_DIR="${OMNILOC_FUSION_SIM_DIR}")
+omniloc_warnings(test_calibration_sim)
+add_dependencies(test_calibration_sim omniloc)
+gtest_discover_tests(test_calibration_sim DISCOVERY_TIMEOUT 60 PROPERTIES FIXTURES_REQUIRED fusion_sim)

@@ -86,12 +86,19 @@ std::vector<OdometryIncrement> odometryIncrements(const data::Platform& platform
       // Leave-one-out spread Q_s around the increment used, each wheel weighted by
       // (p_h + 1/N) / 2 (hedged: in the margin the slip may not have been attributed yet).
       inc.covariance *= options.slip_inflation;
+      double m = 1.0;
+      if (options.slip_systematic) {
+        const double lo = slip->t_start_s - pad_s, hi = slip->t_end_s + pad_s;
+        const auto first = std::lower_bound(traj.t_s.begin(), traj.t_s.end(), lo);
+        const auto last = std::upper_bound(traj.t_s.begin(), traj.t_s.end(), hi);
+        m = std::max<double>(1.0, static_cast<double>(last - first));
+      }
       const Eigen::Vector3d xi = Jp * dtheta;
       for (int h = 0; h < n; ++h) {
         const double p_h = h < static_cast<int>(slip->wheel_probability.size())
                                ? slip->wheel_probability[static_cast<size_t>(h)] : 1.0 / n;
         const Eigen::Vector3d dx = P(d.excluded[k] | (1u << h)) * dtheta - xi;
-        inc.covariance += 0.5 * (p_h + 1.0 / n) * dx * dx.transpose();
+        inc.covariance += m * 0.5 * (p_h + 1.0 / n) * dx * dx.transpose();
       }
     }
     out.push_back(inc);

@@ -49,13 +49,17 @@ struct IncrementOptions {
   // Slip intervals are widened by this much each side (slip.h places each end within one
   // detection window).
   double slip_margin_s = 0.1;
+  // The leave-one-out spread is a bias held over the interval, not white noise: with m
+  // increments in the widened interval, each gets m Q_s, so that their sum has the variance
+  // m^2 Q_s of m equal errors. false: Q_s per increment (white).
+  bool slip_systematic = true;
 };
 
 // Per-sample increments of a robust odometry result (increment k from sample k-1 to k, k >= 1;
 // xi recovered from the odometry poses, so integrating them reproduces result.trajectory).
 // Covariance: J_m^+ (q^2/6) J_m^+T + radius_sigma^2 G G^T (G = J_m^+ diag(dtheta), mask m of
 // odometry.h); inside the widened slip intervals times slip_inflation, plus Q_s, the spread of
-// the leave-one-out fits, wheel h weighted (p_h + 1/N) / 2. Throws std::invalid_argument if
+// the leave-one-out fits, wheel h weighted (p_h + 1/N) / 2 (times m, see slip_systematic). Throws std::invalid_argument if
 // result has no decoded samples matching its trajectory.
 std::vector<OdometryIncrement> odometryIncrements(const data::Platform& platform,
                                                   const odometry::OdometryResult& result,
