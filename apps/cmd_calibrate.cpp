@@ -59,12 +59,14 @@ Command addCalibrateCommand(CLI::App& app) {
   auto fix_roller = std::make_shared<bool>(false);
   cmd->add_flag("--fix-roller-angle", *fix_roller,
                 "Mecanum layouts: keep the roller angles nominal (else their tangent is scaled by a fitted factor)");
-  auto slip_handling = std::make_shared<std::string>("exclude");
+  auto slip_handling = std::make_shared<std::string>("auto");
   cmd->add_option("--slip", *slip_handling,
                   "exclude: segments overlapping a detected slip interval (slip.h, widened by\n"
                   "--slip-margin) are left out, and the Cauchy loss bounds undetected slip;\n"
-                  "keep: only the Cauchy loss (--robust-scale 0 as well: no slip handling at all)")
-      ->capture_default_str()->check(CLI::IsMember({"exclude", "keep"}));
+                  "keep: only the Cauchy loss (--robust-scale 0 as well: no slip handling at all);\n"
+                  "auto: exclude, unless that leaves out more than half of the segments (long\n"
+                  "segments on a recording with frequent detections): then keep, with a warning")
+      ->capture_default_str()->check(CLI::IsMember({"auto", "exclude", "keep"}));
   auto slip_margin = std::make_shared<double>(0.1);
   cmd->add_option("--slip-margin", *slip_margin, "Widening of each detected slip interval, each side [s]")
       ->capture_default_str()->check(CLI::NonNegativeNumber);
@@ -109,11 +111,11 @@ Command addCalibrateCommand(CLI::App& app) {
         }
         r.estimate_time_offset = true;
       }
-      if (*slip_handling == "exclude" && d.platform.wheelCount() == 4) {
+      if (*slip_handling != "keep" && d.platform.wheelCount() == 4) {
         const odometry::DecodedEncoders decoded = odometry::decodeEncoders(d.encoders, d.platform, {});
         for (const odometry::SlipInterval& s : odometry::detectSlip(decoded, d.platform))
           r.excluded.push_back({s.t_start_s - *slip_margin, s.t_end_s + *slip_margin});
-        spdlog::info("{}: {} slip intervals detected, overlapping segments excluded", d.folder.string(),
+        spdlog::info("{}: {} slip intervals detected", d.folder.string(),
                      r.excluded.size());
       }
       recs.push_back(std::move(r));
@@ -121,7 +123,26 @@ Command addCalibrateCommand(CLI::App& app) {
     opts->estimate_half_base = !*no_half_base;
     opts->estimate_roller_angle = !*fix_roller;
     opts->objective = *objective == "trajectory" ? fusion::Objective::kTrajectory : fusion::Objective::kSegments;
-    const fusion::CalibrationResult res = fusion::calibrate(sets[0].platform, recs, *opts);
+    fusion::CalibrationResult res;
+    bool kept = false;
+    try {
+      res = fusion::calibrate(sets[0].platform, recs, *opts);
+      kept = *slip_handling == "auto" && res.segments_excluded > res.segments;
+    } catch (const std::invalid_argument&) {
+      if (*slip_handling != "auto") throw;
+      kept = true;  // too few segments left: the run without exclusion reports any other cause again
+    }
+    if (kept) {
+      size_t intervals = 0;
+      for (fusion::CalibrationRecording& r : recs) {
+        intervals += r.excluded.size();
+        r.excluded.clear();
+      }
+      spdlog::warn("--slip auto: excluding the {} detected slip intervals leaves out more than half of the "
+                   "{} s segments; slip kept in (bounded only by the robust loss{})",
+                   intervals, opts->segment_s, opts->robust_scale > 0 ? "" : ", which is off: --robust-scale 0");
+      res = fusion::calibrate(sets[0].platform, recs, *opts);
+    }
     fmt::print("{}", fusion::formatSummary(sets[0].platform, res));
     // Dead reckoning from the first ground-truth pose, before and after, where there is ground truth.
     const data::Platform calibrated = data::applyCalibration(sets[0].platform, res.calibration);
