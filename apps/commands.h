@@ -23,6 +23,7 @@ Command addReplayCommand(CLI::App& app);
 Command addCalibrateCommand(CLI::App& app);
 Command addTrackCommand(CLI::App& app);
 Command addSimCommand(CLI::App& app);
+Command addControlCommand(CLI::App& app);
 Command addCameraCalibCommand(CLI::App& app);
 
 // replay: tracks the dataset's video into OUT/camera.tum, on the encoder clock when calib_file

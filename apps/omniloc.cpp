@@ -32,6 +32,7 @@ int main(int argc, char** argv) {
       omniloc::apps::addCalibrateCommand(app),
       omniloc::apps::addTrackCommand(app),
       omniloc::apps::addSimCommand(app),
+      omniloc::apps::addControlCommand(app),
       omniloc::apps::addCameraCalibCommand(app),
   };
 

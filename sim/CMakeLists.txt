@@ -1,4 +1,5 @@
 omniloc_module(sim
   SOURCES src/plant.cpp src/scenario.cpp src/config.cpp src/simulator.cpp src/writer.cpp src/video.cpp
+          src/closed_loop.cpp
   PUBLIC_DEPS omniloc::data omniloc::controller
   PRIVATE_DEPS omniloc::render opencv_videoio fmt::fmt nlohmann_json::nlohmann_json)

@@ -65,3 +65,9 @@ add_dependencies(test_sim_video omniloc)
 omniloc_test(test_fused
   SOURCES fusion/test_smoother.cpp fusion/test_online_estimator.cpp
   LIBS omniloc::fusion omniloc::controller mrpt::poses)
+# omniloc control: controller closed around the simulated platform (issue 7)
+omniloc_test(test_control_sim
+  SOURCES sim/test_closed_loop.cpp
+  LIBS omniloc::sim)
+add_dependencies(test_control_sim omniloc)
+add_test(NAME cli.help_control COMMAND omniloc control --help)

@@ -51,7 +51,9 @@ class SlipTracker {
 
 }  // namespace
 
-SimResult simulate(const ScenarioConfig& c, const StepObserver& observer) {
+SimResult simulate(const ScenarioConfig& c, const StepObserver& observer) { return simulate(c, observer, {}); }
+
+SimResult simulate(const ScenarioConfig& c, const StepObserver& observer, const DriveController& drive_controller) {
   SimResult res;
   std::mt19937_64 rng(c.seed);
   const double dt = c.dt_s;
@@ -128,12 +130,18 @@ SimResult simulate(const ScenarioConfig& c, const StepObserver& observer) {
       wheel_rate = data::paperJacobianWorld(nom.wheel_radius_m, nom.half_base_m, ref.x_world.z()) * ref.xd_world;
     }
     DriveArray drive;
+    if (drive_controller) {
+      std::array<int64_t, kWheels> motor_counts{};
+      for (int i = 0; i < kWheels; ++i) motor_counts[static_cast<size_t>(i)] = counts(i);
+      drive_controller(t, plant, motor_counts, drive);
+    }
     for (int i = 0; i < kWheels; ++i) {
       const size_t w = static_cast<size_t>(i);
       if (!c.servo.powered[w]) {
-        drive[w].motor_torque_Nm = 0.0;
+        drive[w] = WheelDrive{};
         continue;
       }
+      if (drive_controller) continue;
       if (c.servo.ideal) {
         drive[w].mode = WheelDrive::Mode::kIdealRate;
         drive[w].rate_radps = wheel_rate(i);

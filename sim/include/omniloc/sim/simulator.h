@@ -112,6 +112,13 @@ struct SimResult {
 // `observer` (optional) sees the plant after every physics step, at the step's end time.
 using StepObserver = std::function<void(double t_s, const Plant& plant)>;
 SimResult simulate(const ScenarioConfig& config, const StepObserver& observer = {});
+// Same, with the wheel drive of every 1 kHz step chosen by `drive_controller` instead of the
+// scenario's wheel-angle servos (closed_loop.h): it sees the step's start time, the plant and
+// the motor encoder counts (unwrapped, no start offset) and fills `drive`; unpowered wheels
+// stay free-rolling whatever it sets.
+using DriveController = std::function<void(double t_s, const Plant& plant,
+                                           const std::array<int64_t, kWheels>& motor_counts, DriveArray& drive)>;
+SimResult simulate(const ScenarioConfig& config, const StepObserver& observer, const DriveController& drive_controller);
 
 // Writes platform.yaml, encoders.csv, frames.csv, groundtruth.tum and truth.json into `out`
 // (created if needed).

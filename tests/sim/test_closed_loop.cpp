@@ -1,0 +1,137 @@
+// omniloc control: the controller closed around odometry / fused / true poses in the simulator.
+#include <omniloc/data/encoders.h>
+#include <omniloc/sim/closed_loop.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <string>
+
+#include <gtest/gtest.h>
+
+namespace omniloc::sim {
+namespace {
+
+using controller::Allocation;
+using controller::StopReason;
+
+ClosedLoopResult run(const std::string& scenario, Feedback feedback, ControlLaw law = ControlLaw::kPosition,
+                     Allocation allocation = Allocation::kLeastNorm, ClosedLoopConfig cfg = {}) {
+  cfg.feedback = feedback;
+  cfg.law = law;
+  cfg.allocation = allocation;
+  return runClosedLoop(makeScenario(scenario, 1), cfg);
+}
+
+double finalSpeed(const ClosedLoopResult& r) {
+  const auto& T = r.sim.truth_1khz.T_world_body;
+  const size_t n = T.size();
+  return std::hypot(T[n - 1].x - T[n - 11].x, T[n - 1].y - T[n - 11].y) / 0.01;
+}
+
+// Paper Sec. 4 in closed loop (position control, Eq. (3)-(4)): on nominal odometry the
+// platform ends where the wrong radii put it (about 1 cm off, like the open-loop servos), on
+// the fused pose within 2 mm of the 40 cm target.
+TEST(ControlLoop, PaperExperimentsFusedFeedbackReachesTarget) {
+  for (const char* name : {"paper-exp1", "paper-exp2"}) {
+    const ClosedLoopResult odo = run(name, Feedback::kOdometry);
+    const ClosedLoopResult fused = run(name, Feedback::kFused);
+    const ClosedLoopResult truth = run(name, Feedback::kTruth);
+    EXPECT_EQ(odo.stop, StopReason::kNone) << name;
+    EXPECT_EQ(fused.stop, StopReason::kNone) << name;
+    EXPECT_LT(fused.final_error.head<2>().norm(), 0.002) << name;
+    EXPECT_LT(truth.final_error.head<2>().norm(), 0.0005) << name;
+    EXPECT_GT(odo.final_error.head<2>().norm(), 0.005) << name;  // nominal radii 2 % too large
+    std::printf("[control] %s final position error: odometry %.2f mm, fused %.2f mm, truth %.2f mm\n", name,
+                odo.final_error.head<2>().norm() * 1e3, fused.final_error.head<2>().norm() * 1e3,
+                truth.final_error.head<2>().norm() * 1e3);
+  }
+}
+
+// Camera dropout from t = 3 s on the square: the fused estimate falls back to odometry (the
+// motion goes on), its uncertainty grows with the distance driven, and the supervisor stops
+// the platform once sigma_xy exceeds 1 cm; the wheels then brake it to rest.
+TEST(ControlLoop, CameraDropoutFallsBackToOdometryThenStopsSafely) {
+  ClosedLoopConfig cfg;
+  cfg.camera.outages.push_back({3.0, 1e9, 0});
+  const ClosedLoopResult r = run("square", Feedback::kFused, ControlLaw::kPosition, Allocation::kLeastNorm, cfg);
+  ASSERT_EQ(r.stop, StopReason::kUncertain);
+  std::printf("[control] camera lost at 3.0 s: stopped (uncertain) at %.3f s\n", r.t_stop_s);
+  EXPECT_GT(r.t_stop_s, 3.5);   // kept driving on odometry
+  EXPECT_LT(r.t_stop_s, 10.0);  // the square takes 17 s
+  EXPECT_LT(finalSpeed(r), 1e-3);
+  // The platform was moving when it stopped and came to rest within 10 cm.
+  const auto& T = r.sim.truth_1khz.T_world_body;
+  const size_t k = static_cast<size_t>(std::llround(r.t_stop_s / 1e-3));
+  ASSERT_LT(k, T.size());
+  EXPECT_LT(std::hypot(T.back().x - T[k].x, T.back().y - T[k].y), 0.10);
+  bool stopped_row = false;
+  for (const ControlSample& s : r.control) stopped_row = stopped_row || s.stopped;
+  EXPECT_TRUE(stopped_row);
+  // Without the dropout the same run completes.
+  EXPECT_EQ(run("square", Feedback::kFused).stop, StopReason::kNone);
+}
+
+// Encoder data stop arriving at t = 2 s (exp2 in motion): the fused estimate stops advancing
+// and the watchdog stops the platform max_age_s later.
+TEST(ControlLoop, WatchdogStopsOnStaleEstimate) {
+  ClosedLoopConfig cfg;
+  cfg.encoder_outages.push_back({2.0, 3.0, 0});
+  const ClosedLoopResult r = run("paper-exp2", Feedback::kFused, ControlLaw::kPosition, Allocation::kLeastNorm, cfg);
+  ASSERT_EQ(r.stop, StopReason::kStale);
+  EXPECT_NEAR(r.t_stop_s, 2.0 + cfg.limits.max_age_s, 0.002);
+  EXPECT_LT(finalSpeed(r), 1e-3);
+}
+
+struct AllocationRow {
+  double slip_time_s, peak_utilisation;
+};
+
+// Torque control (Eq. (6) + (11)) on fused feedback: min-max friction utilisation is never
+// worse than least-norm, in slip time or in peak utilisation, on the uneven floor and the
+// slippery floor.
+TEST(ControlLoop, MinMaxAllocationNeverWorseThanLeastNorm) {
+  for (const char* name : {"uneven-floor", "slippery"}) {
+    std::vector<AllocationRow> rows;
+    for (Allocation a : {Allocation::kLeastNorm, Allocation::kPaper, Allocation::kMinMax}) {
+      const ClosedLoopResult r = run(name, Feedback::kFused, ControlLaw::kTorque, a);
+      rows.push_back({r.slip_time_s, r.peak_utilisation});
+      std::printf("[control] %s %s: slip time %.3f s, peak friction utilisation %.3f, final error %.1f mm\n", name,
+                  std::string(controller::allocationName(a)).c_str(), r.slip_time_s, r.peak_utilisation,
+                  r.final_error.head<2>().norm() * 1e3);
+    }
+    EXPECT_LE(rows[2].slip_time_s, rows[0].slip_time_s) << name;
+    EXPECT_LE(rows[2].peak_utilisation, rows[0].peak_utilisation + 1e-9) << name;
+  }
+}
+
+std::filesystem::path tempDir() {
+  return std::filesystem::temp_directory_path() / ("omniloc-control-" + std::to_string(std::random_device{}()));
+}
+
+int runCli(const std::string& args) { return std::system((std::string(OMNILOC_BINARY) + " " + args + " > /dev/null 2>&1").c_str()); }
+
+size_t lines(const std::filesystem::path& p) {
+  std::ifstream f(p);
+  size_t n = 0;
+  for (std::string l; std::getline(f, l);) ++n;
+  return n;
+}
+
+TEST(ControlLoop, CommandWritesDatasetAndControlCsv) {
+  const auto dir = tempDir();
+  ASSERT_EQ(runCli("control --scenario paper-exp1 --feedback fused --out " + dir.string()), 0);
+  for (const char* f : {"platform.yaml", "encoders.csv", "frames.csv", "groundtruth.tum", "truth.json", "control.csv"})
+    EXPECT_TRUE(std::filesystem::exists(dir / f)) << f;
+  const data::EncoderLog log = data::readEncoders(dir / "encoders.csv");
+  EXPECT_EQ(lines(dir / "control.csv"), log.size() + 1);  // header + one row per encoder sample
+  EXPECT_NE(runCli("control --scenario paper-exp1 --allocation minmax --out " + dir.string()), 0);  // needs --law torque
+  EXPECT_NE(runCli("control --scenario paper-exp1 --feedback gps --out " + dir.string()), 0);
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace omniloc::sim
