@@ -30,9 +30,11 @@ done
 echo
 echo "| scenario | allocation | slip time [s] | peak friction utilisation | final error [mm] |"
 echo "|---|---|---|---|---|"
-for s in uneven-floor slippery; do
+for s in uneven-floor slippery square+arm-offset; do
   for a in least-norm paper minmax; do
-    line=$("$bin" control --scenario "$s" --law torque --allocation "$a" --feedback fused --out "$out/$s-$a")
+    args=(--scenario "${s%%+*}")
+    [ "$s" = square+arm-offset ] && args+=(--config scripts/arm-offset.cfg)
+    line=$("$bin" control "${args[@]}" --law torque --allocation "$a" --feedback fused --out "$out/$s-$a")
     echo "| $s | $a | $(echo "$line" | field 'slip time') | $(echo "$line" | field 'utilisation') | $(echo "$line" | field 'final error') |"
   done
 done

@@ -18,12 +18,17 @@ namespace {
 using controller::Allocation;
 using controller::StopReason;
 
+// "square+arm-offset": the square with the arm's centre of mass at (0.15, 0.10) m (the platform's
+// 10 cm ahead, 6.7 cm left: wheel 3 carries 22 N of 441 N), scripts/arm-offset.cfg.
 ClosedLoopResult run(const std::string& scenario, Feedback feedback, ControlLaw law = ControlLaw::kPosition,
                      Allocation allocation = Allocation::kLeastNorm, ClosedLoopConfig cfg = {}) {
   cfg.feedback = feedback;
   cfg.law = law;
   cfg.allocation = allocation;
-  return runClosedLoop(makeScenario(scenario, 1), cfg);
+  const bool arm = scenario == "square+arm-offset";
+  ScenarioConfig sc = makeScenario(arm ? "square" : scenario, 1);
+  if (arm) sc.plant.chassis.arm_com_body_m = Eigen::Vector2d(0.15, 0.10);
+  return runClosedLoop(sc, cfg);
 }
 
 double finalSpeed(const ClosedLoopResult& r) {
@@ -91,10 +96,12 @@ struct AllocationRow {
 };
 
 // Torque control (Eq. (6) + (11)) on fused feedback: min-max friction utilisation is never
-// worse than least-norm, in slip time or in peak utilisation, on the uneven floor and the
-// slippery floor.
+// worse than least-norm, in slip time or in peak utilisation, on the uneven floor, the
+// slippery floor and the square with the centre of mass far off centre, where it avoids the
+// slip that least-norm has. On the flat floors the paper's criterion collapses to least-norm
+// (statics: equal diagonal load sums), so the runs are identical.
 TEST(ControlLoop, MinMaxAllocationNeverWorseThanLeastNorm) {
-  for (const char* name : {"uneven-floor", "slippery"}) {
+  for (const char* name : {"uneven-floor", "slippery", "square+arm-offset"}) {
     std::vector<AllocationRow> rows;
     for (Allocation a : {Allocation::kLeastNorm, Allocation::kPaper, Allocation::kMinMax}) {
       const ClosedLoopResult r = run(name, Feedback::kFused, ControlLaw::kTorque, a);
@@ -105,6 +112,15 @@ TEST(ControlLoop, MinMaxAllocationNeverWorseThanLeastNorm) {
     }
     EXPECT_LE(rows[2].slip_time_s, rows[0].slip_time_s) << name;
     EXPECT_LE(rows[2].peak_utilisation, rows[0].peak_utilisation + 1e-9) << name;
+    if (std::string(name) != "uneven-floor") {
+      EXPECT_EQ(rows[1].slip_time_s, rows[0].slip_time_s) << name;
+      EXPECT_EQ(rows[1].peak_utilisation, rows[0].peak_utilisation) << name;
+    }
+    if (std::string(name) == "square+arm-offset") {
+      EXPECT_GT(rows[0].slip_time_s, 0.0);
+      EXPECT_EQ(rows[2].slip_time_s, 0.0);
+      EXPECT_LT(rows[2].peak_utilisation, 0.8);
+    }
   }
 }
 
