@@ -81,3 +81,9 @@ target_compile_definitions(test_calibration_sim PRIVATE OMNILOC_FUSION_SIM_DIR="
 omniloc_warnings(test_calibration_sim)
 add_dependencies(test_calibration_sim omniloc)
 gtest_discover_tests(test_calibration_sim DISCOVERY_TIMEOUT 60 PROPERTIES FIXTURES_REQUIRED fusion_sim)
+# omniloc control: controller closed around the simulated platform (issue 7)
+omniloc_test(test_control_sim
+  SOURCES sim/test_closed_loop.cpp
+  LIBS omniloc::sim)
+add_dependencies(test_control_sim omniloc)
+add_test(NAME cli.help_control COMMAND omniloc control --help)
