@@ -1,9 +1,4 @@
-#include <omniloc/data/calibration.h>
-#include <omniloc/data/dataset.h>
-#include <omniloc/data/error.h>
-#include <omniloc/fusion/smoother.h>
-#include <omniloc/odometry/integrator.h>
-#include <omniloc/odometry/odometry.h>
+#include <omniloc/replay/replay.h>
 
 #include <cmath>
 #include <filesystem>
@@ -35,48 +30,41 @@ mrpt::math::TPose2D parsePose(const std::string& text) {
   return mrpt::math::TPose2D(v[0], v[1], v[2]);
 }
 
-// OUT/fused.tum: RTS smoothing of the odometry increments and `poses` (encoder clock).
-void writeFused(const data::Platform& platform, const odometry::OdometryResult& r, const data::Trajectory& poses,
-                double sigma_xy_m, double sigma_phi_rad, double radius_sigma, const std::filesystem::path& path) {
-  const Eigen::Matrix3d R =
-      Eigen::Vector3d(sigma_xy_m * sigma_xy_m, sigma_xy_m * sigma_xy_m, sigma_phi_rad * sigma_phi_rad).asDiagonal();
-  const fusion::SmootherResult f =
-      fusion::smoothTrajectory(fusion::odometryIncrements(platform, r, {.radius_sigma = radius_sigma}),
-                               r.trajectory.t_s.front(), poses, {R});
-  data::writeTum(f.fused, path);
-  fmt::print("wrote {} ({} poses; {} frames used, {} rejected by the gate, {} resets, {} outside the encoder span)\n",
-             path.string(), f.fused.size(), f.camera_used, f.camera_rejected, f.resets, f.camera_outside);
-}
-
 }  // namespace
 
 Command addReplayCommand(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
       "replay",
-      "Process a recorded dataset folder: dead-reckon the wheel encoders and write\n"
-      "OUT/odometry.tum (one pose per encoder sample, encoder clock). The odometry starts at\n"
-      "--initial-pose if given, else at the first ground-truth pose (groundtruth.tum), else at\n"
-      "the origin. --calib applies calibrated wheel radii and half base.\n"
-      "Also written (4-wheel platforms):\n"
-      "  OUT/slip.csv t_start,t_end,wheel,peak,confidence: intervals where the redundant wheel\n"
-      "    residual e = dtheta - J J^+ dtheta fails a chi-square test over --slip-window (noise:\n"
-      "    encoder quantisation q^2/6 plus --radius-tolerance; threshold set by\n"
+      "Process a recorded dataset folder end to end (docs/replay.md): track the video, calibrate,\n"
+      "dead-reckon the wheel encoders with slip detection, fuse, score and report. Written to OUT/:\n"
+      "  odometry.tum: one pose per encoder sample (encoder clock), starting at --initial-pose if\n"
+      "    given, else at the first camera pose, else at the first ground-truth pose, else at the origin.\n"
+      "  slip.csv t_start,t_end,wheel,peak,confidence (4-wheel platforms): intervals where the\n"
+      "    redundant wheel residual e = dtheta - J J^+ dtheta fails a chi-square test over --slip-window\n"
+      "    (noise: encoder quantisation q^2/6 plus --radius-tolerance; threshold set by\n"
       "    --false-alarms-per-hour). wheel (1-based) is the wheel whose exclusion leaves the\n"
       "    smoothest body twist around the interval; peak is the largest |e| [rad]; confidence\n"
       "    is the probability of that wheel among all (profile likelihood R_i^(-m/2) of the\n"
       "    leave-one-out roughness R_i, uniform prior): 1 = clear, 0.25 = cannot tell.\n"
-      "  OUT/odometry_cov.csv t,xx,xy,xphi,yy,yphi,phiphi: first-order pose covariance\n"
+      "  odometry_cov.csv t,xx,xy,xphi,yy,yphi,phiphi: first-order pose covariance\n"
       "    [m^2, m rad, rad^2] from quantisation and radius tolerance, relative to the first pose.\n"
-      "  OUT/glitches.csv sample,last_sample,kind,wheel,detail: decoding glitches (time going\n"
+      "  glitches.csv sample,last_sample,kind,wheel,detail: decoding glitches (time going\n"
       "    back or repeating: sample dropped; jump above --max-wheel-rate; counter stuck while\n"
       "    the others move by more than --stuck-counts).\n"
+      "  camera.tum (with a video): the LED track (as 'omniloc track'), on the encoder clock.\n"
+      "  fused.tum (with a video): odometry and camera smoothed at the encoder rate (fusion/smoother.h).\n"
+      "  calib.yaml: the calibration in use (estimated or --calib), when there is one.\n"
+      "  metrics.json (with groundtruth.tum): 'omniloc evaluate --json' figures of each trajectory,\n"
+      "    alignments none and se2.\n"
+      "  report.html: one self-contained page with plots (gnuplot), tables and a video frame.\n"
+      "Calibration: --calibrate estimates wheel radii, half base and the camera clock offset\n"
+      "(Ceres, as 'omniloc calibrate') against the camera track, or against groundtruth.tum when\n"
+      "there is no video. Without --calib, a recording with a video is calibrated automatically\n"
+      "(--no-calibrate: nominal parameters). A --calib without camera_time_offset gets the offset\n"
+      "estimated alone, so camera.tum is always on the encoder clock.\n"
       "Without --robust, odometry.tum is plain least squares and glitches and slips are only\n"
       "reported; with --robust, jumps and stuck runs are excluded and inside slip intervals the\n"
       "twist is re-fitted from the other three wheels, with the covariance inflated.\n"
-      "With a video, also tracks the LEDs into OUT/camera.tum (as 'omniloc track'), on the\n"
-      "encoder clock when --calib has camera_time_offset, else on the camera clock.\n"
-      "  OUT/fused.tum (with a video): odometry and camera track smoothed at the encoder rate\n"
-      "    (fusion/smoother.h).\n"
       "Example: omniloc replay runs/run-01 --out out/run-01 --robust");
   auto dataset = std::make_shared<std::string>();
   auto out = std::make_shared<std::string>();
@@ -85,6 +73,12 @@ Command addReplayCommand(CLI::App& app) {
   cmd->add_option("DATASET", *dataset, "Dataset folder (docs/dataset.md)")->required()->check(CLI::ExistingDirectory);
   cmd->add_option("--out", *out, "Output folder (created if needed)")->required();
   cmd->add_option("--calib", *calib, "calib.yaml with wheel_radii and half_base")->check(CLI::ExistingFile);
+  auto calibrate = std::make_shared<bool>(false);
+  auto no_calibrate = std::make_shared<bool>(false);
+  auto no_report = std::make_shared<bool>(false);
+  cmd->add_flag("--calibrate", *calibrate, "Calibrate (see above), starting from --calib if given");
+  cmd->add_flag("--no-calibrate", *no_calibrate, "Never calibrate (nominal or --calib parameters)")->excludes("--calibrate");
+  cmd->add_flag("--no-report", *no_report, "Skip report.html");
   cmd->add_option("--initial-pose", *initial, "Start pose x,y,phi [m, m, rad] at the first encoder sample");
   auto opt = std::make_shared<odometry::OdometryOptions>();
   auto robust = std::make_shared<bool>(false);
@@ -112,67 +106,35 @@ Command addReplayCommand(CLI::App& app) {
   cmd->add_option("--camera-sigma", *cam_sigma, "Camera pose noise for fused.tum: xy [m] phi [rad]")
       ->capture_default_str();
   return {cmd, [=]() {
-    const data::Dataset d = data::loadDataset(*dataset, data::EncoderReadOptions{*lenient});
-    data::Platform platform = d.platform;
-    if (!calib->empty()) {
-      platform = data::applyCalibration(platform, data::readCalibration(*calib), *calib);
-      spdlog::info("applied calibration {}", *calib);
+    replay::ReplayOptions ro;
+    ro.dataset = *dataset;
+    ro.out = *out;
+    ro.calib_file = *calib;
+    ro.calibrate = *calibrate ? replay::CalibrateMode::kAlways
+                   : *no_calibrate ? replay::CalibrateMode::kNever : replay::CalibrateMode::kAuto;
+    ro.robust = *robust;
+    ro.lenient_time = *lenient;
+    if (!initial->empty()) ro.initial_pose = parsePose(*initial);
+    ro.odometry = *opt;
+    ro.camera_sigma_xy_m = cam_sigma->first;
+    ro.camera_sigma_phi_rad = cam_sigma->second;
+    ro.fuse_groundtruth = *fuse_gt;
+    ro.report = !*no_report;
+    const replay::ReplayResult r = replay::runReplay(ro);
+    for (const std::filesystem::path& p : r.written) fmt::print("wrote {}\n", p.string());
+    for (const char* name : {"camera", "fused", "odometry"}) {
+      auto it = r.metrics.find(name);
+      if (it == r.metrics.end() || !it->second.count("none")) continue;
+      const data::EvaluationResult& e = it->second.at("none");
+      fmt::print("{:<9} vs groundtruth (align none): ATE rmse {:.4f} mm, max {:.4f} mm; heading rmse {:.4f} deg\n", name,
+                 1e3 * e.ate_m.rmse, 1e3 * e.ate_m.max, e.heading_deg.rmse);
     }
-    std::optional<data::Trajectory> camera;  // on the encoder clock
-    if (d.video) {
-      std::filesystem::create_directories(*out);
-      camera = writeCameraTrack(d, *calib, *out);  // OUT/camera.tum (cmd_track.cpp)
+    if (!r.odometry.covariance.empty()) {
+      const Eigen::Matrix3d& P = r.odometry.covariance.back();
+      fmt::print("final pose sigma: x {:.4f} m, y {:.4f} m, phi {:.3f} deg; {} glitches\n", std::sqrt(P(0, 0)),
+                 std::sqrt(P(1, 1)), std::sqrt(P(2, 2)) * 180.0 / M_PI, r.odometry.decoded.glitches.size());
     }
-    if (*fuse_gt && !d.groundtruth)
-      throw data::InputError((d.folder / "groundtruth.tum").string(), 0, "", "missing: needed by --fuse-groundtruth");
-    odometry::OdometryOptions o = *opt;
-    o.decode.report_only = !*robust;
-    o.exclude_slipping_wheel = *robust;
-    if (platform.wheelCount() != 4) {
-      o.slip.enabled = false;
-      spdlog::warn("slip detection needs 4 wheels; platform has {}: no slip.csv", platform.wheelCount());
-    }
-    odometry::OdometryResult r = odometry::robustOdometry(platform, d.encoders, o);
-    data::Trajectory odo = r.trajectory;
-    if (!initial->empty()) {
-      odo = odometry::anchorAt(odo, odo.t_s.front(), parsePose(*initial));
-    } else if (camera && !camera->empty() && camera->t_s.front() >= odo.t_s.front() &&
-               camera->t_s.front() <= odo.t_s.back()) {
-      odo = odometry::anchorAt(odo, camera->t_s.front(), camera->T_world_body.front());
-      spdlog::info("odometry starts at the first camera pose (t = {:.3f} s)", camera->t_s.front());
-    } else if (d.groundtruth) {
-      odo = odometry::anchorAt(odo, d.groundtruth->t_s.front(), d.groundtruth->T_world_body.front());
-      spdlog::info("odometry starts at the first ground-truth pose (t = {:.3f} s)", d.groundtruth->t_s.front());
-    }
-    odometry::rotateCovariance(r.covariance, odo.T_world_body.front().phi - r.trajectory.T_world_body.front().phi);
-    std::filesystem::create_directories(*out);
-    const std::filesystem::path dir(*out);
-    data::writeTum(odo, dir / "odometry.tum");
-    fmt::print("wrote {} ({} poses, {:.1f} s)\n", (dir / "odometry.tum").string(), odo.size(), odo.t_s.back() - odo.t_s.front());
-    odometry::writeCovarianceCsv(odo, r.covariance, dir / "odometry_cov.csv");
-    odometry::writeGlitchesCsv(r.decoded.glitches, dir / "glitches.csv");
-    for (const odometry::Glitch& g : r.decoded.glitches)
-      spdlog::warn("encoders.csv sample {} (line {}): {} wheel {}: {}", g.sample, g.sample + 2,
-                   odometry::toString(g.kind), g.wheel + 1, g.detail);
-    if (o.slip.enabled) {
-      odometry::writeSlipCsv(r.slips, dir / "slip.csv");
-      fmt::print("wrote {} ({} slip intervals{})\n", (dir / "slip.csv").string(), r.slips.size(),
-                 *robust ? ", slipping wheels excluded" : ", reported only (no --robust)");
-    }
-    // Uncalibrated radii: the --radius-tolerance; calibrated: the increments' default (5e-4).
-    const double radius_sigma = calib->empty() ? o.slip.radius_tolerance : fusion::IncrementOptions{}.radius_sigma;
-    if (*fuse_gt) {
-      spdlog::warn("--fuse-groundtruth: fusing ground truth as if it were the camera (testing only)");
-      writeFused(platform, r, *d.groundtruth, cam_sigma->first, cam_sigma->second, radius_sigma, dir / "fused.tum");
-    } else if (d.video) {
-      if (calib->empty()) spdlog::warn("fused.tum: no --calib camera_time_offset, camera clock taken as encoder clock");
-      writeFused(platform, r, data::readTum(dir / "camera.tum"), cam_sigma->first, cam_sigma->second,
-                 radius_sigma, dir / "fused.tum");
-    }
-    if (r.held_samples) spdlog::warn("{} samples without enough wheels for a fit: previous twist held", r.held_samples);
-    const Eigen::Matrix3d& P = r.covariance.back();
-    fmt::print("final pose sigma: x {:.4f} m, y {:.4f} m, phi {:.3f} deg; {} glitches\n", std::sqrt(P(0, 0)),
-               std::sqrt(P(1, 1)), std::sqrt(P(2, 2)) * 180.0 / M_PI, r.decoded.glitches.size());
+    if (ro.report) fmt::print("report: {}\n", (std::filesystem::path(*out) / "report.html").string());
     return 0;
   }};
 }

@@ -65,3 +65,8 @@ add_dependencies(test_sim_video omniloc)
 omniloc_test(test_fused
   SOURCES fusion/test_smoother.cpp fusion/test_online_estimator.cpp
   LIBS omniloc::fusion omniloc::controller mrpt::poses)
+# replay pipeline and report (issue 8)
+omniloc_test(test_replay
+  SOURCES replay/test_replay.cpp
+  LIBS omniloc::replay nlohmann_json::nlohmann_json fmt::fmt)
+add_dependencies(test_replay omniloc)

@@ -1,0 +1,81 @@
+#pragma once
+// `omniloc replay`: one recording (dataset folder, docs/dataset.md) end to end.
+//
+// Stages: track the video (camera clock), calibrate (wheel radii, half base and the camera
+// clock offset, fusion/calibration.h) against the camera track when asked or when no
+// calibration is given and there is a video, dead-reckon the encoders with slip detection
+// (odometry/odometry.h), fuse odometry and camera (fusion/smoother.h), score every trajectory
+// against groundtruth.tum (data/metrics.h) and write the report (report.h).
+// Clocks: every trajectory written is on the encoder clock; camera poses are moved there with
+// the offset of the calibration in use (t_encoder = t_camera + camera_time_offset). Without a
+// calibrated offset and with a video, replay estimates the offset alone (radii and half base
+// held) so that camera.tum is never on the camera clock.
+// Outputs (OUT/): odometry.tum, odometry_cov.csv, glitches.csv, slip.csv (4 wheels), and with a
+// video camera.tum, fused.tum; calib.yaml (the parameters in use, when calibrated or given);
+// metrics.json (with groundtruth.tum); report.html. Formats: docs/replay.md.
+
+#include <omniloc/data/calibration.h>
+#include <omniloc/data/dataset.h>
+#include <omniloc/data/metrics.h>
+#include <omniloc/data/trajectory.h>
+#include <omniloc/fusion/calibration.h>
+#include <omniloc/odometry/odometry.h>
+#include <omniloc/vision/track_video.h>
+
+#include <filesystem>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace omniloc::replay {
+
+enum class CalibrateMode {
+  kAuto,    // calibrate when no calibration file is given and the recording has a video
+  kAlways,  // calibrate (against the camera track, or groundtruth.tum without a video)
+  kNever,
+};
+
+struct ReplayOptions {
+  std::filesystem::path dataset;
+  std::filesystem::path out;
+  std::filesystem::path calib_file;          // empty: nominal platform.yaml
+  CalibrateMode calibrate = CalibrateMode::kAuto;
+  bool robust = false;                        // apply glitch rules, exclude slipping wheels
+  bool lenient_time = false;                  // accept non-increasing encoder times (dropped)
+  std::optional<mrpt::math::TPose2D> initial_pose;  // at the first encoder sample
+  odometry::OdometryOptions odometry;         // decode / slip options (report_only etc. set from robust)
+  fusion::CalibrationOptions calibration;
+  double camera_sigma_xy_m = 3e-4, camera_sigma_phi_rad = 3e-4;  // fused.tum camera noise
+  bool fuse_groundtruth = false;              // testing only: fuse groundtruth.tum as the camera
+  bool report = true;                         // write report.html
+};
+
+struct ReplayResult {
+  data::Dataset dataset;
+  data::Platform platform;                    // in use (calibrated when there is a calibration)
+  std::optional<data::Calibration> calibration;  // in use, as written to calib.yaml
+  std::optional<fusion::CalibrationResult> calibration_run;  // when replay calibrated
+  std::string calibration_source;             // "calib.yaml FILE", "camera", "groundtruth", "nominal"
+  double time_offset_s = 0;                   // applied to the camera track
+  odometry::OdometryResult odometry;          // trajectory relative to its first pose
+  data::Trajectory odometry_world;            // odometry.tum (anchored)
+  std::optional<vision::TrackSummary> track;  // per frame results
+  std::optional<data::Trajectory> camera;     // camera.tum (encoder clock)
+  std::optional<data::Trajectory> fused;      // fused.tum
+  // metrics[name][alignment]: "camera" / "odometry" / "fused" against groundtruth.tum, with
+  // alignment "none" and "se2"; computed from the files as written.
+  std::map<std::string, std::map<std::string, data::EvaluationResult>> metrics;
+  data::EvaluateOptions metric_options;       // max_diff_s, delta_s used
+  std::vector<std::string> notes;             // what replay decided, for the report
+  std::vector<std::filesystem::path> written;
+};
+
+// Runs every stage and writes the outputs. Throws data::InputError for bad input files and
+// std::invalid_argument for unusable options.
+ReplayResult runReplay(const ReplayOptions& options);
+
+// metrics.json: {"reference": ..., "trajectories": {name: {alignment: <omniloc evaluate --json>}}}.
+void writeMetricsJson(const ReplayResult& result, const std::filesystem::path& path);
+
+}  // namespace omniloc::replay

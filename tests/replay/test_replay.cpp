@@ -1,0 +1,196 @@
+// `omniloc replay` end to end: a simulated recording with video and truth, and the real
+// OptiOdom data (no video).
+#include <omniloc/data/calibration.h>
+#include <omniloc/data/trajectory.h>
+#include <omniloc/replay/report.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <fmt/format.h>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "support/optiodom_runs.h"
+#include "support/temp_dir.h"
+
+namespace omniloc {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string slurp(const fs::path& p) {
+  std::stringstream s;
+  s << std::ifstream(p).rdbuf();
+  return s.str();
+}
+
+int run(const std::string& args, const fs::path& log) {
+  const std::string cmd = std::string(OMNILOC_BINARY) + " " + args + " > " + log.string() + " 2>&1";
+  return std::system(cmd.c_str());
+}
+
+// One simulated 20 s square with video, replayed once with automatic calibration; the checks
+// below share it (one test: the simulation and replay run once).
+struct SimRun {
+  test::TempDir* dir_;
+  fs::path sim() const { return dir_->path() / "sim"; }
+  fs::path out() const { return dir_->path() / "out"; }
+};
+
+void checkCalibratesByItselfAndSaysSo(const SimRun& R) {
+  const std::string log = slurp(R.dir_->path() / "replay.log");
+  EXPECT_NE(log.find("no --calib given and the recording has a video: calibrating"), std::string::npos) << log;
+  for (const char* f : {"camera.tum", "odometry.tum", "fused.tum", "slip.csv", "calib.yaml", "metrics.json",
+                        "report.html", "odometry_cov.csv", "glitches.csv"})
+    EXPECT_TRUE(fs::exists(R.out() / f)) << f;
+  for (const fs::directory_entry& e : fs::directory_iterator(R.out())) EXPECT_NE(e.path().extension(), ".tmp") << e.path();
+  // The estimated offset against the simulator's truth.
+  const data::Calibration c = data::readCalibration(R.out() / "calib.yaml");
+  ASSERT_TRUE(c.camera_time_offset_s.has_value());
+  const nlohmann::json truth = nlohmann::json::parse(slurp(R.sim() / "truth.json"));
+  const double true_offset = truth["camera_time_offset_s"].get<double>();
+  ::testing::Test::RecordProperty("offset_error_ms", std::to_string(1e3 * (*c.camera_time_offset_s - true_offset)));
+  EXPECT_NEAR(*c.camera_time_offset_s, true_offset, 1e-3);
+  for (size_t i = 0; i < 4; ++i)
+    EXPECT_NEAR(c.wheel_radii_m[i], truth["wheel_radii_m"][i].get<double>(), 1e-3) << "wheel " << i + 1;
+}
+
+void checkCameraTrackIsOnTheEncoderClock(const SimRun& R) {
+  // camera.tum = frames.csv times + the offset in calib.yaml (frames without a pose are skipped).
+  const data::Calibration c = data::readCalibration(R.out() / "calib.yaml");
+  const data::Trajectory cam = data::readTum(R.out() / "camera.tum");
+  const data::FrameLog frames = data::readFrames(R.sim() / "frames.csv");
+  ASSERT_GT(cam.size(), frames.size() * 9 / 10);
+  size_t j = 0;
+  for (size_t k = 0; k < cam.size(); ++k) {
+    while (j < frames.size() && frames.t_camera_s[j] + *c.camera_time_offset_s < cam.t_s[k] - 1e-5) ++j;
+    ASSERT_LT(j, frames.size());
+    EXPECT_NEAR(cam.t_s[k], frames.t_camera_s[j] + *c.camera_time_offset_s, 2e-6);
+  }
+  // And it agrees with the ground truth on that clock (sub-millimetre).
+  const data::EvaluationResult e = data::evaluate(data::readTum(R.sim() / "groundtruth.tum"), cam,
+                                                  {data::Alignment::kNone, 0.02, 1.0});
+  EXPECT_LT(e.ate_m.rmse, 1e-3);
+}
+
+void checkMetricsEqualOmnilocEvaluate(const SimRun& R) {
+  const nlohmann::json m = nlohmann::json::parse(slurp(R.out() / "metrics.json"));
+  ASSERT_EQ(m["trajectories"].size(), 3u);
+  for (const char* name : {"camera", "odometry", "fused"})
+    for (const char* align : {"none", "se2"}) {
+      const fs::path json = R.dir_->path() / fmt::format("eval_{}_{}.json", name, align);
+      ASSERT_EQ(run(fmt::format("evaluate {} {} --align {} --json {}", (R.sim() / "groundtruth.tum").string(),
+                                (R.out() / (std::string(name) + ".tum")).string(), align, json.string()),
+                    R.dir_->path() / "eval.log"),
+                0);
+      const nlohmann::json e = nlohmann::json::parse(slurp(json));
+      const nlohmann::json& r = m["trajectories"][name][align];
+      EXPECT_EQ(r["matched"], e["matched"]) << name << " " << align;
+      for (const char* stat : {"ate_m", "heading_error_deg", "rpe_translation_m", "rpe_rotation_deg"})
+        for (const char* f : {"rmse", "max", "mean", "median"})
+          EXPECT_DOUBLE_EQ(r[stat][f].get<double>(), e[stat][f].get<double>()) << name << " " << align << " " << stat;
+    }
+  // Sanity of the figures: camera and fused at the sub-millimetre level, odometry worse.
+  const auto ate = [&](const char* n) { return m["trajectories"][n]["none"]["ate_m"]["rmse"].get<double>(); };
+  EXPECT_LT(ate("camera"), 1e-3);
+  EXPECT_LT(ate("fused"), 1e-3);
+  EXPECT_GT(ate("odometry"), ate("fused"));
+}
+
+void checkReportIsSelfContainedWithPlotsAndFrame(const SimRun& R) {
+  const std::string html = slurp(R.out() / "report.html");
+  EXPECT_EQ(html.find("http://"), std::string::npos);
+  EXPECT_EQ(html.find("https://"), std::string::npos);
+  EXPECT_EQ(html.find("<script"), std::string::npos);
+  size_t svgs = 0;
+  for (size_t p = html.find("data:image/svg+xml;base64,"); p != std::string::npos;
+       p = html.find("data:image/svg+xml;base64,", p + 1))
+    ++svgs;
+  EXPECT_EQ(svgs, 3u);  // trajectories, errors, slip residual
+  EXPECT_NE(html.find("data:image/png;base64,"), std::string::npos);
+  EXPECT_NE(html.find("camera time offset [s]"), std::string::npos);
+  EXPECT_NE(html.find("wheel 4 radius [m]"), std::string::npos);
+  EXPECT_EQ(html.find("Plots not drawn"), std::string::npos);
+}
+
+void checkReportWithoutGnuplotSaysSo(const SimRun& R) {
+  const fs::path o = R.dir_->path() / "nognuplot";
+  ASSERT_EQ(setenv("OMNILOC_GNUPLOT", "/nonexistent/gnuplot", 1), 0);
+  const int rc = run("replay " + R.sim().string() + " --calib " + (R.out() / "calib.yaml").string() + " --out " + o.string(),
+                     R.dir_->path() / "nognuplot.log");
+  unsetenv("OMNILOC_GNUPLOT");
+  ASSERT_EQ(rc, 0) << slurp(R.dir_->path() / "nognuplot.log");
+  const std::string html = slurp(o / "report.html");
+  EXPECT_NE(html.find("Plots not drawn: '/nonexistent/gnuplot' failed"), std::string::npos);
+  EXPECT_EQ(html.find("data:image/svg+xml"), std::string::npos);
+  EXPECT_NE(html.find("data:image/png;base64,"), std::string::npos);  // the frame does not need gnuplot
+  EXPECT_TRUE(fs::exists(o / "metrics.json"));
+}
+
+TEST(ReplaySim, SquareWithVideoEndToEnd) {
+  test::TempDir dir;
+  const SimRun R{&dir};
+  ASSERT_EQ(run("sim --scenario square --duration 20 --seed 5 --out " + R.sim().string(), dir.path() / "sim.log"), 0)
+      << slurp(dir.path() / "sim.log");
+  ASSERT_EQ(run("replay " + R.sim().string() + " --robust --out " + R.out().string(), dir.path() / "replay.log"), 0)
+      << slurp(dir.path() / "replay.log");
+  {
+    SCOPED_TRACE("CalibratesByItselfAndSaysSo");
+    checkCalibratesByItselfAndSaysSo(R);
+  }
+  {
+    SCOPED_TRACE("CameraTrackIsOnTheEncoderClock");
+    checkCameraTrackIsOnTheEncoderClock(R);
+  }
+  {
+    SCOPED_TRACE("MetricsEqualOmnilocEvaluate");
+    checkMetricsEqualOmnilocEvaluate(R);
+  }
+  {
+    SCOPED_TRACE("ReportIsSelfContainedWithPlotsAndFrame");
+    checkReportIsSelfContainedWithPlotsAndFrame(R);
+  }
+  {
+    SCOPED_TRACE("ReportWithoutGnuplotSaysSo");
+    checkReportWithoutGnuplotSaysSo(R);
+  }
+}
+
+TEST(Replay, RealDataWithoutVideoWritesOdometrySlipAndReport) {
+  test::TempDir dir;
+  const std::vector<fs::path> runs = test::importOptiOdomRuns(dir.path() / "runs");
+  const fs::path o = dir.path() / "out";
+  ASSERT_EQ(run("replay " + runs[0].string() + " --robust --out " + o.string(), dir.path() / "log"), 0)
+      << slurp(dir.path() / "log");
+  for (const char* f : {"odometry.tum", "slip.csv", "report.html", "metrics.json"}) EXPECT_TRUE(fs::exists(o / f)) << f;
+  for (const char* f : {"camera.tum", "fused.tum", "calib.yaml"}) EXPECT_FALSE(fs::exists(o / f)) << f;
+  const std::string slip = slurp(o / "slip.csv");
+  EXPECT_EQ(slip.substr(0, slip.find('\n')), "t_start,t_end,wheel,peak,confidence");
+  const size_t lines = static_cast<size_t>(std::count(slip.begin(), slip.end(), '\n'));
+  EXPECT_GT(lines, 1u);  // run 1 slips (17 intervals, README)
+  const std::string html = slurp(o / "report.html");
+  EXPECT_NE(html.find("no video"), std::string::npos);
+  EXPECT_EQ(html.find("Plots not drawn"), std::string::npos);
+  const nlohmann::json m = nlohmann::json::parse(slurp(o / "metrics.json"));
+  // The same odometry scored by the library: max position error within the README's nominal run-1 figure class.
+  const double max_err = m["trajectories"]["odometry"]["none"]["ate_m"]["max"].get<double>();
+  EXPECT_GT(max_err, 0.1);
+  EXPECT_LT(max_err, 0.25);
+}
+
+TEST(Report, Base64MatchesRfc4648Vectors) {
+  EXPECT_EQ(replay::base64(""), "");
+  EXPECT_EQ(replay::base64("f"), "Zg==");
+  EXPECT_EQ(replay::base64("fo"), "Zm8=");
+  EXPECT_EQ(replay::base64("foo"), "Zm9v");
+  EXPECT_EQ(replay::base64("foob"), "Zm9vYg==");
+  EXPECT_EQ(replay::base64("fooba"), "Zm9vYmE=");
+  EXPECT_EQ(replay::base64("foobar"), "Zm9vYmFy");
+}
+
+}  // namespace
+}  // namespace omniloc
