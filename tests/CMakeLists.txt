@@ -87,3 +87,8 @@ omniloc_test(test_control_sim
   LIBS omniloc::sim)
 add_dependencies(test_control_sim omniloc)
 add_test(NAME cli.help_control COMMAND omniloc control --help)
+# replay pipeline and report (issue 8)
+omniloc_test(test_replay
+  SOURCES replay/test_replay.cpp
+  LIBS omniloc::replay nlohmann_json::nlohmann_json fmt::fmt)
+add_dependencies(test_replay omniloc)
