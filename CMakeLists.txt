@@ -38,6 +38,7 @@ add_subdirectory(vision)
 add_subdirectory(fusion)
 add_subdirectory(controller)
 add_subdirectory(sim)
+add_subdirectory(live)
 add_subdirectory(apps)
 
 if(OMNILOC_BUILD_TESTS)

@@ -24,6 +24,7 @@ Command addCalibrateCommand(CLI::App& app);
 Command addTrackCommand(CLI::App& app);
 Command addSimCommand(CLI::App& app);
 Command addCameraCalibCommand(CLI::App& app);
+Command addLiveCommand(CLI::App& app);
 
 // replay: tracks the dataset's video into OUT/camera.tum, on the encoder clock when calib_file
 // (may be empty) has camera_time_offset, else on the camera clock (with a warning). Returns the

@@ -33,6 +33,7 @@ int main(int argc, char** argv) {
       omniloc::apps::addTrackCommand(app),
       omniloc::apps::addSimCommand(app),
       omniloc::apps::addCameraCalibCommand(app),
+      omniloc::apps::addLiveCommand(app),
   };
 
   try {

@@ -29,3 +29,8 @@ add_executable(bench_online bench_online.cpp)
 target_include_directories(bench_online PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(bench_online PRIVATE omniloc::fusion benchmark::benchmark_main)
 omniloc_warnings(bench_online)
+
+# live (issue 9): frame arrival -> pose out vs the tracker alone and the FFV1 decode of the frames.
+add_executable(bench_live bench_live.cpp)
+target_link_libraries(bench_live PRIVATE omniloc::live omniloc::sim opencv_videoio benchmark::benchmark)
+omniloc_warnings(bench_live)

@@ -1,4 +1,4 @@
 omniloc_module(sim
   SOURCES src/plant.cpp src/scenario.cpp src/config.cpp src/simulator.cpp src/writer.cpp src/video.cpp
-  PUBLIC_DEPS omniloc::data omniloc::controller
+  PUBLIC_DEPS omniloc::data omniloc::controller opencv_core
   PRIVATE_DEPS omniloc::render opencv_videoio fmt::fmt nlohmann_json::nlohmann_json)

@@ -65,3 +65,16 @@ add_dependencies(test_sim_video omniloc)
 omniloc_test(test_fused
   SOURCES fusion/test_smoother.cpp fusion/test_online_estimator.cpp
   LIBS omniloc::fusion omniloc::controller mrpt::poses)
+# omniloc live (issue 9)
+omniloc_test(test_live
+  SOURCES live/test_live.cpp
+  LIBS omniloc::live omniloc::sim)
+add_dependencies(test_live omniloc)
+add_test(NAME cli.help_live COMMAND omniloc live --help)
+find_program(OMNILOC_XVFB_RUN xvfb-run)
+if(OMNILOC_XVFB_RUN)
+  # The window under a virtual X server: runs a few seconds, writes the overlay screenshot.
+  add_test(NAME live.xvfb_window COMMAND ${PROJECT_SOURCE_DIR}/scripts/live-xvfb.sh $<TARGET_FILE:omniloc>
+    ${CMAKE_CURRENT_BINARY_DIR}/live-xvfb)
+  set_tests_properties(live.xvfb_window PROPERTIES TIMEOUT 120)
+endif()

@@ -20,6 +20,28 @@ Eigen::Vector3d distractorWorld(const CameraSimParams& cam, double t) {
   return {cam.distractor_radius_m * std::cos(a), 0.8 * cam.distractor_radius_m * std::sin(a), cam.distractor_height_m};
 }
 
+cv::Mat renderSimFrame(const ScenarioConfig& c, const SimResult& r, const data::CameraModel& camera, size_t k) {
+  render::CameraEffects fx;
+  fx.reflections_world = c.camera.reflections_world;
+  fx.noise_sigma = c.camera.noise_sigma;
+  const int steps = std::max(1, static_cast<int>(std::lround(c.camera.exposure_s / c.dt_s)));
+  const double t = r.frames.t_camera_s[k] + c.camera.time_offset_s;  // exposure middle, encoder clock
+  render::FrameScene scene;
+  for (int s = 0; s <= steps; ++s) {
+    mrpt::math::TPose2D pose;
+    const double ts = t - 0.5 * c.camera.exposure_s + c.camera.exposure_s * s / steps;
+    if (!data::interpolate(r.truth_1khz, ts, pose)) throw std::logic_error("renderSimFrame: frame outside the simulated time");
+    scene.T_world_body_exposure.push_back(pose);
+  }
+  for (const Interval& o : r.occlusions)
+    if (t >= o.t_start_s && t <= o.t_end_s) scene.led_visible[static_cast<size_t>(o.index - 1)] = false;
+  scene.distractors_world = {distractorWorld(c.camera, t)};
+  // Frame k: its own noise generator (seed, k), so the video does not depend on threading.
+  std::seed_seq seq{static_cast<uint32_t>(c.seed), static_cast<uint32_t>(c.seed >> 32), static_cast<uint32_t>(k)};
+  std::mt19937 rng(seq);
+  return render::renderFrame(camera, c.nominal, scene, fx, rng);
+}
+
 size_t writeVideo(const ScenarioConfig& c, const SimResult& r, const std::filesystem::path& out, bool progress) {
   std::filesystem::create_directories(out);
   const data::CameraModel camera = simCamera(c);
@@ -28,30 +50,9 @@ size_t writeVideo(const ScenarioConfig& c, const SimResult& r, const std::filesy
   cv::VideoWriter writer(path.string(), cv::CAP_FFMPEG, cv::VideoWriter::fourcc('F', 'F', 'V', '1'), c.camera.fps,
                          cv::Size(camera.image_width, camera.image_height), false);
   if (!writer.isOpened()) throw std::runtime_error(path.string() + ": cannot open an FFV1 video writer");
-  render::CameraEffects fx;
-  fx.reflections_world = c.camera.reflections_world;
-  fx.noise_sigma = c.camera.noise_sigma;
   const bool bar = progress && isatty(fileno(stderr));
   const size_t n = r.frames.size();
-  const int steps = std::max(1, static_cast<int>(std::lround(c.camera.exposure_s / c.dt_s)));
-
-  // Frame k: its own noise generator (seed, k), so the video does not depend on threading.
-  auto renderOne = [&](size_t k) {
-    const double t = r.frames.t_camera_s[k] + c.camera.time_offset_s;  // exposure middle, encoder clock
-    render::FrameScene scene;
-    for (int s = 0; s <= steps; ++s) {
-      mrpt::math::TPose2D pose;
-      const double ts = t - 0.5 * c.camera.exposure_s + c.camera.exposure_s * s / steps;
-      if (!data::interpolate(r.truth_1khz, ts, pose)) throw std::logic_error("writeVideo: frame outside the simulated time");
-      scene.T_world_body_exposure.push_back(pose);
-    }
-    for (const Interval& o : r.occlusions)
-      if (t >= o.t_start_s && t <= o.t_end_s) scene.led_visible[static_cast<size_t>(o.index - 1)] = false;
-    scene.distractors_world = {distractorWorld(c.camera, t)};
-    std::seed_seq seq{static_cast<uint32_t>(c.seed), static_cast<uint32_t>(c.seed >> 32), static_cast<uint32_t>(k)};
-    std::mt19937 rng(seq);
-    return render::renderFrame(camera, c.nominal, scene, fx, rng);
-  };
+  auto renderOne = [&](size_t k) { return renderSimFrame(c, r, camera, k); };
   // Chunks rendered on two threads while the previous chunk is encoded.
   constexpr size_t kChunk = 16;
   auto renderChunk = [&](size_t start) {

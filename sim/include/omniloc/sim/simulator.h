@@ -14,6 +14,8 @@
 #include <omniloc/data/trajectory.h>
 #include <omniloc/sim/plant.h>
 
+#include <opencv2/core/mat.hpp>
+
 #include <cstdint>
 #include <filesystem>
 #include <functional>
@@ -125,6 +127,10 @@ size_t writeVideo(const ScenarioConfig& config, const SimResult& result, const s
                   bool progress);
 // The ceiling camera of writeVideo.
 data::CameraModel simCamera(const ScenarioConfig& config);
+// Delivered frame k of `result` (0-based row of result.frames) exactly as writeVideo renders
+// it (noise seeded by (seed, k)); CV_8UC1. Used by writeVideo and by live rendering.
+cv::Mat renderSimFrame(const ScenarioConfig& config, const SimResult& result, const data::CameraModel& camera,
+                       size_t k);
 // Distractor position at time t (encoder clock).
 Eigen::Vector3d distractorWorld(const CameraSimParams& camera, double t_s);
 

@@ -1,0 +1,67 @@
+#include <omniloc/live/live.h>
+
+#include <atomic>
+#include <csignal>
+
+#include "commands.h"
+
+namespace omniloc::apps {
+namespace {
+std::atomic<bool> g_stop{false};
+extern "C" void onSigint(int) { g_stop = true; }
+}  // namespace
+
+Command addLiveCommand(CLI::App& app) {
+  CLI::App* cmd = app.add_subcommand(
+      "live",
+      "Track the platform live: ceiling camera + encoder stream -> LED tracker + online EKF,\n"
+      "shown in a window (keys: space pause the view, r start/stop recording, q/Esc quit) or,\n"
+      "with --headless, as TUM pose lines on stdout. --record writes a dataset folder that\n"
+      "'omniloc track' and 'omniloc replay' read. Ctrl-C finishes the frame and closes the files.\n"
+      "Encoder protocol and exit codes: docs/live.md.\n"
+      "Example: omniloc live --camera sim:square --encoders sim --duration 5\n"
+      "         omniloc live --camera 0 --encoders udp:5005 --platform platform.yaml --camera-model camera.yaml");
+  auto cfg = std::make_shared<live::LiveConfig>();
+  auto offset = std::make_shared<double>(0.0);
+  cmd->add_option("--camera", cfg->camera, "V4L2 index or /dev/videoN, a video file, or sim:SCENARIO")
+      ->capture_default_str();
+  cmd->add_option("--encoders", cfg->encoders, "serial:/dev/ttyUSB0[:BAUD] | udp:PORT | file:encoders.csv | sim")
+      ->capture_default_str();
+  cmd->add_option("--platform", cfg->platform_file, "platform.yaml (with led_positions); not with sim:")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--camera-model", cfg->camera_file, "camera.yaml of the camera; not with sim:")->check(CLI::ExistingFile);
+  cmd->add_option("--calib", cfg->calib_file, "calib.yaml whose camera_time_offset to use")->check(CLI::ExistingFile);
+  CLI::Option* off = cmd->add_option("--time-offset", *offset,
+                                     "t_encoder - t_camera [s] (default: --calib, the simulator's, or 0)");
+  auto radius = std::make_shared<double>(0.0);
+  CLI::Option* rad = cmd->add_option("--radius-sigma", *radius,
+                                     "Relative wheel radius noise per encoder sample in the EKF (default 5e-4 with "
+                                     "--calib, else 0.03)")
+                         ->check(CLI::PositiveNumber);
+  cmd->add_option("--seed", cfg->seed, "Simulator seed")->capture_default_str();
+  cmd->add_option("--speed", cfg->speed, "Simulator / file playback speed (0 = as fast as processed)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--duration", cfg->duration_s, "Stop after this many camera-clock seconds (0 = until the end)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_flag("--headless", cfg->headless, "No window: print one TUM pose line per frame on stdout");
+  cmd->add_option("--print", cfg->print, "Headless poses: camera (tracker, t_camera + offset) or fused (EKF)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"camera", "fused"}));
+  cmd->add_option("--record", cfg->record_dir, "Record a dataset folder here (must not hold one already)");
+  cmd->add_option("--screenshot", cfg->screenshot, "Write the last frame's overlay to this PNG at the end");
+  cmd->add_option("--max-bad-lines", cfg->max_consecutive_bad,
+                  "Malformed encoder lines in a row that abort the run (single ones are reported and skipped)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  return {cmd, [=]() {
+    if (off->count()) cfg->time_offset_s = *offset;
+    if (rad->count()) cfg->radius_sigma = *radius;
+    g_stop = false;
+    std::signal(SIGINT, onSigint);
+    std::signal(SIGTERM, onSigint);
+    return live::runLive(*cfg, g_stop);
+  }};
+}
+
+}  // namespace omniloc::apps

@@ -1,0 +1,287 @@
+// omniloc live: the encoder line protocol, sources and their errors, and the app end to end
+// (headless poses == omniloc track on the recording; record -> replay; Ctrl-C; bad sources).
+#include <omniloc/data/error.h>
+#include <omniloc/data/trajectory.h>
+#include <omniloc/live/sources.h>
+#include <omniloc/sim/simulator.h>
+
+#include <arpa/inet.h>
+#include <fcntl.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "support/temp_dir.h"
+
+namespace omniloc {
+namespace {
+
+std::string slurp(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// Runs the omniloc binary with `args`; stdout and stderr into dir/NAME.out and .err.
+int omniloc(const test::TempDir& dir, const std::string& name, const std::string& args) {
+  const std::string cmd = std::string(OMNILOC_BINARY) + " " + args + " > " + (dir.path() / (name + ".out")).string() +
+                          " 2> " + (dir.path() / (name + ".err")).string();
+  const int status = std::system(cmd.c_str());
+  std::cout << "$ omniloc " << args << "\n" << slurp(dir.path() / (name + ".err"));
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+TEST(EncoderLineParser, ParsesSamplesAndIgnoresHeaderCommentsBlank) {
+  live::EncoderLineParser p("udp:5005", 4);
+  EXPECT_FALSE(p.parse("t,enc1,enc2,enc3,enc4"));
+  EXPECT_FALSE(p.parse("# comment"));
+  EXPECT_FALSE(p.parse(""));
+  const auto s = p.parse("1.250000,10,-3,65535,0\r");
+  ASSERT_TRUE(s);
+  EXPECT_DOUBLE_EQ(s->t_encoder_s, 1.25);
+  EXPECT_EQ(s->ticks, (std::vector<int64_t>{10, -3, 65535, 0}));
+  EXPECT_EQ(p.malformed(), 0u);
+}
+
+TEST(EncoderLineParser, SkipsAndCountsMalformedLinesThenAbortsAfterTooManyInARow) {
+  live::EncoderLineParser p("enc.csv", 4, 3);
+  ASSERT_TRUE(p.parse("1.0,0,0,0,0"));
+  EXPECT_FALSE(p.parse("1.1,0,0,12a4,0"));  // line 2: reported, skipped
+  EXPECT_EQ(p.malformed(), 1u);
+  ASSERT_TRUE(p.parse("1.2,1,1,1,1"));      // a good line resets the run
+  EXPECT_FALSE(p.parse("1.2,1,1,1,1"));     // t does not increase
+  EXPECT_FALSE(p.parse("1.3,1,1,1"));       // 4 fields
+  test::expectError<data::InputError>([&] { p.parse("nan,1,1,1,1"); },
+                                      "enc.csv:6: t: not a finite number: \"nan\" (3 malformed lines in a row: not "
+                                      "the t,enc1,...,enc4 protocol)");
+  EXPECT_EQ(p.malformed(), 4u);
+}
+
+TEST(EncoderLineParser, NamesTheBadField) {
+  live::EncoderLineParser p("s", 4, 1);
+  test::expectError<data::InputError>([&] { p.parse("1.0,1,2,12a4,4"); },
+                                      "s:1: enc3: not an integer: \"12a4\" (1 malformed lines in a row: not the "
+                                      "t,enc1,...,enc4 protocol)");
+  live::EncoderLineParser q("s", 4, 1);
+  test::expectError<data::InputError>([&] { q.parse("1.0,1,2,3,4,5"); },
+                                      "s:1: 6 fields, expected 5 (t and 4 counters) (1 malformed lines in a row: not "
+                                      "the t,enc1,...,enc4 protocol)");
+}
+
+int freeUdpPort(int& fd) {
+  fd = ::socket(AF_INET, SOCK_DGRAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  EXPECT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
+  socklen_t len = sizeof a;
+  ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
+  return ntohs(a.sin_port);
+}
+
+TEST(EncoderSources, UdpPortInUseIsOneClearError) {
+  int fd = -1;
+  const int port = freeUdpPort(fd);
+  test::expectError<data::InputError>(
+      [&] { live::openEncoderSource("udp:" + std::to_string(port), 4, 10, nullptr); },
+      "--encoders: udp:" + std::to_string(port) + ": cannot listen on UDP port " + std::to_string(port) +
+          ": Address already in use");
+  ::close(fd);
+}
+
+TEST(EncoderSources, UdpReceivesDatagramsOfWholeLines) {
+  int fd = -1;
+  const int port = freeUdpPort(fd);
+  ::close(fd);  // free again (a race with other processes is possible but unlikely)
+  auto src = live::openEncoderSource("udp:" + std::to_string(port), 4, 10, nullptr);
+  const int tx = ::socket(AF_INET, SOCK_DGRAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(static_cast<uint16_t>(port));
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  for (const std::string msg : {"0.0,1,2,3,4\n", "0.005,2,3,4,5\n0.010,3,4,5,6\n", "0.015,4,5,x,7", "0.020,5,6,7,8"})
+    ::sendto(tx, msg.data(), msg.size(), 0, reinterpret_cast<sockaddr*>(&a), sizeof a);
+  ::close(tx);
+  std::vector<live::EncoderSample> got;
+  for (int i = 0; i < 100 && got.size() < 4; ++i) {
+    src->poll(got);
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  ASSERT_EQ(got.size(), 4u);
+  EXPECT_DOUBLE_EQ(got[3].t_encoder_s, 0.020);
+  EXPECT_EQ(got[3].ticks[3], 8);
+  EXPECT_EQ(src->malformed(), 1u);
+}
+
+TEST(EncoderSources, SerialPortFromAPseudoTerminal) {
+  const int master = ::posix_openpt(O_RDWR | O_NOCTTY);
+  ASSERT_GE(master, 0);
+  ASSERT_EQ(::grantpt(master), 0);
+  ASSERT_EQ(::unlockpt(master), 0);
+  const std::string slave = ::ptsname(master);
+  auto src = live::openEncoderSource("serial:" + slave + ":115200", 4, 10, nullptr);
+  // The bytes before the first newline may be half a line: dropped by the sync rule.
+  const std::string bytes = "3,4\n1.0,1,2,3,4\n1.1,2,3,4,5\n";
+  ASSERT_EQ(::write(master, bytes.data(), bytes.size()), static_cast<ssize_t>(bytes.size()));
+  std::vector<live::EncoderSample> got;
+  for (int i = 0; i < 100 && got.size() < 2; ++i) {
+    src->poll(got);
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  ASSERT_EQ(got.size(), 2u);
+  EXPECT_DOUBLE_EQ(got[1].t_encoder_s, 1.1);
+  EXPECT_EQ(src->malformed(), 0u);
+  ::close(master);
+}
+
+TEST(EncoderSources, BadSpecsAndMissingDevices) {
+  test::expectError<data::InputError>([] { live::openEncoderSource("serial:/dev/ttyNOPE0", 4, 10, nullptr); },
+                                      "/dev/ttyNOPE0: --encoders: cannot open serial port: No such file or directory");
+  test::expectError<data::InputError>([] { live::openEncoderSource("serial:/dev/null:1234", 4, 10, nullptr); },
+                                      "--encoders: serial:/dev/null:1234: baud \"1234\" not one of 9600 19200 38400 "
+                                      "57600 115200 230400 460800 921600");
+  test::expectError<data::InputError>([] { live::openEncoderSource("serial:/dev/null", 4, 10, nullptr); },
+                                      "/dev/null: --encoders: not a serial port: Inappropriate ioctl for device");
+  test::expectError<data::InputError>([] { live::openEncoderSource("udp:70000", 4, 10, nullptr); },
+                                      "--encoders: udp:70000: port must be an integer in 1..65535");
+  test::expectError<data::InputError>([] { live::openEncoderSource("tcp:1", 4, 10, nullptr); },
+                                      "--encoders: tcp:1: expected serial:DEVICE[:BAUD], udp:PORT, file:PATH or sim");
+  test::expectError<data::InputError>([] { live::openEncoderSource("sim", 4, 10, nullptr); },
+                                      "--encoders: sim: needs --camera sim:SCENARIO (the same simulation)");
+  test::expectError<data::InputError>([] { live::openCameraSource("/dev/video99", nullptr, 1); },
+                                      "/dev/video99: --camera: no such device");
+  test::expectError<data::InputError>([] { live::openCameraSource("/nonexistent/run.mkv", nullptr, 1); },
+                                      "/nonexistent/run.mkv: --camera: no such file");
+}
+
+// Headless poses of a simulated run equal `omniloc track` on its recording (the acceptance
+// test), and the recording replays.
+TEST(LiveApp, HeadlessPosesEqualTrackOnTheRecordingAndItReplays) {
+  test::TempDir dir;
+  const auto rec = dir.path() / "rec";
+  ASSERT_EQ(omniloc(dir, "live", "live --camera sim:square --encoders sim --headless --speed 0 --duration 4 --record " +
+                                     rec.string()),
+            0);
+  const double offset = sim::makeScenario("square", 1).camera.time_offset_s;
+  ASSERT_EQ(omniloc(dir, "track", "track " + rec.string() + " --time-offset " + std::to_string(offset) + " --out " +
+                                      (dir.path() / "track.tum").string()),
+            0);
+  const data::Trajectory live = data::readTum(dir.path() / "live.out");
+  const data::Trajectory track = data::readTum(dir.path() / "track.tum");
+  ASSERT_GT(live.size(), 100u);  // 4 s at 30 fps, less the simulator's dropped frames
+  ASSERT_EQ(live.size(), track.size());
+  double worst_m = 0, worst_dt = 0;
+  for (size_t k = 0; k < live.size(); ++k) {
+    worst_m = std::max(worst_m, std::hypot(live.T_world_body[k].x - track.T_world_body[k].x,
+                                           live.T_world_body[k].y - track.T_world_body[k].y));
+    worst_dt = std::max(worst_dt, std::abs(live.t_s[k] - track.t_s[k]));
+  }
+  RecordProperty("max_pose_difference_m", std::to_string(worst_m));
+  EXPECT_LT(worst_m, 1e-4);
+  EXPECT_LT(worst_dt, 2e-6);
+  // The recording is a dataset replay reads unchanged.
+  ASSERT_EQ(omniloc(dir, "replay", "replay " + rec.string() + " --out " + (dir.path() / "replay").string()), 0);
+  EXPECT_GT(data::readTum(dir.path() / "replay/odometry.tum").size(), 700u);  // 200 Hz x 4 s
+}
+
+// The fused estimate follows the camera (simulated square, uncalibrated radii): every frame
+// accepted, within a few mm of the camera pose at the same instant.
+TEST(LiveApp, FusedEstimateTracksTheCamera) {
+  test::TempDir dir;
+  ASSERT_EQ(omniloc(dir, "cam", "live --camera sim:square --encoders sim --headless --speed 0 --duration 6"), 0);
+  ASSERT_EQ(omniloc(dir, "fused", "live --camera sim:square --encoders sim --headless --speed 0 --duration 6 --print fused"), 0);
+  const data::Trajectory cam = data::readTum(dir.path() / "cam.out"), fused = data::readTum(dir.path() / "fused.out");
+  ASSERT_GT(fused.size(), 150u);
+  double se = 0;
+  size_t n = 0;
+  for (size_t k = 0; k < fused.size(); ++k) {
+    mrpt::math::TPose2D c;
+    if (!data::interpolate(cam, fused.t_s[k], c)) continue;
+    se += std::pow(c.x - fused.T_world_body[k].x, 2) + std::pow(c.y - fused.T_world_body[k].y, 2), ++n;
+  }
+  ASSERT_GT(n, 150u);
+  const double rms = std::sqrt(se / static_cast<double>(n));
+  RecordProperty("fused_vs_camera_rms_m", std::to_string(rms));
+  EXPECT_LT(rms, 2e-3);
+  EXPECT_NE(slurp(dir.path() / "fused.err").find(" 0 rejected, 0 resets"), std::string::npos);
+}
+
+// A recording played back through the file sources (a video that ends = a camera that stops
+// delivering frames) records again to the same poses.
+TEST(LiveApp, FileSourcesReplayARecording) {
+  test::TempDir dir;
+  const auto a = dir.path() / "a", b = dir.path() / "b";
+  ASSERT_EQ(omniloc(dir, "a", "live --camera sim:circle --encoders sim --headless --speed 0 --duration 2 --record " +
+                                  a.string()),
+            0);
+  ASSERT_EQ(omniloc(dir, "b", "live --camera " + (a / "video.mkv").string() + " --encoders file:" +
+                                  (a / "encoders.csv").string() + " --platform " + (a / "platform.yaml").string() +
+                                  " --camera-model " + (a / "camera.yaml").string() +
+                                  " --headless --speed 0 --record " + b.string()),
+            0);
+  EXPECT_NE(slurp(dir.path() / "b.err").find("camera stopped delivering frames after"), std::string::npos);
+  EXPECT_EQ(slurp(a / "encoders.csv"), slurp(b / "encoders.csv"));
+  ASSERT_EQ(omniloc(dir, "ta", "track " + a.string() + " --out " + (dir.path() / "ta.tum").string()), 0);
+  ASSERT_EQ(omniloc(dir, "tb", "track " + b.string() + " --out " + (dir.path() / "tb.tum").string()), 0);
+  const data::Trajectory ta = data::readTum(dir.path() / "ta.tum"), tb = data::readTum(dir.path() / "tb.tum");
+  ASSERT_EQ(ta.size(), tb.size());
+  ASSERT_GT(ta.size(), 50u);
+  // The file source's clock is k / fps, so only the poses are compared.
+  for (size_t k = 0; k < ta.size(); ++k) EXPECT_LT(std::hypot(ta.T_world_body[k].x - tb.T_world_body[k].x,
+                                                              ta.T_world_body[k].y - tb.T_world_body[k].y), 1e-4);
+}
+
+// Ctrl-C mid-run: the loop finishes the frame, closes the files, exits 0; the folder tracks.
+TEST(LiveApp, SigintLeavesAValidRecording) {
+  test::TempDir dir;
+  const auto rec = dir.path() / "rec";
+  const std::string cmd = "timeout --preserve-status -s INT 8 " + std::string(OMNILOC_BINARY) +
+                          " live --camera sim:square --encoders sim --headless --speed 1 --record " + rec.string() +
+                          " > /dev/null 2> " + (dir.path() / "err.txt").string();
+  const int status = std::system(cmd.c_str());
+  std::cout << slurp(dir.path() / "err.txt");
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0);
+  EXPECT_NE(slurp(dir.path() / "err.txt").find("interrupted: closing files"), std::string::npos);
+  ASSERT_EQ(omniloc(dir, "track", "track " + rec.string() + " --out " + (dir.path() / "t.tum").string()), 0);
+  EXPECT_GT(data::readTum(dir.path() / "t.tum").size(), 10u);
+}
+
+TEST(LiveApp, BadSourcesExitNonZeroWithOneMessage) {
+  test::TempDir dir;
+  EXPECT_EQ(omniloc(dir, "dev", "live --camera /dev/video99 --encoders udp:5999 --platform " +
+                                    (test::sourceDir() / "tests/live/platform.yaml").string() + " --camera-model " +
+                                    (test::sourceDir() / "tests/live/camera.yaml").string() + " --headless"),
+            2);
+  EXPECT_EQ(slurp(dir.path() / "dev.err"), "omniloc: error: /dev/video99: --camera: no such device\n");
+  EXPECT_EQ(omniloc(dir, "scen", "live --camera sim:nope --encoders sim --headless"), 2);
+  EXPECT_NE(slurp(dir.path() / "scen.err").find("omniloc: error: --camera: sim:nope: "), std::string::npos);
+  // Garbage from the start: aborted after --max-bad-lines in a row.
+  const auto garbage = dir.write("garbage.csv", "t,enc1,enc2,enc3,enc4\nhello\nworld\nfoo\n");
+  EXPECT_EQ(omniloc(dir, "garbage", "live --camera sim:square --encoders file:" + garbage.string() +
+                                        " --headless --speed 0 --duration 1 --max-bad-lines 3"),
+            2);
+  EXPECT_NE(slurp(dir.path() / "garbage.err")
+                .find("omniloc: error: " + garbage.string() + ":4: t: not a finite number: \"foo\" (3 malformed lines"),
+            std::string::npos);
+  // One bad line mid-stream: reported, skipped, counted; the run goes on.
+  const auto one = dir.write("one.csv", "t,enc1,enc2,enc3,enc4\n0.0,0,0,0,0\n0.005,0,0,1x,0\n0.010,0,0,0,0\n");
+  EXPECT_EQ(omniloc(dir, "one", "live --camera sim:square --encoders file:" + one.string() +
+                                    " --headless --speed 0 --duration 1"),
+            0);
+  const std::string err = slurp(dir.path() / "one.err");
+  EXPECT_NE(err.find(one.string() + ":3: enc3: not an integer: \"1x\" (line skipped)"), std::string::npos);
+  EXPECT_NE(err.find("1 malformed encoder lines skipped"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace omniloc
