@@ -240,6 +240,32 @@ TEST(LiveApp, FileSourcesReplayARecording) {
                                                               ta.T_world_body[k].y - tb.T_world_body[k].y), 1e-4);
 }
 
+// scripts/send-encoders.py streams a recording's encoders.csv over UDP into a live run that
+// plays the recording's video: the new recording holds the same samples.
+TEST(LiveApp, ReferenceSenderOverUdp) {
+  test::TempDir dir;
+  const auto a = dir.path() / "a", b = dir.path() / "b";
+  ASSERT_EQ(omniloc(dir, "a", "live --camera sim:square --encoders sim --headless --speed 0 --duration 3 --record " +
+                                  a.string()),
+            0);
+  int fd = -1;
+  const int port = freeUdpPort(fd);
+  ::close(fd);
+  // Sender at twice real time from 1 s on (done at ~2.5 s), video at half speed (6 s).
+  const std::string send = "(sleep 1; python3 " + (test::sourceDir() / "scripts/send-encoders.py").string() + " " +
+                           (a / "encoders.csv").string() + " --udp 127.0.0.1:" + std::to_string(port) +
+                           " --speed 2) & ";
+  const std::string cmd = send + OMNILOC_BINARY + " live --camera " + (a / "video.mkv").string() + " --encoders udp:" +
+                          std::to_string(port) + " --platform " + (a / "platform.yaml").string() + " --camera-model " +
+                          (a / "camera.yaml").string() + " --headless --speed 0.5 --record " + b.string() + " > " +
+                          (dir.path() / "b.out").string() + " 2> " + (dir.path() / "b.err").string() + "; s=$?; wait; exit $s";
+  const int status = std::system(cmd.c_str());
+  std::cout << slurp(dir.path() / "b.err");
+  ASSERT_TRUE(WIFEXITED(status));
+  ASSERT_EQ(WEXITSTATUS(status), 0);
+  EXPECT_EQ(slurp(a / "encoders.csv"), slurp(b / "encoders.csv"));
+}
+
 // Ctrl-C mid-run: the loop finishes the frame, closes the files, exits 0; the folder tracks.
 TEST(LiveApp, SigintLeavesAValidRecording) {
   test::TempDir dir;
