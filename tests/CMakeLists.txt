@@ -68,7 +68,7 @@ omniloc_test(test_fused
 # omniloc live (issue 9)
 omniloc_test(test_live
   SOURCES live/test_live.cpp
-  LIBS omniloc::live omniloc::sim)
+  LIBS omniloc::live omniloc::sim opencv_videoio)
 add_dependencies(test_live omniloc)
 add_test(NAME cli.help_live COMMAND omniloc live --help)
 find_program(OMNILOC_XVFB_RUN xvfb-run)

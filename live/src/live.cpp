@@ -279,8 +279,8 @@ int runLive(const LiveConfig& cfg, const std::atomic<bool>& stop) {
   cv::Mat frame, last_frame;
   FrameResult last_result;
   double t_camera = 0, t_first = 0, fps = 0, latency_sum = 0, latency_max = 0;
-  size_t frames = 0, poses = 0;
-  bool paused = false, ended_by_source = false;
+  size_t frames = 0, poses = 0, encoder_samples = 0;
+  bool paused = false, ended_by_source = false, warned_no_encoders = false;
   Clock::time_point last_arrival;
   while (!stop) {
     if (!cam->read(frame, t_camera)) {
@@ -288,6 +288,10 @@ int runLive(const LiveConfig& cfg, const std::atomic<bool>& stop) {
       break;
     }
     const Clock::time_point arrival = Clock::now();
+    if (frame.cols != camera.image_width || frame.rows != camera.image_height)
+      throw data::InputError(sim ? "camera.yaml" : cfg.camera_file, 0, "image_width",
+                             fmt::format("{}x{} but {} delivers {}x{} frames", camera.image_width, camera.image_height,
+                                         cam->name(), frame.cols, frame.rows));
     if (frames == 0) t_first = t_camera;
     if (cfg.duration_s > 0 && t_camera - t_first > cfg.duration_s) break;
     samples.clear();
@@ -295,6 +299,12 @@ int runLive(const LiveConfig& cfg, const std::atomic<bool>& stop) {
     for (const EncoderSample& s : samples) {
       live.addEncoder(s);
       if (recording) recorder->addEncoder(s);
+    }
+    encoder_samples += samples.size();
+    if (encoder_samples == 0 && !warned_no_encoders && t_camera - t_first > 2.0) {
+      warned_no_encoders = true;
+      spdlog::warn("{}: no encoder sample in the first 2 s of frames: no fused estimate until one arrives",
+                   encoders->name());
     }
     const FrameResult result = live.addFrame(frame, t_camera);
     const double latency_s = std::chrono::duration<double>(Clock::now() - arrival).count();
@@ -372,9 +382,9 @@ int runLive(const LiveConfig& cfg, const std::atomic<bool>& stop) {
   }
   if (!cfg.headless) cv::destroyAllWindows();
   const fusion::OnlineEstimator& est = live.estimator();
-  spdlog::info("{} frames, {} camera poses; latency frame arrival -> pose mean {:.3f} ms, max {:.3f} ms; EKF {} "
+  spdlog::info("{} frames, {} camera poses, {} encoder samples; latency frame arrival -> pose mean {:.3f} ms, max {:.3f} ms; EKF {} "
                "accepted, {} rejected, {} resets; {} malformed encoder lines skipped",
-               frames, poses, frames ? 1e3 * latency_sum / static_cast<double>(frames) : 0.0, 1e3 * latency_max,
+               frames, poses, encoder_samples, frames ? 1e3 * latency_sum / static_cast<double>(frames) : 0.0, 1e3 * latency_max,
                est.accepted(), est.rejected(), est.resets(), encoders->malformed());
   if (frames == 0) {
     spdlog::error("{}: the camera delivered no frame", cam->name());

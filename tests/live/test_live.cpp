@@ -18,6 +18,7 @@
 #include <thread>
 
 #include <gtest/gtest.h>
+#include <opencv2/videoio.hpp>
 
 #include "support/temp_dir.h"
 
@@ -291,6 +292,29 @@ TEST(LiveApp, BadSourcesExitNonZeroWithOneMessage) {
   EXPECT_EQ(slurp(dir.path() / "dev.err"), "omniloc: error: /dev/video99: --camera: no such device\n");
   EXPECT_EQ(omniloc(dir, "scen", "live --camera sim:nope --encoders sim --headless"), 2);
   EXPECT_NE(slurp(dir.path() / "scen.err").find("omniloc: error: --camera: sim:nope: "), std::string::npos);
+  // A camera whose frames are not the size camera.yaml describes.
+  {
+    cv::VideoWriter w((dir.path() / "small.mkv").string(), cv::CAP_FFMPEG, cv::VideoWriter::fourcc('F', 'F', 'V', '1'),
+                      30, cv::Size(320, 240), false);
+    ASSERT_TRUE(w.isOpened());
+    for (int k = 0; k < 3; ++k) w.write(cv::Mat(240, 320, CV_8UC1, cv::Scalar(15)));
+  }
+  const std::string camera_yaml = (test::sourceDir() / "tests/live/camera.yaml").string();
+  EXPECT_EQ(omniloc(dir, "size", "live --camera " + (dir.path() / "small.mkv").string() + " --encoders udp:0 --platform " +
+                                     (test::sourceDir() / "tests/live/platform.yaml").string() + " --camera-model " +
+                                     camera_yaml + " --headless"),
+            2);
+  EXPECT_EQ(slurp(dir.path() / "size.err"), "omniloc: error: --encoders: udp:0: port must be an integer in 1..65535\n");
+  int fd = -1;
+  const int port = freeUdpPort(fd);
+  ::close(fd);
+  EXPECT_EQ(omniloc(dir, "size", "live --camera " + (dir.path() / "small.mkv").string() + " --encoders udp:" +
+                                     std::to_string(port) + " --platform " +
+                                     (test::sourceDir() / "tests/live/platform.yaml").string() + " --camera-model " +
+                                     camera_yaml + " --headless"),
+            2);
+  EXPECT_EQ(slurp(dir.path() / "size.err"), "omniloc: error: " + camera_yaml + ": image_width: 640x480 but " +
+                                                (dir.path() / "small.mkv").string() + " delivers 320x240 frames\n");
   // Garbage from the start: aborted after --max-bad-lines in a row.
   const auto garbage = dir.write("garbage.csv", "t,enc1,enc2,enc3,enc4\nhello\nworld\nfoo\n");
   EXPECT_EQ(omniloc(dir, "garbage", "live --camera sim:square --encoders file:" + garbage.string() +
