@@ -50,6 +50,12 @@ Command addLiveCommand(CLI::App& app) {
       ->check(CLI::IsMember({"camera", "fused"}));
   cmd->add_option("--record", cfg->record_dir, "Record a dataset folder here (must not hold one already)");
   cmd->add_option("--screenshot", cfg->screenshot, "Write the last frame's overlay to this PNG at the end");
+  cmd->add_option("--control", cfg->control,
+                  "Drive the simulated platform of SCENARIO in closed loop on the live estimate (with --camera "
+                  "sim:SCENARIO --encoders sim)");
+  cmd->add_option("--control-gain", cfg->control_gain_per_s, "Pose feedback gain of --control [1/s]")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   cmd->add_option("--max-bad-lines", cfg->max_consecutive_bad,
                   "Malformed encoder lines in a row that abort the run (single ones are reported and skipped)")
       ->capture_default_str()

@@ -222,7 +222,14 @@ cv::Mat drawOverlay(const cv::Mat& frame, const data::Platform& platform, const 
 
 int runLive(const LiveConfig& cfg, const std::atomic<bool>& stop) {
   std::shared_ptr<SimRun> sim;
-  if (cfg.camera.starts_with("sim:")) sim = makeSimRun(cfg.camera.substr(4), cfg.seed, cfg.speed);
+  if (!cfg.control.empty()) {
+    if (cfg.camera != "sim:" + cfg.control || cfg.encoders != "sim")
+      throw data::InputError("--control", 0, cfg.control,
+                             fmt::format("needs --camera sim:{} --encoders sim (the platform it drives)", cfg.control));
+    sim = makeClosedLoopRun(cfg.control, cfg.seed, cfg.speed, cfg.control_gain_per_s);
+  } else if (cfg.camera.starts_with("sim:")) {
+    sim = makeSimRun(cfg.camera.substr(4), cfg.seed, cfg.speed);
+  }
   data::Platform platform;
   data::CameraModel camera;
   LiveOptions options = cfg.options;
@@ -256,6 +263,12 @@ int runLive(const LiveConfig& cfg, const std::atomic<bool>& stop) {
   std::unique_ptr<EncoderSource> encoders = openEncoderSource(cfg.encoders, platform.wheelCount(), cfg.max_consecutive_bad, sim, cfg.speed);
   std::unique_ptr<CameraSource> cam = openCameraSource(cfg.camera, sim, cfg.speed);
   LiveTracker live(platform, camera, options);
+  if (sim && sim->loop)
+    sim->estimate = [&live](double& t_s, Eigen::Vector3d& x_world) {
+      if (!live.estimator().valid()) return false;
+      t_s = live.estimator().estimate().t_s, x_world = live.estimator().estimate().x_world;
+      return true;
+    };
   std::unique_ptr<Recorder> recorder;
   bool recording = false;
   auto startRecording = [&] {
@@ -386,6 +399,23 @@ int runLive(const LiveConfig& cfg, const std::atomic<bool>& stop) {
                "accepted, {} rejected, {} resets; {} malformed encoder lines skipped",
                frames, poses, encoder_samples, frames ? 1e3 * latency_sum / static_cast<double>(frames) : 0.0, 1e3 * latency_max,
                est.accepted(), est.rejected(), est.resets(), encoders->malformed());
+  if (sim && sim->loop) {
+    // Closed-loop result against the simulator's truth: how well the platform followed the
+    // reference on the live estimate (after the first second).
+    double se = 0, worst = 0;
+    size_t n = 0;
+    const data::Trajectory& truth = sim->result.truth_1khz;
+    for (size_t k = 0; k < truth.size(); ++k) {
+      if (truth.t_s[k] < 1.0) continue;
+      const Eigen::Vector3d x_d = sim->config.reference.sample(truth.t_s[k]).x_world;
+      const double e = std::hypot(truth.T_world_body[k].x - x_d(0), truth.T_world_body[k].y - x_d(1));
+      se += e * e, worst = std::max(worst, e), ++n;
+    }
+    spdlog::info("control: {} s driven on the live estimate; true position error vs the reference rms {:.2f} mm, max "
+                 "{:.2f} mm",
+                 truth.size() ? truth.t_s.back() : 0.0, n ? 1e3 * std::sqrt(se / static_cast<double>(n)) : 0.0,
+                 1e3 * worst);
+  }
   if (frames == 0) {
     spdlog::error("{}: the camera delivered no frame", cam->name());
     return 3;

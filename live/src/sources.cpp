@@ -1,4 +1,5 @@
 #include <omniloc/data/error.h>
+#include <omniloc/controller/position_control.h>
 #include <omniloc/live/sources.h>
 
 #include <arpa/inet.h>
@@ -12,6 +13,8 @@
 #include <charconv>
 #include <cmath>
 #include <cstring>
+#include <deque>
+#include <numbers>
 #include <filesystem>
 #include <fstream>
 #include <thread>
@@ -146,7 +149,7 @@ class SimEncoders : public EncoderSource {
       out.push_back(std::move(s));
     }
   }
-  bool finished() const override { return next_ >= sim_->result.encoders.size(); }
+  bool finished() const override { return !sim_->loop && next_ >= sim_->result.encoders.size(); }
   std::string name() const override { return "sim"; }
 
  private:
@@ -189,6 +192,7 @@ class SimCamera : public CameraSource {
  public:
   explicit SimCamera(std::shared_ptr<SimRun> sim) : sim_(std::move(sim)) {}
   bool read(cv::Mat& frame, double& t_camera_s) override {
+    if (sim_->loop && k_ >= sim_->result.frames.size() && !sim_->advanceFrame()) return false;
     const sim::SimResult& r = sim_->result;
     if (k_ >= r.frames.size()) return false;
     const double offset = sim_->config.camera.time_offset_s;
@@ -289,6 +293,87 @@ double SimRun::now() {
   if (!started) started = true, wall_start = Clock::now(), t_start_s = t_latest_frame_s;
   const double paced = speed > 0 ? t_start_s + speed * seconds(Clock::now() - wall_start) : t_latest_frame_s;
   return std::max(paced, t_latest_frame_s);
+}
+
+struct SimRun::Loop {
+  Loop(const sim::ScenarioConfig& c, double gain)
+      : plant(c.plant, c.reference.sample(0).x_world), jacobian(c.nominal, controller::PidGains{1, 0, 0}), gain_per_s(gain) {}
+  sim::Plant plant;
+  controller::PositionController jacobian;  // for J(phi) only
+  double gain_per_s;
+  double t_s = 0, end_s = 0;
+  int64_t step = 0, log_every = 1, next_frame = 0;
+  std::deque<std::pair<double, Eigen::Vector3d>> commands;  // (t, commanded world twist), last second
+};
+
+bool SimRun::advanceFrame() {
+  Loop& L = *loop;
+  const double t_frame = (static_cast<double>(L.next_frame) + 0.5) / config.camera.fps;  // exposure middle, encoder clock
+  if (t_frame + 0.5 * config.camera.exposure_s > L.end_s) return false;
+  const data::Platform& nom = config.nominal;
+  const double counts_per_wheel_rad = nom.gear_ratio * nom.encoder_counts_per_rev / (2.0 * std::numbers::pi);
+  auto logEncoders = [&] {
+    result.encoders.t_encoder_s.push_back(L.t_s);
+    for (int i = 0; i < sim::kWheels; ++i) {
+      int64_t v = static_cast<int64_t>(std::floor(L.plant.wheelAngle()[static_cast<size_t>(i)] * counts_per_wheel_rad));
+      if (nom.encoder_bits > 0) {
+        const int64_t range = int64_t{1} << nom.encoder_bits;
+        v = ((v % range) + range) % range;
+      }
+      result.encoders.ticks.push_back(v);
+    }
+  };
+  if (L.step == 0 && result.truth_1khz.size() == 0) {
+    const Eigen::Vector3d x = L.plant.T_world_body();
+    result.truth_1khz.push_back(0.0, mrpt::math::TPose2D(x(0), x(1), x(2)));
+    logEncoders();
+  }
+  const double dt = config.dt_s;
+  while (L.t_s < t_frame + 0.5 * config.camera.exposure_s + dt) {
+    const controller::ReferenceSample ref = config.reference.sample(L.t_s);
+    Eigen::Vector3d x_hat = ref.x_world, x_e;
+    double t_e = 0;
+    if (estimate && estimate(t_e, x_e)) {
+      x_hat = x_e;
+      for (const auto& [t_c, v] : L.commands)
+        if (t_c >= t_e) x_hat += v * dt;
+    }
+    const Eigen::Vector3d v = ref.xd_world + L.gain_per_s * controller::poseError(ref.x_world, x_hat);
+    const Eigen::VectorXd rates = L.jacobian.J_wheels_world(x_hat(2)) * v;
+    sim::DriveArray drive;
+    for (int i = 0; i < sim::kWheels; ++i) {
+      drive[static_cast<size_t>(i)].mode = sim::WheelDrive::Mode::kIdealRate;
+      drive[static_cast<size_t>(i)].rate_radps = rates(i);
+    }
+    L.commands.emplace_back(L.t_s, v);
+    while (L.commands.front().first < L.t_s - 1.0) L.commands.pop_front();
+    L.plant.step(dt, drive);
+    ++L.step;
+    L.t_s = static_cast<double>(L.step) * dt;
+    const Eigen::Vector3d x = L.plant.T_world_body();
+    result.truth_1khz.push_back(L.t_s, mrpt::math::TPose2D(x(0), x(1), x(2)));
+    if (L.step % L.log_every == 0) logEncoders();
+  }
+  result.frames.frame.push_back(L.next_frame++);
+  result.frames.t_camera_s.push_back(t_frame - config.camera.time_offset_s);
+  return true;
+}
+
+std::shared_ptr<SimRun> makeClosedLoopRun(const std::string& scenario, uint64_t seed, double speed, double gain) {
+  auto run = std::make_shared<SimRun>();
+  try {
+    run->config = sim::makeScenario(scenario, seed);
+  } catch (const std::invalid_argument& e) {
+    throw data::InputError("--control", 0, scenario, e.what());
+  }
+  run->camera = sim::simCamera(run->config);
+  run->speed = speed;
+  run->loop = std::make_shared<SimRun::Loop>(run->config, gain);
+  run->loop->end_s = run->config.duration_s > 0 ? run->config.duration_s : run->config.reference.duration_s() + 1.0;
+  run->loop->log_every = std::max<int64_t>(1, std::llround(1.0 / (run->config.encoders.rate_hz * run->config.dt_s)));
+  run->result.encoders.wheel_count = sim::kWheels;
+  run->t_latest_frame_s = 0.5 / run->config.camera.fps;
+  return run;
 }
 
 std::shared_ptr<SimRun> makeSimRun(const std::string& scenario, uint64_t seed, double speed) {

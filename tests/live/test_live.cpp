@@ -267,6 +267,44 @@ TEST(LiveApp, ReferenceSenderOverUdp) {
   EXPECT_EQ(slurp(a / "encoders.csv"), slurp(b / "encoders.csv"));
 }
 
+// --control: the simulated platform driven on the live estimate follows the square within a
+// few mm, measured independently by `omniloc track` on the recording against the reference;
+// with the feedback gain near zero (feedforward through the nominal Jacobian only) the error is
+// several times larger.
+double trackedRmsVsReference(const test::TempDir& dir, const std::string& name, double gain) {
+  const auto rec = dir.path() / name;
+  EXPECT_EQ(omniloc(dir, name, "live --camera sim:square --encoders sim --control square --control-gain " +
+                                   std::to_string(gain) + " --headless --speed 0 --duration 8 --record " + rec.string()),
+            0);
+  const sim::ScenarioConfig c = sim::makeScenario("square", 1);
+  EXPECT_EQ(omniloc(dir, name + "-track", "track " + rec.string() + " --time-offset " +
+                                              std::to_string(c.camera.time_offset_s) + " --out " +
+                                              (dir.path() / (name + ".tum")).string()),
+            0);
+  const data::Trajectory tr = data::readTum(dir.path() / (name + ".tum"));
+  double se = 0;
+  size_t n = 0;
+  for (size_t k = 0; k < tr.size(); ++k) {
+    if (tr.t_s[k] < 1.0) continue;
+    const Eigen::Vector3d x_d = c.reference.sample(tr.t_s[k]).x_world;
+    se += std::pow(tr.T_world_body[k].x - x_d(0), 2) + std::pow(tr.T_world_body[k].y - x_d(1), 2), ++n;
+  }
+  EXPECT_GT(n, 200u);  // 7 s at 30 fps: one and a half sides
+  return std::sqrt(se / static_cast<double>(std::max<size_t>(n, 1)));
+}
+
+TEST(LiveApp, ControlClosesTheLoopOnTheLiveEstimate) {
+  test::TempDir dir;
+  const double closed = trackedRmsVsReference(dir, "closed", 5.0);
+  const double open = trackedRmsVsReference(dir, "open", 1e-3);
+  std::cout << "tracked rms vs reference: closed loop " << closed * 1e3 << " mm, feedforward only " << open * 1e3
+            << " mm\n";
+  RecordProperty("closed_loop_rms_m", std::to_string(closed));
+  RecordProperty("feedforward_rms_m", std::to_string(open));
+  EXPECT_LT(closed, 3e-3);
+  EXPECT_GT(open, 3 * closed);
+}
+
 // Ctrl-C mid-run: the loop finishes the frame, closes the files, exits 0; the folder tracks.
 TEST(LiveApp, SigintLeavesAValidRecording) {
   test::TempDir dir;

@@ -139,6 +139,8 @@ struct LiveConfig {
   std::string record_dir;               // --record
   std::string screenshot;               // overlay PNG written at the end
   int max_consecutive_bad = 10;
+  std::string control;                  // --control SCENARIO: closed loop on the live estimate
+  double control_gain_per_s = 5.0;
   std::optional<double> time_offset_s;  // default: calib / simulator / 0
   std::optional<double> radius_sigma;   // default: 5e-4 with --calib, else 3 x slip_radius_tolerance
   LiveOptions options;

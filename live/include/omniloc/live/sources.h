@@ -20,6 +20,7 @@
 #include <omniloc/sim/simulator.h>
 
 #include <chrono>
+#include <functional>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -67,8 +68,21 @@ struct SimRun {
   double t_latest_frame_s = 0;  // encoder clock of the last frame delivered
   // Encoder-clock time now (starts the clock on first use).
   double now();
+
+  // Closed loop (--control): instead of simulating the scenario up front, the plant is stepped
+  // (1 kHz, wheels driven at the commanded rates, sim::WheelDrive::kIdealRate) as frames fall
+  // due, appending to result.truth_1khz, result.encoders and result.frames (no drops, no
+  // occlusions). Command (Eq. (3) in rate form, through the nominal Jacobian at the estimated
+  // heading): dtheta/dt = J(phi_hat) (xd_d + gain (x_d - x_hat)), x_hat = the newest live
+  // estimate plus the commanded motion since its time (open loop until the first estimate).
+  struct Loop;
+  std::shared_ptr<Loop> loop;
+  std::function<bool(double& t_s, Eigen::Vector3d& x_world)> estimate;  // newest live estimate
+  bool advanceFrame();  // closed loop: steps to and appends the next frame; false at the end
 };
 std::shared_ptr<SimRun> makeSimRun(const std::string& scenario, uint64_t seed, double speed);
+// The closed-loop run of --control (gain [1/s] of the pose feedback).
+std::shared_ptr<SimRun> makeClosedLoopRun(const std::string& scenario, uint64_t seed, double speed, double gain_per_s);
 
 class EncoderSource {
  public:
