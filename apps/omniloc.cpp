@@ -34,6 +34,7 @@ int main(int argc, char** argv) {
       omniloc::apps::addSimCommand(app),
       omniloc::apps::addControlCommand(app),
       omniloc::apps::addCameraCalibCommand(app),
+      omniloc::apps::addLiveCommand(app),
   };
 
   try {

@@ -92,3 +92,16 @@ omniloc_test(test_replay
   SOURCES replay/test_replay.cpp
   LIBS omniloc::replay nlohmann_json::nlohmann_json fmt::fmt)
 add_dependencies(test_replay omniloc)
+# omniloc live (issue 9)
+omniloc_test(test_live
+  SOURCES live/test_live.cpp
+  LIBS omniloc::live omniloc::sim opencv_videoio)
+add_dependencies(test_live omniloc)
+add_test(NAME cli.help_live COMMAND omniloc live --help)
+find_program(OMNILOC_XVFB_RUN xvfb-run)
+if(OMNILOC_XVFB_RUN)
+  # The window under a virtual X server: runs a few seconds, writes the overlay screenshot.
+  add_test(NAME live.xvfb_window COMMAND ${PROJECT_SOURCE_DIR}/scripts/live-xvfb.sh $<TARGET_FILE:omniloc>
+    ${CMAKE_CURRENT_BINARY_DIR}/live-xvfb)
+  set_tests_properties(live.xvfb_window PROPERTIES TIMEOUT 120)
+endif()
