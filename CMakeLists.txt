@@ -16,6 +16,10 @@ endif()
 option(OMNILOC_WERROR "Treat warnings as errors on omniloc targets" OFF)
 option(OMNILOC_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(OMNILOC_BUILD_BENCH "Build the Google Benchmark programs" ON)
+option(OMNILOC_LIBFUZZER "Build the parser fuzz targets as libFuzzer binaries (clang)" OFF)
+if(OMNILOC_LIBFUZZER)
+  add_compile_options(-fsanitize=fuzzer-no-link)  # coverage feedback from every omniloc target
+endif()
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)

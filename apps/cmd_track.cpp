@@ -17,6 +17,17 @@
 
 namespace omniloc::apps {
 
+namespace {
+// A camera clock that jumps forward is accepted (t still increases) but reported.
+void warnClockJumps(const data::FrameLog& frames, const std::filesystem::path& frames_file) {
+  for (size_t k : data::frameClockJumps(frames))
+    spdlog::warn("{}:{}: t: camera clock jumps: {:.6f} s after {:.6f} s for {} frame(s); poses from here keep "
+                 "these times",
+                 frames_file.string(), k + 2, frames.t_camera_s[k], frames.t_camera_s[k - 1],
+                 frames.frame[k] - frames.frame[k - 1]);
+}
+}  // namespace
+
 std::optional<data::Trajectory> writeCameraTrack(const data::Dataset& d, const std::string& calib_file,
                                                  const std::string& out_dir) {
   if (!d.camera) throw data::InputError((d.folder / "camera.yaml").string(), 0, "", "missing: needed to track the video");
@@ -25,6 +36,7 @@ std::optional<data::Trajectory> writeCameraTrack(const data::Dataset& d, const s
   if (!calib_file.empty()) calibrated = data::readCalibration(calib_file).camera_time_offset_s;
   if (calibrated) offset = *calibrated;
   else spdlog::warn("no camera_time_offset known: camera.tum is on the camera clock");
+  warnClockJumps(*d.frames, d.folder / "frames.csv");
   vision::TrackSummary summary;
   const data::Trajectory camera = vision::trackVideo(*d.video, *d.frames, d.folder / "frames.csv", *d.camera,
                                                      d.folder / "camera.yaml", d.platform, offset, {}, &summary);
@@ -79,6 +91,7 @@ Command addTrackCommand(CLI::App& app) {
       if (!c.camera_time_offset_s) throw data::InputError(*calib, 0, "camera_time_offset", "missing");
       time_offset = *c.camera_time_offset_s;
     }
+    warnClockJumps(frames, frames_file);
     vision::TrackSummary summary;
     const data::Trajectory trajectory = vision::trackVideo(*video, frames, frames_file, camera, camera_file,
                                                            platform, time_offset, {}, &summary);

@@ -65,3 +65,9 @@ add_dependencies(test_sim_video omniloc)
 omniloc_test(test_fused
   SOURCES fusion/test_smoother.cpp fusion/test_online_estimator.cpp
   LIBS omniloc::fusion omniloc::controller mrpt::poses)
+# hardening (issue 10): parser fuzzing, fault injection on full runs
+add_subdirectory(fuzz)
+omniloc_test(test_faults
+  SOURCES faults/test_faults.cpp
+  LIBS omniloc::vision mrpt::poses)
+add_dependencies(test_faults omniloc)

@@ -6,6 +6,7 @@
 
 #include <fmt/format.h>
 
+#include "platform_check.h"
 #include "yaml_fields.h"
 
 namespace omniloc::data {
@@ -22,13 +23,19 @@ Calibration readCalibration(const std::filesystem::path& path) {
     c.wheel_radii_sigma_m = yaml.numbers("wheel_radii_sigma");
     if (c.wheel_radii_sigma_m.size() != c.wheel_radii_m.size())
       yaml.fail("wheel_radii_sigma", "must have one entry per wheel radius");
+    for (size_t i = 0; i < c.wheel_radii_sigma_m.size(); ++i)
+      if (c.wheel_radii_sigma_m[i] < 0) yaml.fail(fmt::format("wheel_radii_sigma[{}]", i), "must not be negative");
   }
-  if (yaml.has("half_base_sigma")) c.half_base_sigma_m = yaml.number("half_base_sigma");
+  auto sigma = [&](const char* key) {
+    const double v = yaml.number(key);
+    if (v < 0) yaml.fail(key, fmt::format("must not be negative, got {}", v));
+    return v;
+  };
+  if (yaml.has("half_base_sigma")) c.half_base_sigma_m = sigma("half_base_sigma");
   if (yaml.has("roller_angle_scale")) c.roller_angle_scale = yaml.positive("roller_angle_scale");
-  if (yaml.has("roller_angle_scale_sigma")) c.roller_angle_scale_sigma = yaml.number("roller_angle_scale_sigma");
+  if (yaml.has("roller_angle_scale_sigma")) c.roller_angle_scale_sigma = sigma("roller_angle_scale_sigma");
   if (yaml.has("camera_time_offset")) c.camera_time_offset_s = yaml.number("camera_time_offset");
-  if (yaml.has("camera_time_offset_sigma"))
-    c.camera_time_offset_sigma_s = yaml.number("camera_time_offset_sigma");
+  if (yaml.has("camera_time_offset_sigma")) c.camera_time_offset_sigma_s = sigma("camera_time_offset_sigma");
   return c;
 }
 
@@ -62,6 +69,10 @@ Platform applyCalibration(const Platform& platform, const Calibration& calib,
   Platform out = platform;
   out.wheels = wheels;
   out.half_base_m = calib.half_base_m;
+  std::string field;
+  const std::string problem = detail::kinematicsProblem(out, field, false);
+  if (!problem.empty())
+    throw InputError(calib_file, 0, "half_base", fmt::format("applied to the platform: {}", problem));
   return out;
 }
 

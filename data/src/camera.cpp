@@ -14,6 +14,8 @@ CameraModel readCamera(const std::filesystem::path& path) {
   detail::YamlFile yaml(path);
   CameraModel c;
   const double w = yaml.positive("image_width"), h = yaml.positive("image_height");
+  if (w > 1e6) yaml.fail("image_width", fmt::format("implausibly large: {}", w));
+  if (h > 1e6) yaml.fail("image_height", fmt::format("implausibly large: {}", h));
   c.image_width = static_cast<int>(w);
   c.image_height = static_cast<int>(h);
   if (c.image_width != w) yaml.fail("image_width", "must be an integer");

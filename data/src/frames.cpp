@@ -2,6 +2,8 @@
 
 #include <omniloc/data/error.h>
 
+#include <algorithm>
+
 #include <fmt/format.h>
 #include <fmt/os.h>
 
@@ -31,6 +33,21 @@ FrameLog readFrames(const std::filesystem::path& path) {
   }
   if (log.frame.empty()) reader.fail("", "no frames after the header");
   return log;
+}
+
+std::vector<size_t> frameClockJumps(const FrameLog& frames, double factor) {
+  std::vector<size_t> jumps;
+  if (frames.size() < 3) return jumps;
+  std::vector<double> period;  // per frame-index step
+  for (size_t k = 1; k < frames.size(); ++k)
+    period.push_back((frames.t_camera_s[k] - frames.t_camera_s[k - 1]) /
+                     static_cast<double>(frames.frame[k] - frames.frame[k - 1]));
+  std::vector<double> sorted = period;
+  std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
+  const double median = sorted[sorted.size() / 2];
+  for (size_t k = 1; k < frames.size(); ++k)
+    if (period[k - 1] > factor * median) jumps.push_back(k);
+  return jumps;
 }
 
 void writeFrames(const FrameLog& frames, const std::filesystem::path& path) {

@@ -9,6 +9,7 @@
 #include <fmt/format.h>
 
 #include "csv.h"
+#include "platform_check.h"
 
 namespace omniloc::data {
 
@@ -45,6 +46,18 @@ OptiOdomMetadata readOptiOdomMetadata(const std::filesystem::path& path) {
     reader.fail("type", fmt::format("only the omni4 model is supported, got \"{}\"", meta.type));
   meta.L_m = need("Li", 2);
   meta.D_m = need("Di", 4);
+  // Finite values can still overflow the kinematics (e.g. 1e308 m): blame Li if unit wheels
+  // already overflow, else Di.
+  OptiOdomMetadata unit = meta;
+  unit.D_m.assign(meta.D_m.size(), 1.0);
+  std::string field;
+  for (const OptiOdomMetadata* m : {&unit, &meta}) {
+    const std::string problem = detail::kinematicsProblem(optiOdomPlatform(*m), field);
+    if (!problem.empty()) {
+      const std::string key = m == &unit ? "Li" : "Di";
+      throw InputError(reader.file(), row_line[key], key, problem);
+    }
+  }
   return meta;
 }
 
@@ -74,7 +87,10 @@ OptiOdomRun readOptiOdomRun(const std::filesystem::path& path, int wheel_count) 
       if (std::abs(counts - whole) > 2e-5)
         reader.fail(field, fmt::format("{} rev is not a whole number of 1/{} rev (off by {:.3g} counts)",
                                        f[4 + static_cast<size_t>(i)], kOptiOdomCountsPerRev, counts - whole));
-      total[static_cast<size_t>(i)] += static_cast<int64_t>(whole);
+      // Beyond 2^53 counts a double holds no fraction to check, and int64 totals overflow.
+      if (!(std::abs(whole) < 9007199254740992.0) ||
+          __builtin_add_overflow(total[static_cast<size_t>(i)], static_cast<int64_t>(whole), &total[static_cast<size_t>(i)]))
+        reader.fail(field, fmt::format("{} rev: count out of range", f[4 + static_cast<size_t>(i)]));
       run.encoders.ticks.push_back(total[static_cast<size_t>(i)]);
     }
     run.encoders.t_encoder_s.push_back(t);

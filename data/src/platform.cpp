@@ -3,6 +3,7 @@
 #include <omniloc/data/error.h>
 
 #include <Eigen/LU>
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -10,6 +11,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/core/eigen.hpp>
 
+#include "platform_check.h"
 #include "yaml_fields.h"
 
 namespace omniloc::data {
@@ -59,6 +61,27 @@ Eigen::Matrix<double, 4, 3> paperJacobianWorld(double radius_m, double half_base
   return W * R_world_body.transpose();
 }
 
+namespace detail {
+
+std::string kinematicsProblem(const Platform& p, std::string& field, bool check_encoder) {
+  const double q = p.radPerCount();
+  if (check_encoder && (!std::isfinite(q) || !(q > 0))) {
+    field = "encoder_counts_per_rev";
+    return fmt::format("with gear_ratio {} gives {} rad per count", p.gear_ratio, q);
+  }
+  field = p.wheels.empty() ? "half_base" : "wheels";
+  const Eigen::MatrixX3d J = wheelJacobian(p.layout());
+  const Eigen::Matrix3d JtJ = J.transpose() * J;
+  if (!J.allFinite() || !JtJ.allFinite())
+    return "wheel Jacobian overflows (radius or position out of double range)";
+  Eigen::FullPivLU<Eigen::MatrixX3d> lu(J);
+  if (lu.rank() < 3) return "layout cannot measure all three body velocities";
+  field.clear();
+  return {};
+}
+
+}  // namespace detail
+
 Platform readPlatform(const std::filesystem::path& path) {
   detail::YamlFile yaml(path);
   Platform p;
@@ -72,6 +95,12 @@ Platform readPlatform(const std::filesystem::path& path) {
   p.encoder_bits = static_cast<int>(bits);
   if (yaml.has("led_positions")) {
     Eigen::MatrixXd leds = yaml.matrix("led_positions", 3, 2);
+    // The tracker identifies the LEDs by their triangle and needs it for the heading.
+    const Eigen::Vector2d a = leds.row(1) - leds.row(0), b = leds.row(2) - leds.row(0);
+    const double area = 0.5 * std::abs(a.x() * b.y() - a.y() * b.x());
+    const double longest = std::max({a.norm(), b.norm(), (b - a).norm()});
+    if (!(area > 1e-3 * longest * longest))
+      yaml.fail("led_positions", fmt::format("the three LEDs are (nearly) collinear (triangle area {:.3g} m^2)", area));
     p.led_positions_body_m = leds;
     p.led_height_m = yaml.number("led_height");
   }
@@ -93,9 +122,10 @@ Platform readPlatform(const std::filesystem::path& path) {
       if (!(g.radius_m > 0)) yaml.fail(prefix + "radius", "must be positive");
       p.wheels.push_back(g);
     }
-    Eigen::FullPivLU<Eigen::MatrixX3d> lu(wheelJacobian(p.wheels));
-    if (lu.rank() < 3) yaml.fail("wheels", "layout cannot measure all three body velocities");
   }
+  std::string field;
+  const std::string problem = detail::kinematicsProblem(p, field);
+  if (!problem.empty()) yaml.fail(field, problem);
   return p;
 }
 

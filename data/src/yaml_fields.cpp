@@ -1,6 +1,7 @@
 #include "yaml_fields.h"
 
 #include <cmath>
+#include <fstream>
 
 #include <fmt/format.h>
 #include <opencv2/core/eigen.hpp>
@@ -9,12 +10,28 @@ namespace omniloc::data::detail {
 
 YamlFile::YamlFile(const std::filesystem::path& path) : file_(path.string()) {
   if (!std::filesystem::exists(path)) throw InputError(file_, 0, "", "no such file");
+  // OpenCV 4.6's YAML parser loops forever on some text after a "---" document marker
+  // (found by fuzzing, tests/fuzz): omniloc's files never need any, so such lines are refused.
+  {
+    std::ifstream in(path, std::ios::binary);
+    std::string line;
+    for (int number = 1; std::getline(in, line); ++number) {
+      if (line.rfind("---", 0) != 0) continue;
+      const size_t rest = line.find_first_not_of(" \t\r", 3);
+      if (rest != std::string::npos && line[rest] != '#')
+        throw InputError(file_, number, "", "the document marker --- must stand alone on its line");
+    }
+  }
   try {
     fs_.open(file_, cv::FileStorage::READ);
   } catch (const cv::Exception& e) {
     throw InputError(file_, 0, "", fmt::format("not valid OpenCV YAML: {}", e.err));
+  } catch (const std::exception& e) {  // the parser can fail inside the standard library
+    throw InputError(file_, 0, "", fmt::format("not valid OpenCV YAML: {}", e.what()));
   }
   if (!fs_.isOpened()) throw InputError(file_, 0, "", "cannot open as OpenCV FileStorage YAML");
+  // FileNode::operator[] asserts on anything but a map.
+  if (!fs_.root().isMap()) throw InputError(file_, 0, "", "top level must be a map of key: value");
 }
 
 void YamlFile::fail(const std::string& field, const std::string& reason) const {
@@ -50,6 +67,7 @@ double YamlFile::positive(const std::string& key) const {
 
 double YamlFile::numberIn(const cv::FileNode& parent, const std::string& key,
                           const std::string& prefix) const {
+  if (!parent.isMap()) fail(prefix.empty() ? key : prefix.substr(0, prefix.size() - 1), "must be a map");
   cv::FileNode n = parent[key];
   if (n.empty()) fail(prefix + key, "missing");
   double v = 0;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <stdexcept>
 
 #include <Eigen/Cholesky>
@@ -11,7 +12,11 @@
 namespace omniloc::odometry {
 
 int64_t countDelta(int64_t a, int64_t b, int bits) {
-  if (bits == 0) return b - a;
+  if (bits == 0) {
+    int64_t d = 0;  // a difference beyond int64 saturates (a jump at any rate)
+    if (__builtin_sub_overflow(b, a, &d)) d = b > a ? INT64_MAX : INT64_MIN;
+    return d;
+  }
   const uint64_t modulus = uint64_t{1} << bits;
   const uint64_t d = (static_cast<uint64_t>(b) - static_cast<uint64_t>(a)) & (modulus - 1);
   return d >= modulus / 2 ? static_cast<int64_t>(d) - static_cast<int64_t>(modulus)
@@ -145,8 +150,11 @@ void decodeEncoders(const data::EncoderLog& log, const data::Platform& platform,
     uint32_t ex = 0, zero = 0;
     for (int i = 0; i < n; ++i) {
       // countDelta: difference modulo 2^bits, sign-extended.
-      const int64_t d = bits == 0 ? tb[i] - ta[i]
-                                  : static_cast<int64_t>(static_cast<uint64_t>(tb[i] - ta[i]) << shift) >> shift;
+      int64_t d = 0;
+      if (bits != 0)
+        d = static_cast<int64_t>((static_cast<uint64_t>(tb[i]) - static_cast<uint64_t>(ta[i])) << shift) >> shift;
+      else if (__builtin_sub_overflow(tb[i], ta[i], &d))
+        d = tb[i] > ta[i] ? INT64_MAX : INT64_MIN;  // beyond int64: saturated, a jump at any rate
       const double dd = static_cast<double>(d);
       dj[i] = q * dd;
       zero |= static_cast<uint32_t>(d == 0) << i;

@@ -16,6 +16,11 @@ struct FrameLog {
 };
 
 FrameLog readFrames(const std::filesystem::path& path);
+
+// Rows k (0-based; file line k + 2) where t advances by more than `factor` times the median
+// frame period times the frame-index step: a camera clock that jumps forward (docs/robustness.md).
+// Needs at least 3 frames; a dropped frame (index gap) is not a jump.
+std::vector<size_t> frameClockJumps(const FrameLog& frames, double factor = 2.0);
 void writeFrames(const FrameLog& frames, const std::filesystem::path& path);
 
 }  // namespace omniloc::data
