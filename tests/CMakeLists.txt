@@ -105,3 +105,9 @@ if(OMNILOC_XVFB_RUN)
     ${CMAKE_CURRENT_BINARY_DIR}/live-xvfb)
   set_tests_properties(live.xvfb_window PROPERTIES TIMEOUT 120)
 endif()
+# hardening (issue 10): parser fuzzing, fault injection on full runs
+add_subdirectory(fuzz)
+omniloc_test(test_faults
+  SOURCES faults/test_faults.cpp
+  LIBS omniloc::vision mrpt::poses)
+add_dependencies(test_faults omniloc)
