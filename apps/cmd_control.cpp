@@ -16,8 +16,9 @@ Command addControlCommand(CLI::App& app) {
       "motor torques, stop flag). Laws: position = Eq. (3)-(4) per-wheel PID on the pose error;\n"
       "torque = Eq. (6) force command and the chosen allocation of Eq. (11). Camera poses come from\n"
       "a measurement model (0.3 mm / 0.3 mrad noise, 60 ms latency, the scenario's drops and\n"
-      "occlusions), not from rendering + tracking. On a stale, uncertain or invalid estimate the\n"
-      "platform stops and brakes on its encoders. See docs/controller.md.\n"
+      "occlusions) or, with --camera track, from rendering each frame and running the LED tracker.\n"
+      "On a stale, uncertain or invalid estimate the platform stops and brakes on its encoders.\n"
+      "See docs/controller.md.\n"
       "Example: omniloc control --scenario paper-exp2 --feedback fused --out ctl/exp2");
   auto scenario = std::make_shared<std::string>();
   auto out = std::make_shared<std::string>();
@@ -28,6 +29,7 @@ Command addControlCommand(CLI::App& app) {
   auto duration = std::make_shared<double>(0.0);
   auto config = std::make_shared<std::string>();
   auto video = std::make_shared<bool>(false);
+  auto camera = std::make_shared<std::string>("track");
   cmd->add_option("--scenario", *scenario, "Scenario name (omniloc sim --help)")->required()->check(CLI::IsMember(names));
   cmd->add_option("--out", *out, "Output folder (created if needed)")->required();
   cmd->add_option("--feedback", *feedback, "Pose estimate the controller closes around")
@@ -39,6 +41,10 @@ Command addControlCommand(CLI::App& app) {
   cmd->add_option("--duration", *duration, "Simulated time [s]; default: the scenario's motion + 1 s")
       ->check(CLI::Range(0.001, 86400.0));
   cmd->add_option("--config", *config, "Scenario overrides (omniloc sim --help)")->check(CLI::ExistingFile);
+  cmd->add_option("--camera", *camera,
+                  "Camera poses: model (true pose + 0.3 mm / 0.3 mrad noise) or track (render each frame, "
+                  "run the LED tracker)")
+      ->check(CLI::IsMember({"model", "track"}))->capture_default_str();
   cmd->add_flag("--video", *video, "Also render video.mkv and camera.yaml");
   return {cmd, [=]() {
     sim::ScenarioConfig c = sim::makeScenario(*scenario, *seed);
@@ -48,6 +54,7 @@ Command addControlCommand(CLI::App& app) {
     cl.feedback = sim::parseFeedback(*feedback);
     cl.law = sim::parseControlLaw(*law);
     cl.allocation = controller::parseAllocation(*allocation);
+    cl.camera.render_and_track = *camera == "track";
     if (cl.law == sim::ControlLaw::kPosition && cl.allocation != controller::Allocation::kLeastNorm)
       throw std::invalid_argument("--allocation " + *allocation + " needs --law torque");
     const sim::ClosedLoopResult r = sim::runClosedLoop(c, cl);
@@ -55,9 +62,10 @@ Command addControlCommand(CLI::App& app) {
     sim::writeControlCsv(r, std::filesystem::path(*out) / "control.csv");
     if (*video) sim::writeVideo(c, r.sim, *out, true);
     fmt::print("wrote {} ({} {:.1f} s, feedback {}, law {}{}): final error {:.2f} mm, {:.2f} mrad; slip time {:.3f} s, "
-               "peak friction utilisation {:.3f}{}\n",
+               "peak friction utilisation {:.3f}; {} camera poses{}{}\n",
                *out, c.name, r.sim.duration_s, *feedback, *law, cl.law == sim::ControlLaw::kTorque ? ", allocation " + *allocation : "",
                r.final_error.head<2>().norm() * 1e3, r.final_error.z() * 1e3, r.slip_time_s, r.peak_utilisation,
+               r.camera_poses, cl.camera.render_and_track ? fmt::format(" ({} tracked frames without a pose)", r.tracker_failures) : "",
                r.stop == controller::StopReason::kNone
                    ? ""
                    : fmt::format("; STOPPED ({}) at {:.3f} s", controller::stopReasonName(r.stop), r.t_stop_s));

@@ -27,10 +27,13 @@ TorqueController::TorqueController(const std::vector<data::WheelGeometry>& wheel
   if (!std::isfinite(config.alpha_limit_Nm) || !(config.alpha_limit_Nm > 0))
     throw std::invalid_argument(
         fmt::format("TorqueController: alpha limit must be > 0, got {}", config.alpha_limit_Nm));
+  if (!std::isfinite(config.max_utilisation) || config.max_utilisation < 0)
+    throw std::invalid_argument(
+        fmt::format("TorqueController: max utilisation must be >= 0, got {}", config.max_utilisation));
 }
 
 void TorqueController::setNormalLoads(const Eigen::Vector4d& normal_N) {
-  allocator_.frictionCapacity(normal_N, config_.mu);  // validates
+  capacity_Nm_ = allocator_.frictionCapacity(normal_N, config_.mu);  // validates
   normal_N_ = normal_N;
   has_loads_ = true;
 }
@@ -38,12 +41,21 @@ void TorqueController::setNormalLoads(const Eigen::Vector4d& normal_N) {
 AllocationResult TorqueController::step(const ReferenceSample& reference,
                                         const Eigen::Vector3d& x_world,
                                         const Eigen::Vector3d& xd_world) const {
-  if (!has_loads_ && config_.allocation != Allocation::kLeastNorm)
+  if (!has_loads_ && (config_.allocation != Allocation::kLeastNorm || config_.max_utilisation > 0))
     throw std::logic_error(fmt::format("TorqueController: allocation {} needs setNormalLoads()",
                                        allocationName(config_.allocation)));
   const Eigen::Vector3d f_d = forceCommand(config_.gains, reference, x_world, xd_world);
-  return allocator_.allocate(config_.allocation, f_d, x_world.z(), normal_N_, config_.mu,
-                             config_.alpha_limit_Nm);
+  AllocationResult r = allocator_.allocate(config_.allocation, f_d, x_world.z(), normal_N_,
+                                           config_.mu, config_.alpha_limit_Nm);
+  if (config_.max_utilisation > 0) {
+    const double peak = peakUtilisation(r.tau_Nm, capacity_Nm_);
+    if (peak > config_.max_utilisation) {
+      const double s = config_.max_utilisation / peak;
+      r.tau_Nm *= s;
+      r.alpha_Nm *= s;
+    }
+  }
+  return r;
 }
 
 }  // namespace omniloc::controller

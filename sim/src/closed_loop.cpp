@@ -4,6 +4,8 @@
 #include <omniloc/controller/statics.h>
 #include <omniloc/controller/torque_control.h>
 #include <omniloc/fusion/online_estimator.h>
+#include <omniloc/render/camera_render.h>
+#include <omniloc/vision/tracker.h>
 
 #include <Eigen/Dense>
 #include <algorithm>
@@ -114,8 +116,22 @@ ClosedLoopResult runClosedLoop(const ScenarioConfig& scenario_in, const ClosedLo
   struct Pending {
     double t_arrive_s, t_capture_s;
     Eigen::Vector3d z;
+    Eigen::Matrix3d R;
   };
+  size_t delivered_count = 0;
   std::deque<Pending> pending;
+  // render_and_track: recent truth for the exposure, the tracker, frames waiting for their exposure end.
+  if (cfg.camera.render_and_track && !(cfg.camera.latency_s > 0.5 * sc.camera.exposure_s))
+    throw std::invalid_argument("camera latency must exceed half the exposure to render and track");
+  const data::CameraModel cam_model = simCamera(sc);
+  std::optional<vision::LedTracker> tracker;
+  if (cfg.camera.render_and_track) tracker.emplace(cam_model, nom);
+  render::CameraEffects fx;
+  fx.reflections_world = sc.camera.reflections_world;
+  fx.noise_sigma = sc.camera.noise_sigma;
+  const int exposure_steps = std::max(1, static_cast<int>(std::lround(sc.camera.exposure_s / dt)));
+  data::Trajectory recent;  // truth of the last 50 ms
+  std::deque<const CameraFrame*> exposing;
   controller::PoseEstimate camera_est{0.0, x0, Eigen::Vector3d::Zero(), R};
   std::optional<controller::PoseEstimate> camera_prev;
   size_t next_frame = 0;
@@ -147,17 +163,20 @@ ClosedLoopResult runClosedLoop(const ScenarioConfig& scenario_in, const ClosedLo
                                sc.plant.yawInertiaAboutCom() + 4 * J_wheel * L * L / (r * r));
   fg.kp = Eigen::Vector3d(40.0 * fg.inertia.x(), 40.0 * fg.inertia.y(), 40.0 * fg.inertia.z());
   fg.kv = Eigen::Vector3d(12.0 * fg.inertia.x(), 12.0 * fg.inertia.y(), 12.0 * fg.inertia.z());
-  controller::TorqueController torque(nom.layout(), {fg, cfg.allocation, sc.plant.friction.mu_static, 5.0});
-  {
-    controller::Suspension s;
-    s.weight_N = mass * sc.plant.gravity_mps2;
-    s.p_com_body_m = sc.plant.comBody();
-    for (int i = 0; i < kWheels; ++i) {
-      s.stiffness_Npm(i) = sc.plant.wheels[static_cast<size_t>(i)].spring_N_per_m;
-      s.floor_height_m(i) = sc.plant.wheels[static_cast<size_t>(i)].floor_height_m;
-    }
-    torque.setNormalLoads(controller::wheelNormalLoads(nom.layout(), s).normal_N);
+  controller::TorqueController torque(nom.layout(), {fg, cfg.allocation, sc.plant.friction.mu_static, 5.0, cfg.max_utilisation});
+  controller::Suspension suspension;
+  suspension.weight_N = mass * sc.plant.gravity_mps2;
+  for (int i = 0; i < kWheels; ++i) {
+    suspension.stiffness_Npm(i) = sc.plant.wheels[static_cast<size_t>(i)].spring_N_per_m;
+    suspension.floor_height_m(i) = sc.plant.wheels[static_cast<size_t>(i)].floor_height_m;
   }
+  // Quasi-static loads at body acceleration a: the moment m h a of the inertial force acts as a
+  // shift of the centre of mass by -h a / g (plant.h's load model, with the reference's a).
+  auto setLoads = [&](const Eigen::Vector2d& a_body) {
+    suspension.p_com_body_m = sc.plant.comBody() - sc.plant.comHeight() * a_body / sc.plant.gravity_mps2;
+    torque.setNormalLoads(controller::wheelNormalLoads(nom.layout(), suspension).normal_N);
+  };
+  setLoads(Eigen::Vector2d::Zero());
 
   ClosedLoopResult out;
   const int64_t log_every = std::max<int64_t>(1, std::llround(1.0 / (sc.encoders.rate_hz * dt)));
@@ -195,20 +214,62 @@ ClosedLoopResult runClosedLoop(const ScenarioConfig& scenario_in, const ClosedLo
     }
     // Camera: capture, then deliver what has arrived.
     const Eigen::Vector3d T = plant.T_world_body();
-    while (next_frame < frames.size() && frames[next_frame].t_capture_s <= t) {
-      const CameraFrame& f = frames[next_frame++];
-      if (!f.pose) continue;
-      const Eigen::Vector3d z(T.x() + cfg.camera.sigma_xy_m * normal(noise_rng), T.y() + cfg.camera.sigma_xy_m * normal(noise_rng),
-                              T.z() + cfg.camera.sigma_phi_rad * normal(noise_rng));
-      pending.push_back({t + cfg.camera.latency_s, t, z});
+    if (!cfg.camera.render_and_track) {
+      while (next_frame < frames.size() && frames[next_frame].t_capture_s <= t) {
+        const CameraFrame& f = frames[next_frame++];
+        if (!f.pose) continue;
+        const Eigen::Vector3d z(T.x() + cfg.camera.sigma_xy_m * normal(noise_rng), T.y() + cfg.camera.sigma_xy_m * normal(noise_rng),
+                                T.z() + cfg.camera.sigma_phi_rad * normal(noise_rng));
+        pending.push_back({t + cfg.camera.latency_s, t, z, R});
+        ++out.camera_poses;
+      }
+    } else {
+      recent.push_back(t, mrpt::math::TPose2D(T.x(), T.y(), T.z()));
+      if (recent.size() > 60) {
+        recent.t_s.erase(recent.t_s.begin());
+        recent.T_world_body.erase(recent.T_world_body.begin());
+      }
+      while (next_frame < frames.size() && frames[next_frame].t_capture_s <= t) {
+        const CameraFrame& f = frames[next_frame++];
+        if (f.delivered) exposing.push_back(&f);  // occluded LEDs are rendered as such
+      }
+      // A frame whose exposure has ended: render it as writeVideo does, then track it.
+      while (!exposing.empty() && exposing.front()->t_capture_s + 0.5 * sc.camera.exposure_s <= t) {
+        const CameraFrame& f = *exposing.front();
+        exposing.pop_front();
+        render::FrameScene scene;
+        for (int s = 0; s <= exposure_steps; ++s) {
+          mrpt::math::TPose2D pose;
+          const double ts = f.t_capture_s - 0.5 * sc.camera.exposure_s + sc.camera.exposure_s * s / exposure_steps;
+          if (!data::interpolate(recent, std::min(ts, t), pose)) throw std::logic_error("runClosedLoop: exposure outside the truth buffer");
+          scene.T_world_body_exposure.push_back(pose);
+        }
+        for (const Interval& o : sc.camera.occlusions)
+          if (f.t_capture_s >= o.t_start_s && f.t_capture_s <= o.t_end_s) scene.led_visible[static_cast<size_t>(o.index - 1)] = false;
+        scene.distractors_world = {distractorWorld(sc.camera, f.t_capture_s)};
+        // The video's generator for frame k (the k-th delivered frame, as in writeVideo).
+        const uint32_t k = static_cast<uint32_t>(delivered_count++);
+        std::seed_seq seq{static_cast<uint32_t>(sc.seed), static_cast<uint32_t>(sc.seed >> 32), k};
+        std::mt19937 frame_rng(seq);
+        const cv::Mat image = render::renderFrame(cam_model, nom, scene, fx, frame_rng);
+        const vision::TrackResult tr = tracker->track(image, f.t_capture_s);
+        if (!tr.has_pose()) {
+          ++out.tracker_failures;
+          continue;
+        }
+        pending.push_back({f.t_capture_s + cfg.camera.latency_s, f.t_capture_s,
+                           Eigen::Vector3d(tr.T_world_body.x, tr.T_world_body.y, tr.T_world_body.phi), tr.covariance});
+        ++out.camera_poses;
+      }
     }
     while (!pending.empty() && pending.front().t_arrive_s <= t) {
       const Pending& p = pending.front();
-      fused.addCamera(p.t_capture_s, p.z, R);
+      fused.addCamera(p.t_capture_s, p.z, p.R);
       t_last_capture_s = p.t_capture_s;
       camera_prev = camera_est;
       camera_est.t_s = p.t_capture_s;
       camera_est.x_world = p.z;
+      camera_est.covariance = p.R;
       const double span = p.t_capture_s - camera_prev->t_s;
       camera_est.xd_world = span > 0 ? Eigen::Vector3d((p.z - camera_prev->x_world) / span) : Eigen::Vector3d::Zero();
       camera_est.xd_world.z() = span > 0 ? wrap(p.z.z() - camera_prev->x_world.z()) / span : 0.0;
@@ -238,6 +299,8 @@ ClosedLoopResult runClosedLoop(const ScenarioConfig& scenario_in, const ClosedLo
       if (cfg.law == ControlLaw::kPosition) {
         tau_cmd = position.update(ref.x_world, ref.xd_world, est.x_world, est.xd_world, dt);
       } else {
+        const double c = std::cos(est.x_world.z()), sn = std::sin(est.x_world.z());
+        setLoads(Eigen::Vector2d(c * ref.xdd_world.x() + sn * ref.xdd_world.y(), -sn * ref.xdd_world.x() + c * ref.xdd_world.y()));
         tau_cmd = torque.step(ref, est.x_world, est.xd_world).tau_Nm / g;
       }
     } else {

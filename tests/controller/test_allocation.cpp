@@ -323,5 +323,36 @@ TEST(TorqueControl, ForceCommandIsEq6) {
                std::invalid_argument);
 }
 
+// Traction limit: a force command beyond the friction capacity is scaled down along its own
+// direction until the peak utilisation equals the limit; below it nothing changes.
+TEST(TorqueControl, TractionLimitScalesTheForceCommand) {
+  const ForceGains g{{45.0, 45.0, 1.8}, {400.0, 400.0, 50.0}, {80.0, 80.0, 10.0}};
+  ReferenceSample ref;
+  ref.xdd_world = Eigen::Vector3d(3.0, 1.0, 0.5);  // 135 N along x: beyond mu N on two wheels
+  const Eigen::Vector4d N(140, 90, 100, 110);
+  for (Allocation a : {Allocation::kLeastNorm, Allocation::kMinMax}) {
+    TorqueControlConfig c{g, a, 0.2, 2.0, 0.9};
+    TorqueController limited(data::paperLayout(kR, kL), c);
+    c.max_utilisation = 0.0;
+    TorqueController free(data::paperLayout(kR, kL), c);
+    limited.setNormalLoads(N);
+    free.setNormalLoads(N);
+    const Eigen::Vector3d x = Eigen::Vector3d::Zero();
+    const AllocationResult rl = limited.step(ref, x, x), rf = free.step(ref, x, x);
+    const Eigen::Vector4d cap = limited.allocator().frictionCapacity(N, 0.2);
+    EXPECT_GT(peakUtilisation(rf.tau_Nm, cap), 1.0) << allocationName(a);
+    EXPECT_NEAR(peakUtilisation(rl.tau_Nm, cap), 0.9, 1e-12) << allocationName(a);
+    const Eigen::Matrix<double, 4, 3> J = data::paperJacobianWorld(kR, kL, 0.0);
+    const Eigen::Vector3d f_l = J.transpose() * rl.tau_Nm, f_f = J.transpose() * rf.tau_Nm;
+    EXPECT_LT((f_l.normalized() - f_f.normalized()).norm(), 1e-12) << allocationName(a);
+    EXPECT_LT(f_l.norm(), f_f.norm());
+    ref.xdd_world *= 0.01;  // well inside the capacity: unchanged
+    EXPECT_LT((limited.step(ref, x, x).tau_Nm - free.step(ref, x, x).tau_Nm).norm(), 1e-15);
+    ref.xdd_world *= 100.0;
+  }
+  EXPECT_THROW(TorqueController(data::paperLayout(kR, kL), {g, Allocation::kLeastNorm, 0.5, 2.0, -1.0}),
+               std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace omniloc::controller

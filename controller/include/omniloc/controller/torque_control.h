@@ -28,6 +28,10 @@ struct TorqueControlConfig {
   Allocation allocation = Allocation::kLeastNorm;
   double mu = 0.5;              // friction coefficient (minmax)
   double alpha_limit_Nm = 1.0;  // bound on the paper's alpha
+  // Traction limit (0 = off): when the allocated torques would use more than this fraction of
+  // a wheel's friction capacity r mu N_i (the loads of setNormalLoads), the force command is
+  // scaled down, direction kept, until the peak utilisation equals it (tau and alpha scale).
+  double max_utilisation = 0.0;
 };
 
 class TorqueController {
@@ -39,8 +43,9 @@ class TorqueController {
 
   // Wheel normal loads [N] used by paper and minmax, >= 0, at most one zero (see statics.h).
   void setNormalLoads(const Eigen::Vector4d& normal_N);
-  // Eq. (6) then Eq. (11)/(13): wheel torques for the estimate (x_world, xd_world). Throws
-  // std::logic_error for paper / minmax before setNormalLoads.
+  // Eq. (6) then Eq. (11)/(13) (and the traction limit): wheel torques for the estimate
+  // (x_world, xd_world). Throws std::logic_error for paper / minmax, or a traction limit,
+  // before setNormalLoads.
   AllocationResult step(const ReferenceSample& reference, const Eigen::Vector3d& x_world,
                         const Eigen::Vector3d& xd_world) const;
   const TorqueAllocator& allocator() const { return allocator_; }
@@ -49,6 +54,7 @@ class TorqueController {
   TorqueAllocator allocator_;
   TorqueControlConfig config_;
   Eigen::Vector4d normal_N_ = Eigen::Vector4d::Zero();
+  Eigen::Vector4d capacity_Nm_ = Eigen::Vector4d::Zero();
   bool has_loads_ = false;
 };
 

@@ -8,7 +8,7 @@
 //   (2k + 1) (radius_sigma dtheta_i)^2) J^+T (q = one count in wheel radians; k = steps since
 //   the newest delivered camera capture: K such increments sum to (radius_sigma K dtheta)^2, the
 //   systematic radius error growing linearly with distance since the last fix);
-// - camera (measurement model, not the renderer + tracker): a frame is captured every 1/fps
+// - camera (measurement model, or rendered + tracked: CameraMeasurement): a frame is captured every 1/fps
 //   (frames.csv schedule of simulate()), dropped with the scenario's drop probability or
 //   when an LED is occluded or inside a configured outage; a captured pose is the true pose
 //   plus Gaussian noise (sigma_xy, sigma_phi: the tracker's measured error on rendered video)
@@ -23,7 +23,9 @@
 // - control law: position (Eq. (3)-(4), controller::PositionController, the scenario's servo
 //   gains, motor torques) or torque (Eq. (6) + allocation, controller::TorqueController; wheel
 //   torques / gear ratio at the motors; loads from controller statics of the scenario's
-//   nominal suspension, floor and centre of mass).
+//   nominal suspension, floor and centre of mass, with the load transfer of the reference
+//   acceleration (the centre of mass shifted by -h a / g); the force command scaled down where it would
+//   use more than max_utilisation of a wheel's predicted friction capacity).
 
 #include <omniloc/controller/allocation.h>
 #include <omniloc/controller/feedback.h>
@@ -45,9 +47,13 @@ enum class ControlLaw { kPosition, kTorque };
 ControlLaw parseControlLaw(std::string_view name);
 
 struct CameraMeasurement {
+  // true: each frame is rendered (omniloc::render, the frames of writeVideo) once its exposure
+  // has ended and tracked (vision::LedTracker); its pose and covariance are the tracker's and
+  // the sigmas below are unused. false: the Gaussian measurement model.
+  bool render_and_track = true;
   double sigma_xy_m = 3e-4;     // tracker error on rendered video (replay: 0.3 mm, 0.3 mrad)
   double sigma_phi_rad = 3e-4;
-  double latency_s = 0.06;      // capture to arrival (exposure, transfer, tracking)
+  double latency_s = 0.06;      // capture (exposure middle) to arrival, > half the exposure
   std::vector<Interval> outages;  // no frames captured in [t_start, t_end] (index unused)
 };
 
@@ -60,6 +66,9 @@ struct ClosedLoopConfig {
   controller::SupervisorLimits limits{0.15, 0.01, 0.05};  // age [s], sigma_xy [m], sigma_phi [rad]
   std::vector<Interval> encoder_outages;  // encoder data withheld from the estimator (watchdog tests)
   double brake_damping_Nms = 0.02;        // motor side, after a stop
+  // Torque law: traction limit on the predicted peak friction utilisation (static loads, the
+  // scenario's mu_static; controller::TorqueControlConfig::max_utilisation); 0 = off.
+  double max_utilisation = 0.9;
 };
 
 // One row of control.csv per encoder sample (the last row: the run's end, last estimate and command).
@@ -71,6 +80,8 @@ struct ControlSample {
 };
 
 struct ClosedLoopResult {
+  size_t camera_poses = 0;              // pose measurements delivered to the estimator
+  size_t tracker_failures = 0;          // render_and_track: delivered frames without a pose
   SimResult sim;                        // frames / dropped_frames: the camera schedule used
   std::vector<ControlSample> control;
   controller::StopReason stop = controller::StopReason::kNone;
