@@ -30,7 +30,7 @@ Command addLiveCommand(CLI::App& app) {
   cmd->add_option("--platform", cfg->platform_file, "platform.yaml (with led_positions); not with sim:")
       ->check(CLI::ExistingFile);
   cmd->add_option("--camera-model", cfg->camera_file, "camera.yaml of the camera; not with sim:")->check(CLI::ExistingFile);
-  cmd->add_option("--calib", cfg->calib_file, "calib.yaml whose camera_time_offset to use")->check(CLI::ExistingFile);
+  cmd->add_option("--calib", cfg->calib_file, "calib.yaml: calibrated radii / half base and camera_time_offset")->check(CLI::ExistingFile);
   CLI::Option* off = cmd->add_option("--time-offset", *offset,
                                      "t_encoder - t_camera [s] (default: --calib, the simulator's, or 0)");
   auto radius = std::make_shared<double>(0.0);

@@ -394,6 +394,7 @@ int runLive(const LiveConfig& cfg, const std::atomic<bool>& stop) {
       throw data::InputError(cfg.screenshot, 0, "--screenshot", "cannot write the image");
   }
   if (!cfg.headless) cv::destroyAllWindows();
+  if (sim) sim->estimate = nullptr;  // it refers to `live`
   const fusion::OnlineEstimator& est = live.estimator();
   spdlog::info("{} frames, {} camera poses, {} encoder samples; latency frame arrival -> pose mean {:.3f} ms, max {:.3f} ms; EKF {} "
                "accepted, {} rejected, {} resets; {} malformed encoder lines skipped",

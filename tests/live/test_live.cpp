@@ -186,6 +186,8 @@ TEST(LiveApp, HeadlessPosesEqualTrackOnTheRecordingAndItReplays) {
                                            live.T_world_body[k].y - track.T_world_body[k].y));
     worst_dt = std::max(worst_dt, std::abs(live.t_s[k] - track.t_s[k]));
   }
+  std::cout << "live vs track: " << live.size() << " poses, max difference " << worst_m * 1e3 << " mm, " << worst_dt
+            << " s\n";
   RecordProperty("max_pose_difference_m", std::to_string(worst_m));
   EXPECT_LT(worst_m, 1e-4);
   EXPECT_LT(worst_dt, 2e-6);
@@ -211,6 +213,7 @@ TEST(LiveApp, FusedEstimateTracksTheCamera) {
   }
   ASSERT_GT(n, 150u);
   const double rms = std::sqrt(se / static_cast<double>(n));
+  std::cout << "fused vs camera rms " << rms * 1e3 << " mm over " << n << " frames\n";
   RecordProperty("fused_vs_camera_rms_m", std::to_string(rms));
   EXPECT_LT(rms, 2e-3);
   EXPECT_NE(slurp(dir.path() / "fused.err").find(" 0 rejected, 0 resets"), std::string::npos);
