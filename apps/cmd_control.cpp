@@ -30,6 +30,7 @@ Command addControlCommand(CLI::App& app) {
   auto config = std::make_shared<std::string>();
   auto video = std::make_shared<bool>(false);
   auto camera = std::make_shared<std::string>("track");
+  auto max_util = std::make_shared<double>(0.9);
   cmd->add_option("--scenario", *scenario, "Scenario name (omniloc sim --help)")->required()->check(CLI::IsMember(names));
   cmd->add_option("--out", *out, "Output folder (created if needed)")->required();
   cmd->add_option("--feedback", *feedback, "Pose estimate the controller closes around")
@@ -45,6 +46,9 @@ Command addControlCommand(CLI::App& app) {
                   "Camera poses: model (true pose + 0.3 mm / 0.3 mrad noise) or track (render each frame, "
                   "run the LED tracker)")
       ->check(CLI::IsMember({"model", "track"}))->capture_default_str();
+  cmd->add_option("--max-utilisation", *max_util,
+                  "Torque law: traction limit on the predicted peak friction utilisation (0 = off)")
+      ->check(CLI::Range(0.0, 1.0))->capture_default_str();
   cmd->add_flag("--video", *video, "Also render video.mkv and camera.yaml");
   return {cmd, [=]() {
     sim::ScenarioConfig c = sim::makeScenario(*scenario, *seed);
@@ -55,6 +59,7 @@ Command addControlCommand(CLI::App& app) {
     cl.law = sim::parseControlLaw(*law);
     cl.allocation = controller::parseAllocation(*allocation);
     cl.camera.render_and_track = *camera == "track";
+    cl.max_utilisation = *max_util;
     if (cl.law == sim::ControlLaw::kPosition && cl.allocation != controller::Allocation::kLeastNorm)
       throw std::invalid_argument("--allocation " + *allocation + " needs --law torque");
     const sim::ClosedLoopResult r = sim::runClosedLoop(c, cl);

@@ -177,6 +177,8 @@ ClosedLoopResult runClosedLoop(const ScenarioConfig& scenario_in, const ClosedLo
     torque.setNormalLoads(controller::wheelNormalLoads(nom.layout(), suspension).normal_N);
   };
   setLoads(Eigen::Vector2d::Zero());
+  constexpr double kLoadTau_s = 0.02;
+  Eigen::Vector2d a_load_body = Eigen::Vector2d::Zero();
 
   ClosedLoopResult out;
   const int64_t log_every = std::max<int64_t>(1, std::llround(1.0 / (sc.encoders.rate_hz * dt)));
@@ -299,9 +301,17 @@ ClosedLoopResult runClosedLoop(const ScenarioConfig& scenario_in, const ClosedLo
       if (cfg.law == ControlLaw::kPosition) {
         tau_cmd = position.update(ref.x_world, ref.xd_world, est.x_world, est.xd_world, dt);
       } else {
-        const double c = std::cos(est.x_world.z()), sn = std::sin(est.x_world.z());
-        setLoads(Eigen::Vector2d(c * ref.xdd_world.x() + sn * ref.xdd_world.y(), -sn * ref.xdd_world.x() + c * ref.xdd_world.y()));
-        tau_cmd = torque.step(ref, est.x_world, est.xd_world).tau_Nm / g;
+        setLoads(a_load_body);
+        const Eigen::Vector4d tau_wheel = torque.step(ref, est.x_world, est.xd_world).tau_Nm;
+        tau_cmd = tau_wheel / g;
+        // The load transfer follows the acceleration this force gives (f_body = J_b^T tau, Eq. (5)),
+        // through the suspension's response (kLoadTau_s, as the plant's).
+        const Eigen::Vector3d f_body = torque.allocator().J_wheels_twist().transpose() * tau_wheel;
+        // The floor transmits at most mu W horizontally: |a| <= mu g whatever the command asks.
+        Eigen::Vector2d a_body = f_body.head<2>() / mass;
+        const double a_max = sc.plant.friction.mu_static * sc.plant.gravity_mps2;
+        if (a_body.norm() > a_max) a_body *= a_max / a_body.norm();
+        a_load_body += (dt / (kLoadTau_s + dt)) * (a_body - a_load_body);
       }
     } else {
       if (out.stop == controller::StopReason::kNone) {

@@ -96,11 +96,13 @@ struct AllocationRow {
 };
 
 // Torque control (Eq. (6) + (11), traction limit 0.9 of the predicted capacity) on fused
-// feedback. Min-max friction utilisation is never worse than least-norm, in slip time or peak
-// utilisation, on the uneven floor and on the square with the centre of mass far off centre,
-// where least-norm slips and min-max does not. On the flat floors the paper's criterion
-// collapses to least-norm (statics: equal diagonal load sums), so those runs are identical.
-// `slippery` is printed, not asserted: there min-max slips MORE (docs/controller.md).
+// feedback. Min-max never slips longer than least-norm; where the traction limit does not bind
+// (uneven floor; square with the centre of mass far off centre) its peak friction utilisation
+// is also never higher, and far lower with the offset centre of mass. On `slippery` both hit
+// the limit and min-max's peak is the higher one (it delivers more force at the same margin):
+// printed, see docs/controller.md. On the flat floors the paper's criterion collapses to
+// least-norm (statics: equal diagonal load sums), so those runs are identical; on the uneven
+// floor it acts.
 TEST(ControlLoop, MinMaxAllocationNeverWorseThanLeastNorm) {
   for (const char* name : {"uneven-floor", "square+arm-offset", "slippery"}) {
     std::vector<AllocationRow> rows;
@@ -118,13 +120,11 @@ TEST(ControlLoop, MinMaxAllocationNeverWorseThanLeastNorm) {
     } else {
       EXPECT_GT(rows[1].peak_utilisation, rows[0].peak_utilisation + 0.1);  // the paper's alpha acts
     }
-    if (n == "slippery") continue;
     EXPECT_LE(rows[2].slip_time_s, rows[0].slip_time_s) << name;
+    if (n == "slippery") continue;
     EXPECT_LE(rows[2].peak_utilisation, rows[0].peak_utilisation + 1e-9) << name;
     if (n == "square+arm-offset") {
-      EXPECT_GT(rows[0].slip_time_s, 0.0);
-      EXPECT_EQ(rows[2].slip_time_s, 0.0);
-      EXPECT_LT(rows[2].peak_utilisation, 0.8);
+      EXPECT_LT(rows[2].peak_utilisation, 0.6 * rows[0].peak_utilisation);
     }
   }
 }

@@ -23,8 +23,9 @@
 // - control law: position (Eq. (3)-(4), controller::PositionController, the scenario's servo
 //   gains, motor torques) or torque (Eq. (6) + allocation, controller::TorqueController; wheel
 //   torques / gear ratio at the motors; loads from controller statics of the scenario's
-//   nominal suspension, floor and centre of mass, with the load transfer of the reference
-//   acceleration (the centre of mass shifted by -h a / g); the force command scaled down where it would
+//   nominal suspension, floor and centre of mass, with the load transfer of the acceleration
+//   the last force command gives (a = f / m, at most mu g, low-passed over 20 ms; the centre of
+//   mass shifted by -h a / g); the force command scaled down where it would
 //   use more than max_utilisation of a wheel's predicted friction capacity).
 
 #include <omniloc/controller/allocation.h>
