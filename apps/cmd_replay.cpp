@@ -132,7 +132,8 @@ Command addReplayCommand(CLI::App& app) {
       o.slip.enabled = false;
       spdlog::warn("slip detection needs 4 wheels; platform has {}: no slip.csv", platform.wheelCount());
     }
-    odometry::OdometryResult r = odometry::robustOdometry(platform, d.encoders, o);
+    odometry::OdometryResult r;  // fused single pass: the same result as robustOdometry (test_fused_pass.cpp)
+    odometry::fusedOdometry(platform, d.encoders, o, r);
     data::Trajectory odo = r.trajectory;
     if (!initial->empty()) {
       odo = odometry::anchorAt(odo, odo.t_s.front(), parsePose(*initial));

@@ -3,6 +3,8 @@
 // - RobustOdometry: omniloc's pipeline (decoding with glitch rules, chi-square slip test,
 //   wheel identification, re-fit, exact-arc integration), with and without covariance, and
 //   on a log with a 1-s wheel spin every 20 s;
+// - FusedOdometry: the same result from fusedOdometry (decoding, then one streaming pass of
+//   slip test and integration);
 // - CPose2DComposition: decoding + fixed J^+ + composing mrpt::poses::CPose2D increments;
 // - EigenSvdPerSample: decoding + JacobiSVD pseudo-inverse solve per sample + exact arc
 //   (on the first 1e5 samples: it is slow);
@@ -49,15 +51,19 @@ const test::SimLog& slippingLog() {
   return log;
 }
 
-void robust(benchmark::State& state, bool covariance, bool slipping = false) {
+void robust(benchmark::State& state, bool covariance, bool slipping = false, bool fused = false) {
   const data::Platform p = test::simPlatform();
   const data::EncoderLog& log = slipping ? slippingLog().log : benchLog().log;
   odometry::OdometryOptions o;
   o.covariance = covariance;
   odometry::OdometryResult r;  // storage reused across iterations, as the peers reuse theirs
-  odometry::robustOdometry(p, log, o, r);  // untimed: allocates that storage
+  const auto run = fused ? &odometry::fusedOdometry
+                         : static_cast<void (*)(const data::Platform&, const data::EncoderLog&,
+                                                const odometry::OdometryOptions&, odometry::OdometryResult&)>(
+                               &odometry::robustOdometry);
+  run(p, log, o, r);  // untimed: allocates that storage
   for (auto _ : state) {
-    odometry::robustOdometry(p, log, o, r);
+    run(p, log, o, r);
     benchmark::DoNotOptimize(r.trajectory.T_world_body.back().x);
   }
   state.counters["slip_intervals"] = static_cast<double>(r.slips.size());
@@ -66,6 +72,9 @@ void robust(benchmark::State& state, bool covariance, bool slipping = false) {
 void BM_RobustOdometry(benchmark::State& state) { robust(state, false); }
 void BM_RobustOdometryWithCovariance(benchmark::State& state) { robust(state, true); }
 void BM_RobustOdometrySlipping(benchmark::State& state) { robust(state, false, true); }
+void BM_FusedOdometry(benchmark::State& state) { robust(state, false, false, true); }
+void BM_FusedOdometryWithCovariance(benchmark::State& state) { robust(state, true, false, true); }
+void BM_FusedOdometrySlipping(benchmark::State& state) { robust(state, false, true, true); }
 
 // The stages of RobustOdometry alone.
 void BM_StageDecode(benchmark::State& state) {
@@ -152,6 +161,9 @@ void BM_EigenSvdPerSample(benchmark::State& state) {
 BENCHMARK(BM_RobustOdometry)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_RobustOdometryWithCovariance)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_RobustOdometrySlipping)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_FusedOdometry)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_FusedOdometryWithCovariance)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_FusedOdometrySlipping)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_StageDecode)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_StageSlipTest)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_StageArcIntegration)->Unit(benchmark::kMillisecond);

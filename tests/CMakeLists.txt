@@ -46,7 +46,7 @@ omniloc_test(test_track_command
   LIBS omniloc::render opencv_videoio)
 add_dependencies(test_track_command omniloc)
 omniloc_test(test_odometry_robust
-  SOURCES odometry/test_slip.cpp odometry/test_robust_real.cpp odometry/test_covariance.cpp
+  SOURCES odometry/test_slip.cpp odometry/test_robust_real.cpp odometry/test_covariance.cpp odometry/test_fused_pass.cpp
   LIBS omniloc::odometry mrpt::poses fmt::fmt)
 add_dependencies(test_odometry_robust omniloc)
 omniloc_test(test_sim

@@ -52,6 +52,14 @@ OdometryResult robustOdometry(const data::Platform& platform, const data::Encode
 void robustOdometry(const data::Platform& platform, const data::EncoderLog& log, const OdometryOptions& options,
                     OdometryResult& result);
 
+// The same result in one streaming pass after decoding (4 wheels, slip test on): per sample the
+// window statistic of detectSlip and the exact-arc step, the integration one window behind the
+// test so that each slip interval (trim and wheel identification included) is known before its
+// samples are integrated. Agrees with robustOdometry (poses to rounding, slip intervals and
+// glitches exactly; tests/odometry/test_fused_pass.cpp); other configurations call robustOdometry.
+void fusedOdometry(const data::Platform& platform, const data::EncoderLog& log, const OdometryOptions& options,
+                   OdometryResult& result);
+
 // odometry_cov.csv: header t,xx,xy,xphi,yy,yphi,phiphi (m^2, m rad, rad^2).
 void writeCovarianceCsv(const data::Trajectory& trajectory, const std::vector<Eigen::Matrix3d>& covariance,
                         const std::filesystem::path& path);
