@@ -1,7 +1,11 @@
 #include <omniloc/replay/replay.h>
 
+#include <atomic>
 #include <cmath>
+#include <csignal>
 #include <filesystem>
+
+#include <unistd.h>
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -30,6 +34,14 @@ mrpt::math::TPose2D parsePose(const std::string& text) {
   return mrpt::math::TPose2D(v[0], v[1], v[2]);
 }
 
+std::atomic<bool> g_stop{false};
+
+// First Ctrl-C: stop after the current frame and write what was processed; a second one kills.
+extern "C" void onSigint(int) {
+  g_stop = true;
+  std::signal(SIGINT, SIG_DFL);
+}
+
 }  // namespace
 
 Command addReplayCommand(CLI::App& app) {
@@ -42,10 +54,14 @@ Command addReplayCommand(CLI::App& app) {
       "  slip.csv t_start,t_end,wheel,peak,confidence (4-wheel platforms): intervals where the\n"
       "    redundant wheel residual e = dtheta - J J^+ dtheta fails a chi-square test over --slip-window\n"
       "    (noise: encoder quantisation q^2/6 plus --radius-tolerance; threshold set by\n"
-      "    --false-alarms-per-hour). wheel (1-based) is the wheel whose exclusion leaves the\n"
-      "    smoothest body twist around the interval; peak is the largest |e| [rad]; confidence\n"
-      "    is the probability of that wheel among all (profile likelihood R_i^(-m/2) of the\n"
-      "    leave-one-out roughness R_i, uniform prior): 1 = clear, 0.25 = cannot tell.\n"
+      "    --false-alarms-per-hour); peak is the largest |e| [rad]. wheel (1-based) and confidence:\n"
+      "    with a video, the wheel whose turn over the interval (+-0.1 s) disagrees with J times the\n"
+      "    camera's body motion, confidence = its probability P(h | camera) among the 4 hypotheses\n"
+      "    'only wheel h slipped' (Gaussian camera noise --camera-sigma at both ends, quantisation,\n"
+      "    radius uncertainty; slip amount integrated out; uniform prior; replay/slip_camera.h).\n"
+      "    Without camera poses at both ends (or no video): the wheel whose exclusion leaves the\n"
+      "    smoothest body twist, confidence = its profile likelihood R_i^(-m/2) share of the\n"
+      "    leave-one-out roughness R_i (odometry/slip.h). 1 = clear, 0.25 = cannot tell.\n"
       "  odometry_cov.csv t,xx,xy,xphi,yy,yphi,phiphi: first-order pose covariance\n"
       "    [m^2, m rad, rad^2] from quantisation and radius tolerance, relative to the first pose.\n"
       "  glitches.csv sample,last_sample,kind,wheel,detail: decoding glitches (time going\n"
@@ -79,6 +95,11 @@ Command addReplayCommand(CLI::App& app) {
   cmd->add_flag("--calibrate", *calibrate, "Calibrate (see above), starting from --calib if given");
   cmd->add_flag("--no-calibrate", *no_calibrate, "Never calibrate (nominal or --calib parameters)")->excludes("--calibrate");
   cmd->add_flag("--no-report", *no_report, "Skip report.html");
+  auto quiet = std::make_shared<bool>(false);
+  cmd->add_flag("--quiet", *quiet, "No progress bar (it is only drawn when stderr is a terminal)");
+  auto history_wheels = std::make_shared<bool>(false);
+  cmd->add_flag("--slip-wheel-from-history", *history_wheels,
+                "Name slipping wheels from the encoder time history even with a video");
   cmd->add_option("--initial-pose", *initial, "Start pose x,y,phi [m, m, rad] at the first encoder sample");
   auto opt = std::make_shared<odometry::OdometryOptions>();
   auto robust = std::make_shared<bool>(false);
@@ -120,7 +141,12 @@ Command addReplayCommand(CLI::App& app) {
     ro.camera_sigma_phi_rad = cam_sigma->second;
     ro.fuse_groundtruth = *fuse_gt;
     ro.report = !*no_report;
+    ro.camera_slip_wheels = !*history_wheels;
+    ro.progress = !*quiet && isatty(STDERR_FILENO);
+    ro.stop = &g_stop;
+    std::signal(SIGINT, onSigint);
     const replay::ReplayResult r = replay::runReplay(ro);
+    std::signal(SIGINT, SIG_DFL);
     for (const std::filesystem::path& p : r.written) fmt::print("wrote {}\n", p.string());
     for (const char* name : {"camera", "fused", "odometry"}) {
       auto it = r.metrics.find(name);
@@ -135,6 +161,15 @@ Command addReplayCommand(CLI::App& app) {
                  std::sqrt(P(1, 1)), std::sqrt(P(2, 2)) * 180.0 / M_PI, r.odometry.decoded.glitches.size());
     }
     if (ro.report) fmt::print("report: {}\n", (std::filesystem::path(*out) / "report.html").string());
+    if (r.track)
+      fmt::print("time: {:.2f} s in all; video decoding {:.2f} s, tracking {:.2f} s (in parallel); {:.1f}x real time\n",
+                 r.wall_s, r.decode_s, r.track_s,
+                 r.wall_s > 0 ? (r.dataset.encoders.t_encoder_s.back() - r.dataset.encoders.t_encoder_s.front()) / r.wall_s : 0.0);
+    if (r.interrupted) {
+      fmt::print(stderr, "omniloc: interrupted: the files in {} are complete and cover t <= {:.3f} s (encoder clock)\n",
+                 *out, r.interrupted_at_s);
+      return 130;
+    }
     return 0;
   }};
 }

@@ -29,3 +29,8 @@ add_executable(bench_online bench_online.cpp)
 target_include_directories(bench_online PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(bench_online PRIVATE omniloc::fusion benchmark::benchmark_main)
 omniloc_warnings(bench_online)
+
+# replay (issue 8): the whole replay vs decoding the video alone.
+add_executable(bench_replay bench_replay.cpp)
+target_link_libraries(bench_replay PRIVATE omniloc::replay omniloc::sim opencv_videoio spdlog::spdlog benchmark::benchmark)
+omniloc_warnings(bench_replay)

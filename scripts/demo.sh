@@ -1,5 +1,7 @@
 #!/usr/bin/env bash
-# The main job on the bundled real data: import the four OptiOdom runs (real robot, motion
+# First a simulated 48 s recording (video, encoders, truth) through `omniloc replay --calibrate`
+# (tracking, calibration, odometry with slip detection, fusion, metrics, report.html).
+# Then the main job on the bundled real data: import the four OptiOdom runs (real robot, motion
 # capture), calibrate the wheels against the motion capture (Ceres), dead-reckon the encoders
 # with nominal, the authors' and omniloc's parameters, and score each against the ground
 # truth. Outputs go to build/demo/.
@@ -11,6 +13,13 @@ src=data/examples/optiodom-omni4-square
 out=build/demo
 rm -rf "$out"
 mkdir -p "$out"
+echo "== simulated recording: omniloc sim --scenario calibration, then omniloc replay --calibrate"
+"$bin" sim --scenario calibration --out "$out/sim"
+"$bin" replay "$out/sim" --calibrate --robust --out "$out/sim/replay"
+report_sim=$(realpath "$out/sim/replay/report.html")
+
+echo
+echo "== real OptiOdom runs (no video)"
 "$bin" import optiodom "$src"/080920201205_run-0{1,2,3,4}.csv --metadata "$src"/080920201205_metadata.csv --out "$out/runs"
 
 echo
@@ -38,3 +47,5 @@ echo
 echo "Published (SOURCE.md): nominal max 0.238466 m / 24.057 deg, authors' calibration 0.052558 m / 8.353 deg (max over runs)."
 echo "omniloc's calibration: $out/calib.yaml"
 echo "Full tables: $bin evaluate $out/runs/run-01/groundtruth.tum $out/nominal/run-01/odometry.tum"
+echo "Report of the simulated recording: $report_sim"
+echo "Report of real run 1 (nominal): $(realpath "$out/nominal/run-01/report.html")"

@@ -85,6 +85,7 @@ void robustOdometry(const data::Platform& platform, const data::EncoderLog& log,
   res.slips.clear();
   res.held_samples = 0;
   if (opt.slip.enabled && n == 4) res.slips = detectSlip(dec, platform, opt.slip);
+  if (opt.identify_slip_wheels && !res.slips.empty()) opt.identify_slip_wheels(dec, res.slips);
 
   MaskedFits fits(J);
   res.trajectory.t_s = dec.t_s;

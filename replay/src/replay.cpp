@@ -5,11 +5,20 @@
 #include <omniloc/odometry/integrator.h>
 #include <omniloc/replay/report.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <condition_variable>
+#include <cstdio>
+#include <deque>
+#include <exception>
 #include <fstream>
+#include <mutex>
+#include <thread>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
+#include <opencv2/videoio.hpp>
 #include <spdlog/spdlog.h>
 
 namespace omniloc::replay {
@@ -38,14 +47,165 @@ std::vector<fusion::TimeInterval> slipIntervals(const std::vector<odometry::Slip
   return out;
 }
 
+void cutEncoders(data::EncoderLog& log, double t_end_s) {
+  const size_t n = static_cast<size_t>(std::upper_bound(log.t_encoder_s.begin(), log.t_encoder_s.end(), t_end_s) -
+                                       log.t_encoder_s.begin());
+  log.t_encoder_s.resize(std::min(log.t_encoder_s.size(), std::max<size_t>(n, 2)));
+  log.ticks.resize(log.t_encoder_s.size() * static_cast<size_t>(log.wheel_count));
+}
+
+void cutTrajectory(data::Trajectory& t, double t_end_s) {
+  const size_t n = static_cast<size_t>(std::upper_bound(t.t_s.begin(), t.t_s.end(), t_end_s) - t.t_s.begin());
+  t.t_s.resize(std::min(t.t_s.size(), std::max<size_t>(n, 2)));
+  t.T_world_body.resize(t.t_s.size());
+}
+
 void note(ReplayResult& r, std::string text) {
   spdlog::info("{}", text);
   r.notes.push_back(std::move(text));
 }
 
+// Bounded single-producer single-consumer queue of decoded frames; an empty Mat ends it.
+class FrameQueue {
+ public:
+  explicit FrameQueue(size_t capacity) : capacity_(capacity) {}
+  void push(cv::Mat m) {
+    std::unique_lock lock(mutex_);
+    not_full_.wait(lock, [&] { return q_.size() < capacity_ || closed_; });
+    if (closed_) return;
+    q_.push_back(std::move(m));
+    not_empty_.notify_one();
+  }
+  cv::Mat pop() {
+    std::unique_lock lock(mutex_);
+    not_empty_.wait(lock, [&] { return !q_.empty(); });
+    cv::Mat m = std::move(q_.front());
+    q_.pop_front();
+    not_full_.notify_one();
+    return m;
+  }
+  void close() {  // consumer gives up: the producer stops pushing
+    std::lock_guard lock(mutex_);
+    closed_ = true;
+    not_full_.notify_all();
+  }
+
+ private:
+  size_t capacity_;
+  std::deque<cv::Mat> q_;
+  bool closed_ = false;
+  std::mutex mutex_;
+  std::condition_variable not_full_, not_empty_;
+};
+
+// "\r[=====     ]  45 %  640/1426 frames  130 fps  6 s left" on stderr, at most 5 times a second.
+class ProgressBar {
+ public:
+  ProgressBar(bool enabled, size_t total) : enabled_(enabled), total_(total), start_(clock::now()) {}
+  void update(size_t done) {
+    if (!enabled_) return;
+    const auto now = clock::now();
+    if (done < total_ && now - last_ < std::chrono::milliseconds(200)) return;
+    last_ = now;
+    const double el = std::chrono::duration<double>(now - start_).count();
+    const double rate = el > 0 ? static_cast<double>(done) / el : 0.0;
+    const double f = total_ ? static_cast<double>(done) / static_cast<double>(total_) : 1.0;
+    const int w = 30, fill = static_cast<int>(f * w);
+    std::fprintf(stderr, "\r[%s%s] %3.0f %%  %zu/%zu frames  %.0f fps  %s   ", std::string(static_cast<size_t>(fill), '=').c_str(),
+                 std::string(static_cast<size_t>(w - fill), ' ').c_str(), 100 * f, done, total_, rate,
+                 rate > 0 ? fmt::format("{:.0f} s left", static_cast<double>(total_ - done) / rate).c_str() : "");
+    std::fflush(stderr);
+  }
+  void finish() {
+    if (enabled_) std::fprintf(stderr, "\n");
+  }
+
+ private:
+  using clock = std::chrono::steady_clock;
+  bool enabled_;
+  size_t total_;
+  clock::time_point start_, last_;
+};
+
 }  // namespace
 
+data::Trajectory trackVideoPipelined(const data::Dataset& d, vision::TrackSummary& s, const std::atomic<bool>* stop,
+                                     bool progress) {
+  if (!d.video || !d.frames || !d.camera) throw std::invalid_argument("trackVideoPipelined: dataset without video");
+  if (!d.platform.led_positions_body_m)
+    throw data::InputError((d.folder / "platform.yaml").string(), 0, "led_positions", "needed to track the LEDs");
+  const fs::path video = *d.video, frames_file = d.folder / "frames.csv", camera_file = d.folder / "camera.yaml";
+  cv::VideoCapture capture(video.string(), cv::CAP_FFMPEG);
+  if (!capture.isOpened()) capture.open(video.string());
+  if (!capture.isOpened()) throw data::InputError(video.string(), 0, "", "cannot open video");
+  vision::LedTracker tracker(*d.camera, d.platform, vision::TrackerOptions{});
+  s = {};
+  FrameQueue queue(8);
+  std::atomic<bool> consumer_done{false};
+  double decode_s = 0;
+  using clock = std::chrono::steady_clock;
+  std::thread decoder([&] {
+    for (;;) {
+      if (consumer_done.load()) break;
+      cv::Mat frame;
+      const auto t0 = clock::now();
+      const bool ok = capture.read(frame);
+      decode_s += std::chrono::duration<double>(clock::now() - t0).count();
+      if (!ok) break;
+      queue.push(std::move(frame));
+    }
+    queue.push(cv::Mat());  // end (ignored if the consumer already closed)
+  });
+  data::Trajectory out;
+  ProgressBar bar(progress, d.frames->size());
+  std::exception_ptr error;
+  try {
+    for (size_t k = 0;; ++k) {
+      if (stop && stop->load()) break;
+      cv::Mat frame = queue.pop();
+      if (frame.empty()) {
+        if (k < d.frames->size())
+          throw data::InputError(video.string(), 0, "",
+                                 fmt::format("video ends after {} frames but {} lists {}", k,
+                                             frames_file.filename().string(), d.frames->size()));
+        break;
+      }
+      if (k >= d.frames->size())
+        throw data::InputError(frames_file.string(), static_cast<int>(d.frames->size()) + 1, "frame",
+                               fmt::format("{} has more frames than the {} listed", video.filename().string(),
+                                           d.frames->size()));
+      if (frame.cols != d.camera->image_width || frame.rows != d.camera->image_height)
+        throw data::InputError(camera_file.string(), 0, "image_width",
+                               fmt::format("{}x{} but {} frame {} is {}x{}", d.camera->image_width,
+                                           d.camera->image_height, video.filename().string(), k, frame.cols,
+                                           frame.rows));
+      const double t = d.frames->t_camera_s[k];
+      const auto t1 = clock::now();
+      vision::TrackResult r = tracker.track(frame, t);
+      s.track_s += std::chrono::duration<double>(clock::now() - t1).count();
+      ++s.frames;
+      s.full_searches += r.full_search;
+      if (r.status == vision::TrackStatus::kThreeLeds) ++s.three_leds;
+      else if (r.status == vision::TrackStatus::kTwoLeds) ++s.two_leds;
+      else ++s.no_pose;
+      if (r.has_pose()) out.push_back(t, r.T_world_body);
+      s.results.push_back(std::move(r));
+      bar.update(s.frames);
+    }
+  } catch (...) {
+    error = std::current_exception();
+  }
+  consumer_done = true;
+  queue.close();
+  decoder.join();
+  bar.finish();
+  s.decode_s = decode_s;
+  if (error) std::rethrow_exception(error);
+  return out;
+}
+
 ReplayResult runReplay(const ReplayOptions& opt) {
+  const auto t_start = std::chrono::steady_clock::now();
   ReplayResult r;
   r.dataset = data::loadDataset(opt.dataset, data::EncoderReadOptions{opt.lenient_time});
   const data::Dataset& d = r.dataset;
@@ -76,8 +236,23 @@ ReplayResult runReplay(const ReplayOptions& opt) {
     if (!d.camera) throw data::InputError((d.folder / "camera.yaml").string(), 0, "", "missing: needed to track the video");
     spdlog::info("tracking {} ...", d.video->string());
     r.track.emplace();
-    camera_clock = vision::trackVideo(*d.video, *d.frames, d.folder / "frames.csv", *d.camera, d.folder / "camera.yaml",
-                                      d.platform, 0.0, vision::TrackerOptions{}, &*r.track);
+    camera_clock = trackVideoPipelined(d, *r.track, opt.stop, opt.progress);
+    r.decode_s = r.track->decode_s;
+    r.track_s = r.track->track_s;
+    if (r.track->frames < d.frames->size()) {
+      // Interrupted: cut the recording at the last tracked frame (camera clock + the known offset).
+      r.interrupted = true;
+      // Unknown offset: keep the encoders up to the offset search range beyond, for the calibration.
+      const double t_cut = (r.track->frames ? d.frames->t_camera_s[r.track->frames - 1] : d.frames->t_camera_s.front()) +
+                           (given && given->camera_time_offset_s ? *given->camera_time_offset_s
+                                                                 : opt.calibration.max_time_offset_s);
+      cutEncoders(r.dataset.encoders, t_cut);
+      if (r.dataset.groundtruth) cutTrajectory(*r.dataset.groundtruth, t_cut);
+      r.interrupted_at_s = t_cut;
+      note(r, fmt::format("INTERRUPTED while tracking: {} of {} frames processed; encoders and ground truth cut at "
+                          "t = {:.3f} s (encoder clock); every output covers that part only",
+                          r.track->frames, d.frames->size(), t_cut));
+    }
     note(r, fmt::format("tracked {} frames: {} poses ({} from three LEDs, {} from two)", r.track->frames,
                         camera_clock.size(), r.track->three_leds, r.track->two_leds));
   }
@@ -124,30 +299,41 @@ ReplayResult runReplay(const ReplayOptions& opt) {
       note(r, fmt::format("automatic calibration not possible ({}): estimating the camera clock offset alone", e.what()));
       offset_only = true;
       co.estimate_radii = co.estimate_half_base = co.estimate_roller_angle = false;
-      cr = fusion::calibrate(r.platform, {rec}, co);
+      try {
+        cr = fusion::calibrate(r.platform, {rec}, co);
+      } catch (const std::invalid_argument& e2) {
+        spdlog::warn("no camera clock offset: {}", e2.what());
+        note(r, fmt::format("camera clock offset not estimable either ({}): camera.tum and fused.tum take the camera "
+                            "clock as the encoder clock", e2.what()));
+        offset_only = false;
+        full = false;
+        r.calibration_source = given ? "calib.yaml " + opt.calib_file.string() : "nominal";
+      }
       cr.calibration.wheel_radii_sigma_m.clear();
       cr.calibration.half_base_sigma_m.reset();
       cr.calibration.roller_angle_scale.reset();
       cr.calibration.roller_angle_scale_sigma.reset();
     }
     for (const std::string& w : cr.warnings) spdlog::warn("calibration: {}", w);
-    data::Calibration c = cr.calibration;
-    if (offset_only && given) {
-      c = *given;
-      c.camera_time_offset_s = cr.calibration.camera_time_offset_s;
-      c.camera_time_offset_sigma_s = cr.calibration.camera_time_offset_sigma_s;
-    } else if (!offset_only) {
-      r.platform = data::applyCalibration(r.platform, c);
-      if (given) {  // radii and half base re-estimated from the given ones; keep the given roller scale
-        if (!c.roller_angle_scale) c.roller_angle_scale = given->roller_angle_scale;
+    if (full || offset_only) {
+      data::Calibration c = cr.calibration;
+      if (offset_only && given) {
+        c = *given;
+        c.camera_time_offset_s = cr.calibration.camera_time_offset_s;
+        c.camera_time_offset_sigma_s = cr.calibration.camera_time_offset_sigma_s;
+      } else if (!offset_only) {
+        r.platform = data::applyCalibration(r.platform, c);
+        if (given) {  // radii and half base re-estimated from the given ones; keep the given roller scale
+          if (!c.roller_angle_scale) c.roller_angle_scale = given->roller_angle_scale;
+        }
       }
+      if (!rec.estimate_time_offset) c.camera_time_offset_s.reset(), c.camera_time_offset_sigma_s.reset();
+      r.calibration = c;
+      r.calibration_run = std::move(cr);
+      note(r, fmt::format("calibrated ({}) against the {} poses{}", offset_only ? "camera clock offset" : "radii, half base, offset",
+                          r.calibration_source,
+                          c.camera_time_offset_s ? fmt::format(": camera_time_offset {:.6f} s", *c.camera_time_offset_s) : ""));
     }
-    if (!rec.estimate_time_offset) c.camera_time_offset_s.reset(), c.camera_time_offset_sigma_s.reset();
-    r.calibration = c;
-    r.calibration_run = std::move(cr);
-    note(r, fmt::format("calibrated ({}) against the {} poses{}", offset_only ? "camera clock offset" : "radii, half base, offset",
-                        r.calibration_source,
-                        c.camera_time_offset_s ? fmt::format(": camera_time_offset {:.6f} s", *c.camera_time_offset_s) : ""));
   } else if (!r.calibration) {
     r.calibration_source = "nominal";
     note(r, "no calibration: nominal platform.yaml parameters");
@@ -163,8 +349,29 @@ ReplayResult runReplay(const ReplayOptions& opt) {
     writeAtomically(opt.out / "camera.tum", [&](const fs::path& p) { data::writeTum(*r.camera, p); }, r.written);
   }
 
-  // Odometry.
+  // Odometry; with a video the slipping wheels are named from the camera twist.
+  if (o.slip.enabled) {
+    const bool use_camera = opt.camera_slip_wheels && r.camera && r.camera->size() >= 2;
+    CameraSlipOptions co{opt.camera_sigma_xy_m, opt.camera_sigma_phi_rad, o.slip.radius_tolerance};
+    // Calibrated radii: three times the calibration's largest relative radius sigma (at least 1e-3).
+    if (r.calibration && r.calibration->wheel_radii_sigma_m.size() == r.calibration->wheel_radii_m.size()) {
+      double rel = 0;
+      for (size_t i = 0; i < r.calibration->wheel_radii_m.size(); ++i)
+        rel = std::max(rel, r.calibration->wheel_radii_sigma_m[i] / r.calibration->wheel_radii_m[i]);
+      if (rel > 0) co.radius_sigma = std::max(3 * rel, 1e-3);
+    }
+    o.identify_slip_wheels = [&r, use_camera, co](const odometry::DecodedEncoders& dec,
+                                                  std::vector<odometry::SlipInterval>& slips) {
+      r.history_slips = slips;
+      if (use_camera) r.camera_slip = identifySlipWheels(dec, r.platform, *r.camera, co, slips);
+    };
+  }
   r.odometry = odometry::robustOdometry(r.platform, d.encoders, o);
+  if (r.camera_slip)
+    note(r, fmt::format("slipping wheels named from the camera twist on {} of {} intervals ({} differ from the encoder "
+                        "history alone; {} without camera poses at both ends)",
+                        r.camera_slip->identified, r.odometry.slips.size(), r.camera_slip->changed,
+                        r.camera_slip->without_camera));
   data::Trajectory& odo = r.odometry_world;
   odo = r.odometry.trajectory;
   if (opt.initial_pose) {
@@ -231,6 +438,7 @@ ReplayResult runReplay(const ReplayOptions& opt) {
     }
     writeAtomically(opt.out / "metrics.json", [&](const fs::path& p) { writeMetricsJson(r, p); }, r.written);
   }
+  r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   if (opt.report)
     writeAtomically(opt.out / "report.html", [&](const fs::path& p) { writeReport(r, p); }, r.written);
   return r;

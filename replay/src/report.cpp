@@ -1,6 +1,7 @@
 #include <omniloc/replay/report.h>
 
 #include <omniloc/odometry/slip.h>
+#include <omniloc/replay/slip_camera.h>
 
 #include <algorithm>
 #include <cmath>
@@ -313,14 +314,22 @@ void writeReport(const ReplayResult& r, const std::filesystem::path& path) {
     if (!pe.empty()) {
       script += term(620) + fmt::format("set output '{}'\n", (tmp / "err.svg").string()) +
                 "set multiplot layout 2,1\nset xlabel 't [s] (encoder clock)'\nset ylabel 'position error [mm]'\n"
-                "set logscale y\n" + pe + "\nunset logscale y\nset ylabel 'heading error [deg]'\n" + he +
+                "set logscale y\nset format y '%g'\n" + pe + "\nunset logscale y\nset ylabel 'heading error [deg]'\n" + he +
                 "\nunset multiplot\n";
       plots.push_back({"Error against ground truth", "err.svg",
                        "Position error (log scale) and signed heading error, ground truth interpolated at each pose."});
     }
   }
 
-  // Slip residual per wheel.
+  // Slip residual per wheel (and, with a video, each wheel's disagreement with the camera).
+  bool camera_d = false;
+  if (r.camera && r.camera->size() > 2 && r.platform.wheelCount() == 4) {
+    const std::vector<Eigen::VectorXd> rows =
+        cameraDisagreement(r.odometry.decoded, r.platform, *r.camera, CameraSlipOptions{}.margin_s * 2);
+    auto f = fmt::output_file((tmp / "camera_d.dat").string());
+    for (const Eigen::VectorXd& row : rows) f.print("{:.6f} {:.6e} {:.6e} {:.6e} {:.6e}\n", row(0), row(1), row(2), row(3), row(4));
+    camera_d = !rows.empty();
+  }
   if (writeResidual(r, tmp / "residual.dat")) {
     std::string s = term(760) + fmt::format("set output '{}'\n", (tmp / "residual.svg").string()) +
                     "set multiplot layout 4,1 margins 0.12,0.97,0.08,0.97 spacing 0,0.015\nunset key\nset format x ''\n"
@@ -331,13 +340,21 @@ void writeReport(const ReplayResult& r, const std::filesystem::path& path) {
           s += fmt::format("set object rect from {:.4f}, graph 0 to {:.4f}, graph 1 back fc rgb '#ffb347' fs solid 0.5 "
                            "noborder\n", iv.t_start_s, std::max(iv.t_end_s, iv.t_start_s + 0.02));
       if (w == 3) s += "set format x '%g'\nset xlabel 't [s] (encoder clock)'\n";
-      s += fmt::format("set ylabel 'wheel {} [rad]'\nplot '{}' using 1:{} with lines lw 1 lc rgb '#444444'\n"
-                       "unset object\n", w + 1, (tmp / "residual.dat").string(), w + 2);
+      if (w == 0 && camera_d) s += "set key inside top right horizontal\n";
+      s += fmt::format("set ylabel 'wheel {} [rad]'\nplot '{}' using 1:{} with lines lw 1 lc rgb '#444444' title "
+                       "'encoder residual n_i S'", w + 1, (tmp / "residual.dat").string(), w + 2);
+      if (camera_d)
+        s += fmt::format(", '{}' using 1:{} with lines lw 1 lc rgb '#1f77b4' title 'wheel turn - J camera twist'",
+                         (tmp / "camera_d.dat").string(), w + 2);
+      s += "\nunset key\nunset object\n";
     }
     script += s + "unset multiplot\nunset xlabel\nset format x '%g'\nset format y '%g'\nset key\n";
     plots.push_back({"Slip residual per wheel", "residual.svg",
-                     "e_i = n_i &middot; S: the redundant-wheel residual summed over the slip window (slip.h), per "
-                     "wheel; shaded: detected slip intervals attributed to that wheel."});
+                     "Grey: e_i = n_i &middot; S, the redundant-wheel residual summed over the 0.1 s slip window "
+                     "(slip.h; the same signal on every wheel up to sign: it cannot tell the wheels apart). Blue (with "
+                     "a video): wheel i's turn minus J_i times the camera's body motion over 0.2 s, which singles out "
+                     "the slipping wheel (slip_camera.h). Shaded: detected slip intervals on the wheel they were "
+                     "attributed to."});
   }
 
   const fs::path script_file = tmp / "report.gp";

@@ -5,6 +5,9 @@
 #include <omniloc/replay/report.h>
 
 #include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <iostream>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
@@ -12,6 +15,9 @@
 
 #include <fmt/format.h>
 #include <gtest/gtest.h>
+#include <fcntl.h>
+#include <sys/wait.h>
+#include <unistd.h>
 #include <nlohmann/json.hpp>
 
 #include "support/optiodom_runs.h"
@@ -33,8 +39,9 @@ int run(const std::string& args, const fs::path& log) {
   return std::system(cmd.c_str());
 }
 
-// One simulated 20 s square with video, replayed once with automatic calibration; the checks
-// below share it (one test: the simulation and replay run once).
+// The simulator's 48 s `calibration` recording (video, four slip events, one per wheel), replayed
+// once with automatic calibration; the checks below share it (one test: simulation and replay
+// run once).
 struct SimRun {
   test::TempDir* dir_;
   fs::path sim() const { return dir_->path() / "sim"; }
@@ -117,24 +124,89 @@ void checkReportIsSelfContainedWithPlotsAndFrame(const SimRun& R) {
   EXPECT_EQ(html.find("Plots not drawn"), std::string::npos);
 }
 
-void checkReportWithoutGnuplotSaysSo(const SimRun& R) {
-  const fs::path o = R.dir_->path() / "nognuplot";
-  ASSERT_EQ(setenv("OMNILOC_GNUPLOT", "/nonexistent/gnuplot", 1), 0);
-  const int rc = run("replay " + R.sim().string() + " --calib " + (R.out() / "calib.yaml").string() + " --out " + o.string(),
-                     R.dir_->path() / "nognuplot.log");
-  unsetenv("OMNILOC_GNUPLOT");
-  ASSERT_EQ(rc, 0) << slurp(R.dir_->path() / "nognuplot.log");
-  const std::string html = slurp(o / "report.html");
-  EXPECT_NE(html.find("Plots not drawn: '/nonexistent/gnuplot' failed"), std::string::npos);
-  EXPECT_EQ(html.find("data:image/svg+xml"), std::string::npos);
-  EXPECT_NE(html.find("data:image/png;base64,"), std::string::npos);  // the frame does not need gnuplot
-  EXPECT_TRUE(fs::exists(o / "metrics.json"));
+void checkEverySlipEventFoundWithTheRightWheel(const SimRun& R) {
+  const nlohmann::json truth = nlohmann::json::parse(slurp(R.sim() / "truth.json"));
+  std::ifstream in(R.out() / "slip.csv");
+  std::string line;
+  std::getline(in, line);
+  EXPECT_EQ(line, "t_start,t_end,wheel,peak,confidence");
+  struct Row {
+    double t0, t1;
+    int wheel;
+    double peak, confidence;
+  };
+  std::vector<Row> rows;
+  while (std::getline(in, line)) {
+    Row r{};
+    ASSERT_EQ(std::sscanf(line.c_str(), "%lf,%lf,%d,%lf,%lf", &r.t0, &r.t1, &r.wheel, &r.peak, &r.confidence), 5) << line;
+    EXPECT_GE(r.confidence, 0.25);
+    EXPECT_LE(r.confidence, 1.0);
+    rows.push_back(r);
+  }
+  ASSERT_EQ(truth["slip_intervals"].size(), 4u);
+  for (const nlohmann::json& t : truth["slip_intervals"]) {
+    const double t0 = t[0].get<double>(), t1 = t[1].get<double>();
+    const int wheel = t[2].get<int>();
+    bool found = false;
+    for (const Row& r : rows)
+      if (r.t0 <= t1 + 0.1 && r.t1 >= t0 - 0.1) {
+        found = true;
+        EXPECT_EQ(r.wheel, wheel) << "slip at " << t0 << " s";
+        EXPECT_NEAR(r.t0, t0, 0.1);
+      }
+    EXPECT_TRUE(found) << "slip of wheel " << wheel << " at " << t0 << " s not detected";
+  }
+  EXPECT_EQ(rows.size(), 4u);  // no false interval
 }
 
-TEST(ReplaySim, SquareWithVideoEndToEnd) {
+void checkCameraAndFusedAccuracyOnTheEncoderClock(const SimRun& R) {
+  const nlohmann::json m = nlohmann::json::parse(slurp(R.out() / "metrics.json"));
+  const double cam = m["trajectories"]["camera"]["none"]["ate_m"]["rmse"].get<double>();
+  const double fused = m["trajectories"]["fused"]["none"]["ate_m"]["rmse"].get<double>();
+  ::testing::Test::RecordProperty("camera_ate_mm", std::to_string(1e3 * cam));
+  ::testing::Test::RecordProperty("fused_ate_mm", std::to_string(1e3 * fused));
+  std::cout << fmt::format("camera ATE {:.4f} mm, fused {:.4f} mm (align none)\n", 1e3 * cam, 1e3 * fused);
+  EXPECT_LE(cam, 0.15e-3);
+  EXPECT_LE(fused, cam);
+}
+
+// SIGINT to a replay child mid-tracking: exit 130, a message, and complete files that parse.
+void checkSigintLeavesValidFiles(const SimRun& R) {
+  const fs::path o = R.dir_->path() / "interrupted", log = R.dir_->path() / "interrupted.log";
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    dup2(fd, 1), dup2(fd, 2);
+    execl(OMNILOC_BINARY, OMNILOC_BINARY, "replay", R.sim().c_str(), "--out", o.c_str(), "--robust", "--quiet",
+          static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  // Wait until tracking has started (the log says so), then a little into it.
+  for (int i = 0; i < 600 && slurp(log).find("tracking") == std::string::npos; ++i) usleep(50000);
+  usleep(1500000);
+  ASSERT_EQ(kill(pid, SIGINT), 0);
+  int status = 0;
+  ASSERT_EQ(waitpid(pid, &status, 0), pid);
+  const std::string text = slurp(log);
+  ASSERT_TRUE(WIFEXITED(status)) << text;
+  EXPECT_EQ(WEXITSTATUS(status), 130) << text;
+  EXPECT_NE(text.find("omniloc: interrupted: the files in"), std::string::npos) << text;
+  for (const char* f : {"camera.tum", "odometry.tum", "fused.tum"}) {
+    const data::Trajectory t = data::readTum(o / f);  // throws on a partial line
+    EXPECT_GT(t.size(), 10u) << f;
+    EXPECT_LT(t.t_s.back(), 47.0) << f;  // only what was processed
+  }
+  const nlohmann::json m = nlohmann::json::parse(slurp(o / "metrics.json"));
+  EXPECT_EQ(m["trajectories"].size(), 3u);
+  EXPECT_NE(slurp(o / "report.html").find("INTERRUPTED while tracking"), std::string::npos);
+  for (const fs::directory_entry& e : fs::directory_iterator(o)) EXPECT_NE(e.path().extension(), ".tmp") << e.path();
+}
+
+TEST(ReplaySim, CalibrationScenarioEndToEnd) {
   test::TempDir dir;
   const SimRun R{&dir};
-  ASSERT_EQ(run("sim --scenario square --duration 20 --seed 5 --out " + R.sim().string(), dir.path() / "sim.log"), 0)
+  ASSERT_EQ(run("sim --scenario calibration --seed 1 --out " + R.sim().string(), dir.path() / "sim.log"), 0)
       << slurp(dir.path() / "sim.log");
   ASSERT_EQ(run("replay " + R.sim().string() + " --robust --out " + R.out().string(), dir.path() / "replay.log"), 0)
       << slurp(dir.path() / "replay.log");
@@ -155,8 +227,16 @@ TEST(ReplaySim, SquareWithVideoEndToEnd) {
     checkReportIsSelfContainedWithPlotsAndFrame(R);
   }
   {
-    SCOPED_TRACE("ReportWithoutGnuplotSaysSo");
-    checkReportWithoutGnuplotSaysSo(R);
+    SCOPED_TRACE("EverySlipEventFoundWithTheRightWheel");
+    checkEverySlipEventFoundWithTheRightWheel(R);
+  }
+  {
+    SCOPED_TRACE("CameraAndFusedAccuracyOnTheEncoderClock");
+    checkCameraAndFusedAccuracyOnTheEncoderClock(R);
+  }
+  {
+    SCOPED_TRACE("SigintLeavesValidFiles");
+    checkSigintLeavesValidFiles(R);
   }
 }
 
@@ -175,6 +255,16 @@ TEST(Replay, RealDataWithoutVideoWritesOdometrySlipAndReport) {
   const std::string html = slurp(o / "report.html");
   EXPECT_NE(html.find("no video"), std::string::npos);
   EXPECT_EQ(html.find("Plots not drawn"), std::string::npos);
+  // Without gnuplot the report is still written and says why it has no plots.
+  const fs::path o2 = dir.path() / "nognuplot";
+  ASSERT_EQ(setenv("OMNILOC_GNUPLOT", "/nonexistent/gnuplot", 1), 0);
+  const int rc = run("replay " + runs[0].string() + " --out " + o2.string(), dir.path() / "nognuplot.log");
+  unsetenv("OMNILOC_GNUPLOT");
+  ASSERT_EQ(rc, 0) << slurp(dir.path() / "nognuplot.log");
+  const std::string html2 = slurp(o2 / "report.html");
+  EXPECT_NE(html2.find("Plots not drawn: '/nonexistent/gnuplot' failed"), std::string::npos);
+  EXPECT_EQ(html2.find("data:image/svg+xml"), std::string::npos);
+  EXPECT_NE(html2.find("<table>"), std::string::npos);
   const nlohmann::json m = nlohmann::json::parse(slurp(o / "metrics.json"));
   // The same odometry scored by the library: max position error within the README's nominal run-1 figure class.
   const double max_err = m["trajectories"]["odometry"]["none"]["ate_m"]["max"].get<double>();

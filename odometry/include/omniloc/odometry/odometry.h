@@ -25,6 +25,7 @@
 #include <omniloc/odometry/slip.h>
 
 #include <filesystem>
+#include <functional>
 #include <vector>
 
 #include <Eigen/Core>
@@ -36,6 +37,9 @@ struct OdometryOptions {
   SlipOptions slip;                   // slip.enabled = false: plain least squares
   bool exclude_slipping_wheel = true; // re-fit from the other wheels inside slip intervals
   bool covariance = true;
+  // Optional: re-names the wheel (and probabilities) of the detected intervals before the slip
+  // handling uses them, e.g. from the camera twist (replay/slip_camera.h).
+  std::function<void(const DecodedEncoders&, std::vector<SlipInterval>&)> identify_slip_wheels;
 };
 
 struct OdometryResult {

@@ -20,8 +20,10 @@
 #include <omniloc/data/trajectory.h>
 #include <omniloc/fusion/calibration.h>
 #include <omniloc/odometry/odometry.h>
+#include <omniloc/replay/slip_camera.h>
 #include <omniloc/vision/track_video.h>
 
+#include <atomic>
 #include <filesystem>
 #include <map>
 #include <optional>
@@ -49,6 +51,16 @@ struct ReplayOptions {
   double camera_sigma_xy_m = 3e-4, camera_sigma_phi_rad = 3e-4;  // fused.tum camera noise
   bool fuse_groundtruth = false;              // testing only: fuse groundtruth.tum as the camera
   bool report = true;                         // write report.html
+  // With a video: name each slipping wheel from the camera twist (slip_camera.h), combined with
+  // the encoder time history; false: time history alone (slip.h).
+  bool camera_slip_wheels = true;
+  // Progress bar with rate and time left on stderr while tracking (the app turns it on when
+  // stderr is a terminal and --quiet is not given).
+  bool progress = false;
+  // Set (e.g. by a SIGINT handler) to stop early: tracking ends after the current frame, the
+  // encoders are cut at the last tracked frame and the remaining (fast) stages run on what was
+  // processed; ReplayResult::interrupted says so. nullptr: not interruptible.
+  const std::atomic<bool>* stop = nullptr;
 };
 
 struct ReplayResult {
@@ -63,13 +75,25 @@ struct ReplayResult {
   std::optional<vision::TrackSummary> track;  // per frame results
   std::optional<data::Trajectory> camera;     // camera.tum (encoder clock)
   std::optional<data::Trajectory> fused;      // fused.tum
+  std::vector<odometry::SlipInterval> history_slips;  // wheels named by the time history alone
+  std::optional<CameraSlipStats> camera_slip;  // when the camera named the wheels
   // metrics[name][alignment]: "camera" / "odometry" / "fused" against groundtruth.tum, with
   // alignment "none" and "se2"; computed from the files as written.
   std::map<std::string, std::map<std::string, data::EvaluationResult>> metrics;
   data::EvaluateOptions metric_options;       // max_diff_s, delta_s used
   std::vector<std::string> notes;             // what replay decided, for the report
+  bool interrupted = false;                   // stopped early (ReplayOptions::stop)
+  double interrupted_at_s = 0;                // encoder-clock end of what was processed
+  double decode_s = 0, track_s = 0, wall_s = 0;  // tracking thread times and the whole run [s]
   std::vector<std::filesystem::path> written;
 };
+
+// Video decoding (one thread) feeding the LED tracker (the caller's thread) through a bounded
+// queue: the dataset's frames as vision::trackVideo (same checks and messages), poses on the
+// camera clock. Stops after the current frame when *stop becomes true (summary->frames says how
+// far it got). progress: a bar on stderr.
+data::Trajectory trackVideoPipelined(const data::Dataset& dataset, vision::TrackSummary& summary,
+                                     const std::atomic<bool>* stop = nullptr, bool progress = false);
 
 // Runs every stage and writes the outputs. Throws data::InputError for bad input files and
 // std::invalid_argument for unusable options.
