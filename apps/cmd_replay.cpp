@@ -73,6 +73,8 @@ Command addReplayCommand(CLI::App& app) {
       "  metrics.json (with groundtruth.tum): 'omniloc evaluate --json' figures of each trajectory,\n"
       "    alignments none and se2.\n"
       "  report.html: one self-contained page with plots (gnuplot), tables and a video frame.\n"
+      "  NAME_kitti.txt + NAME_times.txt (KITTI poses, 3x4 rows), NAME_euroc.csv (EuRoC-style,\n"
+      "    ns timestamps) of camera, odometry and fused (--no-exports skips them).\n"
       "Calibration: --calibrate estimates wheel radii, half base and the camera clock offset\n"
       "(Ceres, as 'omniloc calibrate') against the camera track, or against groundtruth.tum when\n"
       "there is no video. Without --calib, a recording with a video is calibrated automatically\n"
@@ -97,6 +99,8 @@ Command addReplayCommand(CLI::App& app) {
   cmd->add_flag("--no-report", *no_report, "Skip report.html");
   auto quiet = std::make_shared<bool>(false);
   cmd->add_flag("--quiet", *quiet, "No progress bar (it is only drawn when stderr is a terminal)");
+  auto no_exports = std::make_shared<bool>(false);
+  cmd->add_flag("--no-exports", *no_exports, "Skip the KITTI and EuRoC exports");
   auto history_wheels = std::make_shared<bool>(false);
   cmd->add_flag("--slip-wheel-from-history", *history_wheels,
                 "Name slipping wheels from the encoder time history even with a video");
@@ -142,6 +146,7 @@ Command addReplayCommand(CLI::App& app) {
     ro.fuse_groundtruth = *fuse_gt;
     ro.report = !*no_report;
     ro.camera_slip_wheels = !*history_wheels;
+    ro.exports = !*no_exports;
     ro.progress = !*quiet && isatty(STDERR_FILENO);
     ro.stop = &g_stop;
     std::signal(SIGINT, onSigint);

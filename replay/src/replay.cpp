@@ -17,6 +17,7 @@
 #include <thread>
 
 #include <fmt/format.h>
+#include <fmt/os.h>
 #include <nlohmann/json.hpp>
 #include <opencv2/videoio.hpp>
 #include <spdlog/spdlog.h>
@@ -420,6 +421,22 @@ ReplayResult runReplay(const ReplayOptions& opt) {
                         f.fused.size(), f.camera_used, f.camera_rejected, f.resets, f.camera_outside));
   }
 
+  if (opt.exports) {
+    const std::pair<const char*, const data::Trajectory*> all[] = {
+        {"camera", r.camera ? &*r.camera : nullptr}, {"odometry", &r.odometry_world}, {"fused", r.fused ? &*r.fused : nullptr}};
+    for (const auto& [name, t] : all) {
+      if (!t) continue;
+      const std::string n(name);
+      const fs::path kitti = opt.out / (n + "_kitti.txt"), times = opt.out / (n + "_times.txt");
+      writeKitti(*t, kitti.string() + ".tmp", times.string() + ".tmp");
+      fs::rename(kitti.string() + ".tmp", kitti);
+      fs::rename(times.string() + ".tmp", times);
+      r.written.push_back(kitti);
+      r.written.push_back(times);
+      writeAtomically(opt.out / (n + "_euroc.csv"), [&](const fs::path& p) { writeEurocCsv(*t, p); }, r.written);
+    }
+  }
+
   // Metrics from the files as written (so they equal `omniloc evaluate` on them).
   if (d.groundtruth) {
     for (const char* name : {"camera", "odometry", "fused"}) {
@@ -442,6 +459,27 @@ ReplayResult runReplay(const ReplayOptions& opt) {
   if (opt.report)
     writeAtomically(opt.out / "report.html", [&](const fs::path& p) { writeReport(r, p); }, r.written);
   return r;
+}
+
+void writeKitti(const data::Trajectory& t, const std::filesystem::path& poses, const std::filesystem::path& times) {
+  auto p = fmt::output_file(poses.string());
+  auto q = fmt::output_file(times.string());
+  for (size_t k = 0; k < t.size(); ++k) {
+    const mrpt::math::TPose2D& T = t.T_world_body[k];
+    const double c = std::cos(T.phi), s = std::sin(T.phi);
+    p.print("{:.9e} {:.9e} 0 {:.9e} {:.9e} {:.9e} 0 {:.9e} 0 0 1 0\n", c, -s, T.x, s, c, T.y);
+    q.print("{:.9f}\n", t.t_s[k]);
+  }
+}
+
+void writeEurocCsv(const data::Trajectory& t, const std::filesystem::path& path) {
+  auto f = fmt::output_file(path.string());
+  f.print("#timestamp [ns],p_RS_R_x [m],p_RS_R_y [m],p_RS_R_z [m],q_RS_w [],q_RS_x [],q_RS_y [],q_RS_z []\n");
+  for (size_t k = 0; k < t.size(); ++k) {
+    const mrpt::math::TPose2D& T = t.T_world_body[k];
+    f.print("{},{:.9f},{:.9f},0,{:.9f},0,0,{:.9f}\n", std::llround(t.t_s[k] * 1e9), T.x, T.y, std::cos(T.phi / 2),
+            std::sin(T.phi / 2));
+  }
 }
 
 void writeMetricsJson(const ReplayResult& r, const std::filesystem::path& path) {

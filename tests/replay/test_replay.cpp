@@ -2,6 +2,7 @@
 // OptiOdom data (no video).
 #include <omniloc/data/calibration.h>
 #include <omniloc/data/trajectory.h>
+#include <omniloc/replay/replay.h>
 #include <omniloc/replay/report.h>
 
 #include <cmath>
@@ -52,7 +53,8 @@ void checkCalibratesByItselfAndSaysSo(const SimRun& R) {
   const std::string log = slurp(R.dir_->path() / "replay.log");
   EXPECT_NE(log.find("no --calib given and the recording has a video: calibrating"), std::string::npos) << log;
   for (const char* f : {"camera.tum", "odometry.tum", "fused.tum", "slip.csv", "calib.yaml", "metrics.json",
-                        "report.html", "odometry_cov.csv", "glitches.csv"})
+                        "report.html", "odometry_cov.csv", "glitches.csv", "camera_kitti.txt", "fused_euroc.csv",
+                        "odometry_times.txt"})
     EXPECT_TRUE(fs::exists(R.out() / f)) << f;
   for (const fs::directory_entry& e : fs::directory_iterator(R.out())) EXPECT_NE(e.path().extension(), ".tmp") << e.path();
   // The estimated offset against the simulator's truth.
@@ -270,6 +272,39 @@ TEST(Replay, RealDataWithoutVideoWritesOdometrySlipAndReport) {
   const double max_err = m["trajectories"]["odometry"]["none"]["ate_m"]["max"].get<double>();
   EXPECT_GT(max_err, 0.1);
   EXPECT_LT(max_err, 0.25);
+}
+
+TEST(Exports, KittiAndEurocRowsReproduceThePoses) {
+  test::TempDir dir;
+  data::Trajectory t;
+  t.push_back(1.5, {0.25, -0.5, 0.3});
+  t.push_back(1.505, {0.3, -0.45, -2.9});
+  replay::writeKitti(t, dir.path() / "k.txt", dir.path() / "t.txt");
+  replay::writeEurocCsv(t, dir.path() / "e.csv");
+  std::ifstream k(dir.path() / "k.txt"), tt(dir.path() / "t.txt"), e(dir.path() / "e.csv");
+  std::string header;
+  std::getline(e, header);
+  EXPECT_EQ(header, "#timestamp [ns],p_RS_R_x [m],p_RS_R_y [m],p_RS_R_z [m],q_RS_w [],q_RS_x [],q_RS_y [],q_RS_z []");
+  for (size_t i = 0; i < t.size(); ++i) {
+    double m[12], time;
+    for (double& v : m) ASSERT_TRUE(k >> v);
+    ASSERT_TRUE(tt >> time);
+    const mrpt::math::TPose2D& p = t.T_world_body[i];
+    EXPECT_NEAR(time, t.t_s[i], 1e-9);
+    EXPECT_NEAR(m[3], p.x, 1e-9);
+    EXPECT_NEAR(m[7], p.y, 1e-9);
+    EXPECT_NEAR(std::atan2(m[4], m[0]), p.phi, 1e-8);
+    EXPECT_NEAR(m[1], -m[4], 1e-9);  // rotation about z
+    EXPECT_EQ(m[10], 1.0);
+    std::string line;
+    ASSERT_TRUE(std::getline(e, line));
+    long long ns;
+    double x, y, z, qw, qx, qy, qz;
+    ASSERT_EQ(std::sscanf(line.c_str(), "%lld,%lf,%lf,%lf,%lf,%lf,%lf,%lf", &ns, &x, &y, &z, &qw, &qx, &qy, &qz), 8);
+    EXPECT_EQ(ns, std::llround(t.t_s[i] * 1e9));
+    EXPECT_NEAR(x, p.x, 1e-9);
+    EXPECT_NEAR(2 * std::atan2(qz, qw), p.phi, 1e-8);
+  }
 }
 
 TEST(Report, Base64MatchesRfc4648Vectors) {

@@ -51,6 +51,7 @@ struct ReplayOptions {
   double camera_sigma_xy_m = 3e-4, camera_sigma_phi_rad = 3e-4;  // fused.tum camera noise
   bool fuse_groundtruth = false;              // testing only: fuse groundtruth.tum as the camera
   bool report = true;                         // write report.html
+  bool exports = true;                        // NAME_kitti.txt, NAME_times.txt, NAME_euroc.csv of each trajectory
   // With a video: name each slipping wheel from the camera twist (slip_camera.h), combined with
   // the encoder time history; false: time history alone (slip.h).
   bool camera_slip_wheels = true;
@@ -98,6 +99,15 @@ data::Trajectory trackVideoPipelined(const data::Dataset& dataset, vision::Track
 // Runs every stage and writes the outputs. Throws data::InputError for bad input files and
 // std::invalid_argument for unusable options.
 ReplayResult runReplay(const ReplayOptions& options);
+
+// Exports of a trajectory for other tools (encoder clock):
+// KITTI odometry poses: one line per pose, the 3x4 matrix [R | t] row-major (R = Rz(phi),
+// t = (x, y, 0)), and beside it the times [s], one per line (KITTI's times.txt).
+void writeKitti(const data::Trajectory& trajectory, const std::filesystem::path& poses,
+                const std::filesystem::path& times);
+// EuRoC-style CSV: header "#timestamp [ns],p_RS_R_x [m],p_RS_R_y [m],p_RS_R_z [m],q_RS_w [],q_RS_x [],
+// q_RS_y [],q_RS_z []", time in integer nanoseconds.
+void writeEurocCsv(const data::Trajectory& trajectory, const std::filesystem::path& path);
 
 // metrics.json: {"reference": ..., "trajectories": {name: {alignment: <omniloc evaluate --json>}}}.
 void writeMetricsJson(const ReplayResult& result, const std::filesystem::path& path);
