@@ -99,6 +99,10 @@ Command addReplayCommand(CLI::App& app) {
   cmd->add_flag("--no-report", *no_report, "Skip report.html");
   auto quiet = std::make_shared<bool>(false);
   cmd->add_flag("--quiet", *quiet, "No progress bar (it is only drawn when stderr is a terminal)");
+  auto rawlog = std::make_shared<bool>(false);
+  cmd->add_flag("--rawlog", *rawlog,
+                "Also write OUT/replay.rawlog (MRPT: CObservationOdometry per encoder sample, CObservationImage per\n"
+                "frame with its PNG in OUT/replay_Images/; slow: every frame is written as PNG)");
   auto no_exports = std::make_shared<bool>(false);
   cmd->add_flag("--no-exports", *no_exports, "Skip the KITTI and EuRoC exports");
   auto history_wheels = std::make_shared<bool>(false);
@@ -147,6 +151,7 @@ Command addReplayCommand(CLI::App& app) {
     ro.report = !*no_report;
     ro.camera_slip_wheels = !*history_wheels;
     ro.exports = !*no_exports;
+    ro.rawlog = *rawlog;
     ro.progress = !*quiet && isatty(STDERR_FILENO);
     ro.stop = &g_stop;
     std::signal(SIGINT, onSigint);

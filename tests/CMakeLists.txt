@@ -67,6 +67,6 @@ omniloc_test(test_fused
   LIBS omniloc::fusion omniloc::controller mrpt::poses)
 # replay pipeline and report (issue 8)
 omniloc_test(test_replay
-  SOURCES replay/test_replay.cpp replay/test_slip_camera.cpp
-  LIBS omniloc::replay nlohmann_json::nlohmann_json fmt::fmt)
+  SOURCES replay/test_replay.cpp replay/test_slip_camera.cpp replay/test_rawlog.cpp
+  LIBS omniloc::replay mrpt::obs opencv_imgcodecs nlohmann_json::nlohmann_json fmt::fmt)
 add_dependencies(test_replay omniloc)

@@ -3,6 +3,7 @@
 #include <omniloc/data/error.h>
 #include <omniloc/fusion/smoother.h>
 #include <omniloc/odometry/integrator.h>
+#include <omniloc/replay/rawlog.h>
 #include <omniloc/replay/report.h>
 
 #include <algorithm>
@@ -19,6 +20,7 @@
 #include <fmt/format.h>
 #include <fmt/os.h>
 #include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 #include <spdlog/spdlog.h>
 
@@ -131,7 +133,7 @@ class ProgressBar {
 }  // namespace
 
 data::Trajectory trackVideoPipelined(const data::Dataset& d, vision::TrackSummary& s, const std::atomic<bool>* stop,
-                                     bool progress) {
+                                     bool progress, const std::filesystem::path* save_frames_dir) {
   if (!d.video || !d.frames || !d.camera) throw std::invalid_argument("trackVideoPipelined: dataset without video");
   if (!d.platform.led_positions_body_m)
     throw data::InputError((d.folder / "platform.yaml").string(), 0, "led_positions", "needed to track the LEDs");
@@ -181,6 +183,8 @@ data::Trajectory trackVideoPipelined(const data::Dataset& d, vision::TrackSummar
                                            d.camera->image_height, video.filename().string(), k, frame.cols,
                                            frame.rows));
       const double t = d.frames->t_camera_s[k];
+      if (save_frames_dir && !cv::imwrite((*save_frames_dir / fmt::format("frame_{:06d}.png", d.frames->frame[k])).string(), frame))
+        throw std::runtime_error(fmt::format("{}: cannot write frame {}", save_frames_dir->string(), d.frames->frame[k]));
       const auto t1 = clock::now();
       vision::TrackResult r = tracker.track(frame, t);
       s.track_s += std::chrono::duration<double>(clock::now() - t1).count();
@@ -237,7 +241,9 @@ ReplayResult runReplay(const ReplayOptions& opt) {
     if (!d.camera) throw data::InputError((d.folder / "camera.yaml").string(), 0, "", "missing: needed to track the video");
     spdlog::info("tracking {} ...", d.video->string());
     r.track.emplace();
-    camera_clock = trackVideoPipelined(d, *r.track, opt.stop, opt.progress);
+    const fs::path images = opt.out / "replay_Images";
+    if (opt.rawlog) fs::create_directories(images);
+    camera_clock = trackVideoPipelined(d, *r.track, opt.stop, opt.progress, opt.rawlog ? &images : nullptr);
     r.decode_s = r.track->decode_s;
     r.track_s = r.track->track_s;
     if (r.track->frames < d.frames->size()) {
@@ -435,6 +441,24 @@ ReplayResult runReplay(const ReplayOptions& opt) {
       r.written.push_back(times);
       writeAtomically(opt.out / (n + "_euroc.csv"), [&](const fs::path& p) { writeEurocCsv(*t, p); }, r.written);
     }
+  }
+
+  if (opt.rawlog) {
+    std::vector<std::string> files;
+    data::FrameLog frames;
+    if (r.track && d.frames) {
+      for (size_t k = 0; k < r.track->frames; ++k) {
+        frames.frame.push_back(d.frames->frame[k]);
+        frames.t_camera_s.push_back(d.frames->t_camera_s[k]);
+        files.push_back(fmt::format("frame_{:06d}.png", d.frames->frame[k]));
+      }
+    }
+    writeAtomically(opt.out / "replay.rawlog",
+                    [&](const fs::path& p) {
+                      writeRawlog(r.odometry_world, frames, r.time_offset_s, d.camera ? *d.camera : data::CameraModel{},
+                                  files, p);
+                    },
+                    r.written);
   }
 
   // Metrics from the files as written (so they equal `omniloc evaluate` on them).

@@ -51,6 +51,7 @@ struct ReplayOptions {
   double camera_sigma_xy_m = 3e-4, camera_sigma_phi_rad = 3e-4;  // fused.tum camera noise
   bool fuse_groundtruth = false;              // testing only: fuse groundtruth.tum as the camera
   bool report = true;                         // write report.html
+  bool rawlog = false;                        // OUT/replay.rawlog + OUT/replay_Images/ (rawlog.h)
   bool exports = true;                        // NAME_kitti.txt, NAME_times.txt, NAME_euroc.csv of each trajectory
   // With a video: name each slipping wheel from the camera twist (slip_camera.h), combined with
   // the encoder time history; false: time history alone (slip.h).
@@ -93,8 +94,11 @@ struct ReplayResult {
 // queue: the dataset's frames as vision::trackVideo (same checks and messages), poses on the
 // camera clock. Stops after the current frame when *stop becomes true (summary->frames says how
 // far it got). progress: a bar on stderr.
+// save_frames_dir (optional): every frame also written there as frame_NNNNNN.png (the frame
+// index of frames.csv).
 data::Trajectory trackVideoPipelined(const data::Dataset& dataset, vision::TrackSummary& summary,
-                                     const std::atomic<bool>* stop = nullptr, bool progress = false);
+                                     const std::atomic<bool>* stop = nullptr, bool progress = false,
+                                     const std::filesystem::path* save_frames_dir = nullptr);
 
 // Runs every stage and writes the outputs. Throws data::InputError for bad input files and
 // std::invalid_argument for unusable options.
