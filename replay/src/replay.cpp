@@ -133,7 +133,8 @@ class ProgressBar {
 }  // namespace
 
 data::Trajectory trackVideoPipelined(const data::Dataset& d, vision::TrackSummary& s, const std::atomic<bool>* stop,
-                                     bool progress, const std::filesystem::path* save_frames_dir) {
+                                     bool progress, const std::filesystem::path* save_frames_dir,
+                                     std::pair<size_t, cv::Mat>* report_frame) {
   if (!d.video || !d.frames || !d.camera) throw std::invalid_argument("trackVideoPipelined: dataset without video");
   if (!d.platform.led_positions_body_m)
     throw data::InputError((d.folder / "platform.yaml").string(), 0, "led_positions", "needed to track the LEDs");
@@ -194,6 +195,9 @@ data::Trajectory trackVideoPipelined(const data::Dataset& d, vision::TrackSummar
       else if (r.status == vision::TrackStatus::kTwoLeds) ++s.two_leds;
       else ++s.no_pose;
       if (r.has_pose()) out.push_back(t, r.T_world_body);
+      if (report_frame && report_frame->second.empty() && 2 * k >= d.frames->size() &&
+          r.status == vision::TrackStatus::kThreeLeds)
+        *report_frame = {k, frame.clone()};
       s.results.push_back(std::move(r));
       bar.update(s.frames);
     }
@@ -243,7 +247,8 @@ ReplayResult runReplay(const ReplayOptions& opt) {
     r.track.emplace();
     const fs::path images = opt.out / "replay_Images";
     if (opt.rawlog) fs::create_directories(images);
-    camera_clock = trackVideoPipelined(d, *r.track, opt.stop, opt.progress, opt.rawlog ? &images : nullptr);
+    camera_clock = trackVideoPipelined(d, *r.track, opt.stop, opt.progress, opt.rawlog ? &images : nullptr,
+                                       &r.report_frame);
     r.decode_s = r.track->decode_s;
     r.track_s = r.track->track_s;
     if (r.track->frames < d.frames->size()) {

@@ -17,7 +17,6 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-#include <opencv2/videoio.hpp>
 #include <spdlog/spdlog.h>
 
 namespace omniloc::replay {
@@ -149,22 +148,13 @@ std::string calibrationTable(const ReplayResult& r) {
   return h + "</p>\n";
 }
 
-// A frame near the middle with all three LEDs, the used LED centres circled; "" if none.
+// The frame kept while tracking (first with all three LEDs from the middle on), the used LED centres circled; "" if none.
 std::string framePng(const ReplayResult& r, std::string& caption) {
   if (!r.track || !r.dataset.video) return "";
   const std::vector<vision::TrackResult>& res = r.track->results;
-  size_t best = res.size();
-  for (size_t k = 0; k < res.size(); ++k)
-    if (res[k].status == vision::TrackStatus::kThreeLeds &&
-        (best == res.size() || std::abs(static_cast<double>(k) - res.size() / 2.0) <
-                                   std::abs(static_cast<double>(best) - res.size() / 2.0)))
-      best = k;
-  if (best == res.size()) return "";
-  cv::VideoCapture cap(r.dataset.video->string(), cv::CAP_FFMPEG);
-  if (!cap.isOpened()) return "";
-  cv::Mat frame;
-  for (size_t k = 0; k <= best; ++k)
-    if (!cap.read(frame)) return "";
+  const size_t best = r.report_frame.first;
+  if (r.report_frame.second.empty() || best >= res.size()) return "";
+  const cv::Mat& frame = r.report_frame.second;
   cv::Mat bgr;
   if (frame.channels() == 1) cv::cvtColor(frame, bgr, cv::COLOR_GRAY2BGR);
   else bgr = frame.clone();

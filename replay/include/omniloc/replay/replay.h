@@ -28,7 +28,10 @@
 #include <map>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
+
+#include <opencv2/core/mat.hpp>
 
 namespace omniloc::replay {
 
@@ -75,6 +78,7 @@ struct ReplayResult {
   odometry::OdometryResult odometry;          // trajectory relative to its first pose
   data::Trajectory odometry_world;            // odometry.tum (anchored)
   std::optional<vision::TrackSummary> track;  // per frame results
+  std::pair<size_t, cv::Mat> report_frame{0, cv::Mat()};  // frame shown in the report (index, image)
   std::optional<data::Trajectory> camera;     // camera.tum (encoder clock)
   std::optional<data::Trajectory> fused;      // fused.tum
   std::vector<odometry::SlipInterval> history_slips;  // wheels named by the time history alone
@@ -94,11 +98,14 @@ struct ReplayResult {
 // queue: the dataset's frames as vision::trackVideo (same checks and messages), poses on the
 // camera clock. Stops after the current frame when *stop becomes true (summary->frames says how
 // far it got). progress: a bar on stderr.
+// report_frame (optional): a copy of the first frame at or after the middle of the video with all
+// three LEDs tracked, and its index in frames.csv order (for the report, without decoding twice).
 // save_frames_dir (optional): every frame also written there as frame_NNNNNN.png (the frame
 // index of frames.csv).
 data::Trajectory trackVideoPipelined(const data::Dataset& dataset, vision::TrackSummary& summary,
                                      const std::atomic<bool>* stop = nullptr, bool progress = false,
-                                     const std::filesystem::path* save_frames_dir = nullptr);
+                                     const std::filesystem::path* save_frames_dir = nullptr,
+                                     std::pair<size_t, cv::Mat>* report_frame = nullptr);
 
 // Runs every stage and writes the outputs. Throws data::InputError for bad input files and
 // std::invalid_argument for unusable options.
