@@ -34,3 +34,7 @@ omniloc_warnings(bench_online)
 add_executable(bench_live bench_live.cpp)
 target_link_libraries(bench_live PRIVATE omniloc::live omniloc::sim opencv_videoio benchmark::benchmark)
 omniloc_warnings(bench_live)
+# replay (issue 8): the whole replay vs decoding the video alone.
+add_executable(bench_replay bench_replay.cpp)
+target_link_libraries(bench_replay PRIVATE omniloc::replay omniloc::sim opencv_videoio spdlog::spdlog benchmark::benchmark)
+omniloc_warnings(bench_replay)

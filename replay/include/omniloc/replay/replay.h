@@ -20,13 +20,18 @@
 #include <omniloc/data/trajectory.h>
 #include <omniloc/fusion/calibration.h>
 #include <omniloc/odometry/odometry.h>
+#include <omniloc/replay/slip_camera.h>
 #include <omniloc/vision/track_video.h>
 
+#include <atomic>
 #include <filesystem>
 #include <map>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
+
+#include <opencv2/core/mat.hpp>
 
 namespace omniloc::replay {
 
@@ -49,6 +54,18 @@ struct ReplayOptions {
   double camera_sigma_xy_m = 3e-4, camera_sigma_phi_rad = 3e-4;  // fused.tum camera noise
   bool fuse_groundtruth = false;              // testing only: fuse groundtruth.tum as the camera
   bool report = true;                         // write report.html
+  bool rawlog = false;                        // OUT/replay.rawlog + OUT/replay_Images/ (rawlog.h)
+  bool exports = true;                        // NAME_kitti.txt, NAME_times.txt, NAME_euroc.csv of each trajectory
+  // With a video: name each slipping wheel from the camera twist (slip_camera.h), combined with
+  // the encoder time history; false: time history alone (slip.h).
+  bool camera_slip_wheels = true;
+  // Progress bar with rate and time left on stderr while tracking (the app turns it on when
+  // stderr is a terminal and --quiet is not given).
+  bool progress = false;
+  // Set (e.g. by a SIGINT handler) to stop early: tracking ends after the current frame, the
+  // encoders are cut at the last tracked frame and the remaining (fast) stages run on what was
+  // processed; ReplayResult::interrupted says so. nullptr: not interruptible.
+  const std::atomic<bool>* stop = nullptr;
 };
 
 struct ReplayResult {
@@ -61,19 +78,47 @@ struct ReplayResult {
   odometry::OdometryResult odometry;          // trajectory relative to its first pose
   data::Trajectory odometry_world;            // odometry.tum (anchored)
   std::optional<vision::TrackSummary> track;  // per frame results
+  std::pair<size_t, cv::Mat> report_frame{0, cv::Mat()};  // frame shown in the report (index, image)
   std::optional<data::Trajectory> camera;     // camera.tum (encoder clock)
   std::optional<data::Trajectory> fused;      // fused.tum
+  std::vector<odometry::SlipInterval> history_slips;  // wheels named by the time history alone
+  std::optional<CameraSlipStats> camera_slip;  // when the camera named the wheels
   // metrics[name][alignment]: "camera" / "odometry" / "fused" against groundtruth.tum, with
   // alignment "none" and "se2"; computed from the files as written.
   std::map<std::string, std::map<std::string, data::EvaluationResult>> metrics;
   data::EvaluateOptions metric_options;       // max_diff_s, delta_s used
   std::vector<std::string> notes;             // what replay decided, for the report
+  bool interrupted = false;                   // stopped early (ReplayOptions::stop)
+  double interrupted_at_s = 0;                // encoder-clock end of what was processed
+  double decode_s = 0, track_s = 0, wall_s = 0;  // tracking thread times and the whole run [s]
   std::vector<std::filesystem::path> written;
 };
+
+// Video decoding (one thread) feeding the LED tracker (the caller's thread) through a bounded
+// queue: the dataset's frames as vision::trackVideo (same checks and messages), poses on the
+// camera clock. Stops after the current frame when *stop becomes true (summary->frames says how
+// far it got). progress: a bar on stderr.
+// report_frame (optional): a copy of the first frame at or after the middle of the video with all
+// three LEDs tracked, and its index in frames.csv order (for the report, without decoding twice).
+// save_frames_dir (optional): every frame also written there as frame_NNNNNN.png (the frame
+// index of frames.csv).
+data::Trajectory trackVideoPipelined(const data::Dataset& dataset, vision::TrackSummary& summary,
+                                     const std::atomic<bool>* stop = nullptr, bool progress = false,
+                                     const std::filesystem::path* save_frames_dir = nullptr,
+                                     std::pair<size_t, cv::Mat>* report_frame = nullptr);
 
 // Runs every stage and writes the outputs. Throws data::InputError for bad input files and
 // std::invalid_argument for unusable options.
 ReplayResult runReplay(const ReplayOptions& options);
+
+// Exports of a trajectory for other tools (encoder clock):
+// KITTI odometry poses: one line per pose, the 3x4 matrix [R | t] row-major (R = Rz(phi),
+// t = (x, y, 0)), and beside it the times [s], one per line (KITTI's times.txt).
+void writeKitti(const data::Trajectory& trajectory, const std::filesystem::path& poses,
+                const std::filesystem::path& times);
+// EuRoC-style CSV: header "#timestamp [ns],p_RS_R_x [m],p_RS_R_y [m],p_RS_R_z [m],q_RS_w [],q_RS_x [],
+// q_RS_y [],q_RS_z []", time in integer nanoseconds.
+void writeEurocCsv(const data::Trajectory& trajectory, const std::filesystem::path& path);
 
 // metrics.json: {"reference": ..., "trajectories": {name: {alignment: <omniloc evaluate --json>}}}.
 void writeMetricsJson(const ReplayResult& result, const std::filesystem::path& path);
