@@ -195,7 +195,8 @@ void robustOdometry(const data::Platform& platform, const data::EncoderLog& log,
 
 void fusedOdometry(const data::Platform& platform, const data::EncoderLog& log, const OdometryOptions& opt,
                    OdometryResult& res) {
-  if (log.wheel_count != 4 || !opt.slip.enabled) {
+  // A whole-recording wheel identification hook (camera twist) needs every interval before integrating.
+  if (log.wheel_count != 4 || !opt.slip.enabled || opt.identify_slip_wheels) {
     robustOdometry(platform, log, opt, res);
     return;
   }

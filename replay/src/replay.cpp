@@ -378,7 +378,7 @@ ReplayResult runReplay(const ReplayOptions& opt) {
       if (use_camera) r.camera_slip = identifySlipWheels(dec, r.platform, *r.camera, co, slips);
     };
   }
-  r.odometry = odometry::robustOdometry(r.platform, d.encoders, o);
+  odometry::fusedOdometry(r.platform, d.encoders, o, r.odometry);  // robustOdometry's result, one pass
   if (r.camera_slip)
     note(r, fmt::format("slipping wheels named from the camera twist on {} of {} intervals ({} differ from the encoder "
                         "history alone; {} without camera poses at both ends)",

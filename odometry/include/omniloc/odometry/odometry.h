@@ -60,7 +60,8 @@ void robustOdometry(const data::Platform& platform, const data::EncoderLog& log,
 // window statistic of detectSlip and the exact-arc step, the integration one window behind the
 // test so that each slip interval (trim and wheel identification included) is known before its
 // samples are integrated. Agrees with robustOdometry (poses to rounding, slip intervals and
-// glitches exactly; tests/odometry/test_fused_pass.cpp); other configurations call robustOdometry.
+// glitches exactly; tests/odometry/test_fused_pass.cpp); other configurations (other wheel counts, slip
+// test off, an identify_slip_wheels hook) call robustOdometry.
 void fusedOdometry(const data::Platform& platform, const data::EncoderLog& log, const OdometryOptions& options,
                    OdometryResult& result);
 
