@@ -8,7 +8,7 @@
 namespace omniloc::apps {
 namespace {
 std::atomic<bool> g_stop{false};
-extern "C" void onSigint(int) { g_stop = true; }
+extern "C" void onSigintLive(int) { g_stop = true; }
 }  // namespace
 
 Command addLiveCommand(CLI::App& app) {
@@ -64,8 +64,8 @@ Command addLiveCommand(CLI::App& app) {
     if (off->count()) cfg->time_offset_s = *offset;
     if (rad->count()) cfg->radius_sigma = *radius;
     g_stop = false;
-    std::signal(SIGINT, onSigint);
-    std::signal(SIGTERM, onSigint);
+    std::signal(SIGINT, onSigintLive);
+    std::signal(SIGTERM, onSigintLive);
     return live::runLive(*cfg, g_stop);
   }};
 }

@@ -37,7 +37,7 @@ mrpt::math::TPose2D parsePose(const std::string& text) {
 std::atomic<bool> g_stop{false};
 
 // First Ctrl-C: stop after the current frame and write what was processed; a second one kills.
-extern "C" void onSigint(int) {
+extern "C" void onSigintReplay(int) {
   g_stop = true;
   std::signal(SIGINT, SIG_DFL);
 }
@@ -154,7 +154,7 @@ Command addReplayCommand(CLI::App& app) {
     ro.rawlog = *rawlog;
     ro.progress = !*quiet && isatty(STDERR_FILENO);
     ro.stop = &g_stop;
-    std::signal(SIGINT, onSigint);
+    std::signal(SIGINT, onSigintReplay);
     const replay::ReplayResult r = replay::runReplay(ro);
     std::signal(SIGINT, SIG_DFL);
     for (const std::filesystem::path& p : r.written) fmt::print("wrote {}\n", p.string());
