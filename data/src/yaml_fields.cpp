@@ -14,12 +14,23 @@ YamlFile::YamlFile(const std::filesystem::path& path) : file_(path.string()) {
   // (found by fuzzing, tests/fuzz): omniloc's files never need any, so such lines are refused.
   {
     std::ifstream in(path, std::ios::binary);
+    // It also hangs on some collections nested inside a flow mapping ("- {{ x: ..."), which
+    // omniloc's files never use either.
     std::string line;
+    int map_depth = 0;  // open '{' (flow mappings), across lines
     for (int number = 1; std::getline(in, line); ++number) {
-      if (line.rfind("---", 0) != 0) continue;
-      const size_t rest = line.find_first_not_of(" \t\r", 3);
-      if (rest != std::string::npos && line[rest] != '#')
-        throw InputError(file_, number, "", "the document marker --- must stand alone on its line");
+      if (line.rfind("---", 0) == 0) {
+        const size_t rest = line.find_first_not_of(" \t\r", 3);
+        if (rest != std::string::npos && line[rest] != '#')
+          throw InputError(file_, number, "", "the document marker --- must stand alone on its line");
+      }
+      for (char c : line) {
+        if (c == '#' || c == '"' || c == '\'') break;  // comments and quoted text: not scanned further
+        if ((c == '{' || c == '[') && map_depth > 0)
+          throw InputError(file_, number, "", "collections nested inside a { } mapping are not supported");
+        if (c == '{') ++map_depth;
+        if (c == '}' && map_depth > 0) --map_depth;
+      }
     }
   }
   try {
