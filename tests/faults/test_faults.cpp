@@ -7,12 +7,12 @@
 #include <omniloc/data/trajectory.h>
 #include <omniloc/vision/led_pose.h>
 
+#include <cctype>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
 #include <iterator>
 #include <random>
-#include <regex>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -70,19 +70,37 @@ std::string join(const Lines& f) {
   return s;
 }
 
+// True when `line` holds a token nan / inf / infinity (any case, optional sign). A hand scan:
+// std::regex trips GCC 12's -Wmaybe-uninitialized under the asan preset.
+bool hasNonFinite(std::string line) {
+  for (char& c : line) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  auto letter = [&](size_t i) { return i < line.size() && std::isalpha(static_cast<unsigned char>(line[i])); };
+  for (const std::string word : {"nan", "inf", "infinity"})
+    for (size_t at = line.find(word); at != std::string::npos; at = line.find(word, at + 1))
+      if ((at == 0 || !letter(at - 1)) && !letter(at + word.size())) return true;
+  return false;
+}
+
 // No NaN or infinity in any file under `dir` (written numbers are plain decimals).
 void expectNoNonFinite(const fs::path& dir) {
-  static const std::regex bad(R"((^|[^A-Za-z])[-+]?(nan|inf|infinity)([^A-Za-z]|$))", std::regex::icase);
   size_t files = 0;
   for (const auto& e : fs::recursive_directory_iterator(dir)) {
     if (!e.is_regular_file() || e.path().filename() == "log.txt") continue;
     ++files;
     std::ifstream in(e.path());
     std::string line;
-    for (int n = 1; std::getline(in, line); ++n)
-      EXPECT_FALSE(std::regex_search(line, bad)) << e.path() << ":" << n << ": " << line;
+    for (int n = 1; std::getline(in, line); ++n) EXPECT_FALSE(hasNonFinite(line)) << e.path() << ":" << n << ": " << line;
   }
   EXPECT_GT(files, 0u) << dir;
+}
+
+TEST(NonFiniteScan, FindsNanAndInfTokensOnly) {
+  EXPECT_TRUE(hasNonFinite("0.1,nan,2"));
+  EXPECT_TRUE(hasNonFinite("1 -inf 2"));
+  EXPECT_TRUE(hasNonFinite("x: .NaN"));
+  EXPECT_TRUE(hasNonFinite("Infinity"));
+  EXPECT_FALSE(hasNonFinite("info,finance,0.25"));
+  EXPECT_FALSE(hasNonFinite("1.5e-3 2 3"));
 }
 
 class Faults : public ::testing::Test {
