@@ -1,16 +1,8 @@
 #include <omniloc/live/live.h>
 
-#include <atomic>
-#include <csignal>
-
 #include "commands.h"
 
 namespace omniloc::apps {
-namespace {
-std::atomic<bool> g_stop{false};
-extern "C" void onSigintLive(int) { g_stop = true; }
-}  // namespace
-
 Command addLiveCommand(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
       "live",
@@ -63,10 +55,7 @@ Command addLiveCommand(CLI::App& app) {
   return {cmd, [=]() {
     if (off->count()) cfg->time_offset_s = *offset;
     if (rad->count()) cfg->radius_sigma = *radius;
-    g_stop = false;
-    std::signal(SIGINT, onSigintLive);
-    std::signal(SIGTERM, onSigintLive);
-    return live::runLive(*cfg, g_stop);
+    return live::runLive(*cfg, stopOnSignals(false));
   }};
 }
 

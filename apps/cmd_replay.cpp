@@ -2,7 +2,6 @@
 
 #include <atomic>
 #include <cmath>
-#include <csignal>
 #include <filesystem>
 
 #include <unistd.h>
@@ -32,14 +31,6 @@ mrpt::math::TPose2D parsePose(const std::string& text) {
     pos = comma + 1;
   }
   return mrpt::math::TPose2D(v[0], v[1], v[2]);
-}
-
-std::atomic<bool> g_stop{false};
-
-// First Ctrl-C: stop after the current frame and write what was processed; a second one kills.
-extern "C" void onSigintReplay(int) {
-  g_stop = true;
-  std::signal(SIGINT, SIG_DFL);
 }
 
 }  // namespace
@@ -153,10 +144,8 @@ Command addReplayCommand(CLI::App& app) {
     ro.exports = !*no_exports;
     ro.rawlog = *rawlog;
     ro.progress = !*quiet && isatty(STDERR_FILENO);
-    ro.stop = &g_stop;
-    std::signal(SIGINT, onSigintReplay);
+    ro.stop = &stopOnSignals(true);  // first Ctrl-C: write what was processed; a second one kills
     const replay::ReplayResult r = replay::runReplay(ro);
-    std::signal(SIGINT, SIG_DFL);
     for (const std::filesystem::path& p : r.written) fmt::print("wrote {}\n", p.string());
     for (const char* name : {"camera", "fused", "odometry"}) {
       auto it = r.metrics.find(name);

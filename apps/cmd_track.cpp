@@ -28,27 +28,6 @@ void warnClockJumps(const data::FrameLog& frames, const std::filesystem::path& f
 }
 }  // namespace
 
-std::optional<data::Trajectory> writeCameraTrack(const data::Dataset& d, const std::string& calib_file,
-                                                 const std::string& out_dir) {
-  if (!d.camera) throw data::InputError((d.folder / "camera.yaml").string(), 0, "", "missing: needed to track the video");
-  double offset = 0.0;
-  std::optional<double> calibrated;
-  if (!calib_file.empty()) calibrated = data::readCalibration(calib_file).camera_time_offset_s;
-  if (calibrated) offset = *calibrated;
-  else spdlog::warn("no camera_time_offset known: camera.tum is on the camera clock");
-  warnClockJumps(*d.frames, d.folder / "frames.csv");
-  vision::TrackSummary summary;
-  const data::Trajectory camera = vision::trackVideo(*d.video, *d.frames, d.folder / "frames.csv", *d.camera,
-                                                     d.folder / "camera.yaml", d.platform, offset, {}, &summary);
-  std::filesystem::create_directories(out_dir);
-  const std::filesystem::path path = std::filesystem::path(out_dir) / "camera.tum";
-  data::writeTum(camera, path);
-  fmt::print("wrote {} ({} poses from {} frames, {} clock)\n", path.string(), camera.size(), summary.frames,
-             calibrated ? "encoder" : "camera");
-  if (!calibrated) return std::nullopt;
-  return camera;
-}
-
 Command addTrackCommand(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
       "track",

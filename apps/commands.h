@@ -4,6 +4,7 @@
 
 #include <omniloc/data/dataset.h>
 
+#include <atomic>
 #include <functional>
 #include <optional>
 #include <string>
@@ -27,10 +28,9 @@ Command addControlCommand(CLI::App& app);
 Command addCameraCalibCommand(CLI::App& app);
 Command addLiveCommand(CLI::App& app);
 
-// replay: tracks the dataset's video into OUT/camera.tum, on the encoder clock when calib_file
-// (may be empty) has camera_time_offset, else on the camera clock (with a warning). Returns the
-// poses when they are on the encoder clock.
-std::optional<data::Trajectory> writeCameraTrack(const data::Dataset& dataset, const std::string& calib_file,
-                                                 const std::string& out_dir);
+// Installs a SIGINT/SIGTERM handler that sets the returned flag (cleared here), so that a long
+// command can finish the current item and close its files; with second_kills a second signal
+// takes the default action.
+std::atomic<bool>& stopOnSignals(bool second_kills);
 
 }  // namespace omniloc::apps

@@ -2,6 +2,7 @@
 
 #include <omniloc/data/error.h>
 
+#include <csignal>
 #include <cstdio>
 #include <vector>
 
@@ -10,6 +11,25 @@
 #include <spdlog/spdlog.h>
 
 #include "commands.h"
+
+namespace omniloc::apps {
+namespace {
+std::atomic<bool> g_stop{false};
+std::atomic<bool> g_second_kills{false};
+extern "C" void onStopSignal(int sig) {
+  g_stop = true;
+  if (g_second_kills) std::signal(sig, SIG_DFL);
+}
+}  // namespace
+
+std::atomic<bool>& stopOnSignals(bool second_kills) {
+  g_stop = false;
+  g_second_kills = second_kills;
+  std::signal(SIGINT, onStopSignal);
+  std::signal(SIGTERM, onStopSignal);
+  return g_stop;
+}
+}  // namespace omniloc::apps
 
 int main(int argc, char** argv) {
   spdlog::set_default_logger(spdlog::stderr_color_mt("omniloc"));

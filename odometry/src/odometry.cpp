@@ -2,6 +2,8 @@
 
 #include <omniloc/odometry/integrator.h>
 
+#include "slip_interval.h"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -336,63 +338,7 @@ void fusedOdometry(const data::Platform& platform, const data::EncoderLog& log, 
     return sj * sj > z2 * var;
   };
   auto makeInterval = [&](Eigen::Index k1, Eigen::Index k2) {
-    Eigen::Index a = std::max<Eigen::Index>(1, k1 - W + 1), b = k2;
-    const Eigen::Index a0 = a, b0 = b;
-    while (a < b && !sampleSignificant(a)) ++a;
-    while (b > a && !sampleSignificant(b)) --b;
-    if (a == b && !sampleSignificant(a)) {
-      a = a0;
-      b = b0;
-    }
-    SlipInterval iv;
-    iv.first = static_cast<size_t>(a);
-    iv.last = static_cast<size_t>(b);
-    iv.t_start_s = dec.t_s[iv.first - 1];
-    iv.t_end_s = dec.t_s[iv.last];
-    for (Eigen::Index j = a; j <= b; ++j) iv.peak_rad = std::max(iv.peak_rad, std::abs(residual(j)));
-    const Eigen::Index lo = std::max<Eigen::Index>(1, a - W), hi = std::min<Eigen::Index>(Ki - 1, b + W);
-    double R[4] = {0, 0, 0, 0};
-    double prev_w[4] = {0, 0, 0, 0}, prev_sig = 0;
-    int m = 0;
-    for (Eigen::Index j = lo; j <= hi; ++j) {
-      const double dt = dec.t_s[static_cast<size_t>(j)] - dec.t_s[static_cast<size_t>(j - 1)];
-      const double* dj = d + 4 * j;
-      double w[4];
-      for (int i = 0; i < 4; ++i) w[i] = dj[i] / dt;
-      const double sig = residual(j) / dt;
-      if (j > lo) {
-        double common = 0, dw[4];
-        for (int i = 0; i < 4; ++i) {
-          dw[i] = w[i] - prev_w[i];
-          common += dw[i] * dw[i];
-        }
-        const double dsig = sig - prev_sig;
-        for (int i = 0; i < 4; ++i) {
-          const double r = dw[i] - dsig / nn[i];
-          R[i] += common - dw[i] * dw[i] + r * r;
-        }
-        ++m;
-      }
-      for (int i = 0; i < 4; ++i) prev_w[i] = w[i];
-      prev_sig = sig;
-    }
-    double logp[4], best = -std::numeric_limits<double>::infinity();
-    for (int i = 0; i < 4; ++i) {
-      logp[i] = std::abs(nn[i]) < 1e-9 ? -std::numeric_limits<double>::infinity()
-                                        : -0.5 * std::max(m, 1) * std::log(R[i] + 1e-300);
-      best = std::max(best, logp[i]);
-    }
-    double sum = 0;
-    iv.wheel_probability.resize(4);
-    for (int i = 0; i < 4; ++i) sum += (iv.wheel_probability[static_cast<size_t>(i)] = std::exp(logp[i] - best));
-    for (int i = 0; i < 4; ++i) {
-      iv.wheel_probability[static_cast<size_t>(i)] /= sum;
-      if (iv.wheel_probability[static_cast<size_t>(i)] > iv.confidence) {
-        iv.confidence = iv.wheel_probability[static_cast<size_t>(i)];
-        iv.wheel = i;
-      }
-    }
-    return iv;
+    return detail::makeSlipInterval(dec, nn, W, Ki, k1, k2, residual, sampleSignificant);
   };
 
   size_t next = 1;                           // next sample to integrate
