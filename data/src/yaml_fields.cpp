@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <vector>
 
 #include <fmt/format.h>
 #include <opencv2/core/eigen.hpp>
@@ -12,17 +13,40 @@ YamlFile::YamlFile(const std::filesystem::path& path) : file_(path.string()) {
   if (!std::filesystem::exists(path)) throw InputError(file_, 0, "", "no such file");
   // OpenCV 4.6's YAML parser loops forever on some text after a "---" document marker
   // (found by fuzzing, tests/fuzz): omniloc's files never need any, so such lines are refused.
+  // It also hangs on some indentation (a line indented between two open block levels), on an
+  // indented document marker and on a top level that is not a map; all are refused here,
+  // outside flow collections ([ ], { }), whose continuation lines may stand at any indentation.
   {
     std::ifstream in(path, std::ios::binary);
-    // It also hangs on some collections nested inside a flow mapping ("- {{ x: ..."), which
-    // omniloc's files never use either.
     std::string line;
-    int map_depth = 0;  // open '{' (flow mappings), across lines
+    int flow_depth = 0;            // open '[' and '{', across lines
+    int map_depth = 0;             // open '{' (flow mappings), across lines
+    std::vector<size_t> levels;    // indentation of the open block levels
     for (int number = 1; std::getline(in, line); ++number) {
-      if (line.rfind("---", 0) == 0) {
-        const size_t rest = line.find_first_not_of(" \t\r", 3);
+      if (!line.empty() && line.back() == '\r') line.pop_back();
+      const size_t indent = line.find_first_not_of(' ');
+      const bool blank = indent == std::string::npos || line[indent] == '#';
+      const bool marker = !blank && line.compare(indent, 3, "---") == 0;
+      if (marker) {
+        if (indent > 0) throw InputError(file_, number, "", "the document marker --- must start its line");
+        const size_t rest = line.find_first_not_of(" \t", 3);
         if (rest != std::string::npos && line[rest] != '#')
           throw InputError(file_, number, "", "the document marker --- must stand alone on its line");
+      }
+      if (!blank && !marker && flow_depth == 0 && line[indent] != '%') {
+        bool closed = false;  // the line closes a deeper level...
+        while (!levels.empty() && levels.back() > indent) {
+          levels.pop_back();
+          closed = true;
+        }
+        if (levels.empty() || levels.back() < indent) {
+          if (closed)  // ...but does not return to an enclosing one
+            throw InputError(file_, number, "", "indentation does not match any enclosing level");
+          levels.push_back(indent);
+        }
+        const char c = line[indent];  // a top-level sequence or flow collection can hang the parser too
+        if (levels.size() == 1 && (c == '[' || c == '{' || c == '-'))
+          throw InputError(file_, number, "", "top level must be a map of key: value");
       }
       for (char c : line) {
         if (c == '#' || c == '"' || c == '\'') break;  // comments and quoted text: not scanned further
@@ -30,6 +54,8 @@ YamlFile::YamlFile(const std::filesystem::path& path) : file_(path.string()) {
           throw InputError(file_, number, "", "collections nested inside a { } mapping are not supported");
         if (c == '{') ++map_depth;
         if (c == '}' && map_depth > 0) --map_depth;
+        if (c == '{' || c == '[') ++flow_depth;
+        if ((c == '}' || c == ']') && flow_depth > 0) --flow_depth;
       }
     }
   }

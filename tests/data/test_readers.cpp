@@ -143,6 +143,21 @@ TEST(Calibration, AppliesRadiiAndScalesLayout) {
                                 bad.string() + ": wheel_radii: has 3 radii but the platform has 4 wheels");
 }
 
+// OpenCV 4.6's YAML parser hangs on these (found by fuzzing); omniloc refuses them first.
+TEST(Calibration, RefusesYamlThatHangsTheParser) {
+  test::TempDir dir;
+  auto a = dir.write("a.yaml", "%YAML:1.0\nwheels:\n    - a\n  x: -0.1\n");
+  test::expectError<InputError>([&] { readCalibration(a); },
+                                a.string() + ":4: indentation does not match any enclosing level");
+  auto b = dir.write("b.yaml", "%YAML:1.0\n ---%YAML:1.0\nhalf_base: 0.3\n");
+  test::expectError<InputError>([&] { readCalibration(b); }, b.string() + ":2: the document marker --- must start its line");
+  auto c = dir.write("c.yaml", "%YAML:1.0\n---\n[ 0.1, 0.1, 0.1 ]\nhalf_base: 0.3\n");
+  test::expectError<InputError>([&] { readCalibration(c); }, c.string() + ":3: top level must be a map of key: value");
+  // Continuation lines of a flow sequence may stand at any indentation.
+  auto ok = dir.write("ok.yaml", "%YAML:1.0\n---\nwheel_radii: [ 0.1, 0.11,\n   0.12, 0.13 ]\nhalf_base: 0.5\n");
+  EXPECT_EQ(readCalibration(ok).wheel_radii_m.size(), 4u);
+}
+
 TEST(Dataset, ChecksWheelCount) {
   test::TempDir dir;
   dir.write("platform.yaml",
