@@ -23,8 +23,11 @@ YamlFile::YamlFile(const std::filesystem::path& path) : file_(path.string()) {
     int map_depth = 0;             // open '{' (flow mappings), across lines
     std::vector<size_t> levels;    // indentation of the open block levels
     for (int number = 1; std::getline(in, line); ++number) {
-      if (!line.empty() && line.back() == '\r') line.pop_back();
+      while (!line.empty() && line.back() == '\r') line.pop_back();
+      if (number == 1 && line.rfind('%', 0) == 0) continue;  // the directive %YAML:1.0: not content
       const size_t indent = line.find_first_not_of(' ');
+      if (indent != std::string::npos && line[indent] == '%')
+        throw InputError(file_, number, "", "a % directive may only stand at the start of the first line");
       const bool blank = indent == std::string::npos || line[indent] == '#';
       const bool marker = !blank && line.compare(indent, 3, "---") == 0;
       if (marker) {
@@ -33,7 +36,7 @@ YamlFile::YamlFile(const std::filesystem::path& path) : file_(path.string()) {
         if (rest != std::string::npos && line[rest] != '#')
           throw InputError(file_, number, "", "the document marker --- must stand alone on its line");
       }
-      if (!blank && !marker && flow_depth == 0 && line[indent] != '%') {
+      if (!blank && !marker && flow_depth == 0) {
         bool closed = false;  // the line closes a deeper level...
         while (!levels.empty() && levels.back() > indent) {
           levels.pop_back();
@@ -49,7 +52,13 @@ YamlFile::YamlFile(const std::filesystem::path& path) : file_(path.string()) {
           throw InputError(file_, number, "", "top level must be a map of key: value");
       }
       for (char c : line) {
+        if ((static_cast<unsigned char>(c) < 0x20 && c != '\t') || c == 0x7f)
+          throw InputError(file_, number, "", "control character in the line");
+      }
+      for (char c : line) {
         if (c == '#' || c == '"' || c == '\'') break;  // comments and quoted text: not scanned further
+        if (c == '`' || c == '@')  // YAML's reserved indicators; omniloc's files use neither
+          throw InputError(file_, number, "", fmt::format("reserved character '{}'", c));
         if ((c == '{' || c == '[') && map_depth > 0)
           throw InputError(file_, number, "", "collections nested inside a { } mapping are not supported");
         if (c == '{') ++map_depth;

@@ -153,6 +153,13 @@ TEST(Calibration, RefusesYamlThatHangsTheParser) {
   test::expectError<InputError>([&] { readCalibration(b); }, b.string() + ":2: the document marker --- must start its line");
   auto c = dir.write("c.yaml", "%YAML:1.0\n---\n[ 0.1, 0.1, 0.1 ]\nhalf_base: 0.3\n");
   test::expectError<InputError>([&] { readCalibration(c); }, c.string() + ":3: top level must be a map of key: value");
+  auto d = dir.write("d.yaml", "%YAML:1.0\n %YAML:1.0\nhalf_base: 0.3\n");
+  test::expectError<InputError>([&] { readCalibration(d); },
+                                d.string() + ":2: a % directive may only stand at the start of the first line");
+  auto e = dir.write("e.yaml", "%YAML:1.0\nhalf_base: 0.3\n \rx: 1\n");
+  test::expectError<InputError>([&] { readCalibration(e); }, e.string() + ":3: control character in the line");
+  auto f = dir.write("f.yaml", "%YAML:1.0\nhalf_base: `0.3\n");
+  test::expectError<InputError>([&] { readCalibration(f); }, f.string() + ":2: reserved character '`'");
   // Continuation lines of a flow sequence may stand at any indentation.
   auto ok = dir.write("ok.yaml", "%YAML:1.0\n---\nwheel_radii: [ 0.1, 0.11,\n   0.12, 0.13 ]\nhalf_base: 0.5\n");
   EXPECT_EQ(readCalibration(ok).wheel_radii_m.size(), 4u);
