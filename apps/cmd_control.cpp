@@ -1,3 +1,4 @@
+#include <omniloc/controller/torque_control.h>
 #include <omniloc/sim/closed_loop.h>
 
 #include <fmt/format.h>
@@ -31,6 +32,7 @@ Command addControlCommand(CLI::App& app) {
   auto video = std::make_shared<bool>(false);
   auto camera = std::make_shared<std::string>("track");
   auto max_util = std::make_shared<double>(0.9);
+  auto force_limit = std::make_shared<std::string>("shared");
   cmd->add_option("--scenario", *scenario, "Scenario name (omniloc sim --help)")->required()->check(CLI::IsMember(names));
   cmd->add_option("--out", *out, "Output folder (created if needed)")->required();
   cmd->add_option("--feedback", *feedback, "Pose estimate the controller closes around")
@@ -49,6 +51,11 @@ Command addControlCommand(CLI::App& app) {
   cmd->add_option("--max-utilisation", *max_util,
                   "Torque law: traction limit on the predicted peak friction utilisation (0 = off)")
       ->check(CLI::Range(0.0, 1.0))->capture_default_str();
+  cmd->add_option("--force-limit", *force_limit,
+                  "Torque law, when the traction limit binds: shared = the force least-norm can deliver within "
+                  "the limit, the same for every allocation (they compare at equal force); per-allocation = each "
+                  "allocation's own largest force within the limit (min-max then delivers more)")
+      ->check(CLI::IsMember({"shared", "per-allocation"}))->capture_default_str();
   cmd->add_flag("--video", *video, "Also render video.mkv and camera.yaml");
   return {cmd, [=]() {
     sim::ScenarioConfig c = sim::makeScenario(*scenario, *seed);
@@ -60,6 +67,7 @@ Command addControlCommand(CLI::App& app) {
     cl.allocation = controller::parseAllocation(*allocation);
     cl.camera.render_and_track = *camera == "track";
     cl.max_utilisation = *max_util;
+    cl.force_limit = controller::parseForceLimit(*force_limit);
     if (cl.law == sim::ControlLaw::kPosition && cl.allocation != controller::Allocation::kLeastNorm)
       throw std::invalid_argument("--allocation " + *allocation + " needs --law torque");
     const sim::ClosedLoopResult r = sim::runClosedLoop(c, cl);
@@ -67,9 +75,11 @@ Command addControlCommand(CLI::App& app) {
     sim::writeControlCsv(r, std::filesystem::path(*out) / "control.csv");
     if (*video) sim::writeVideo(c, r.sim, *out, true);
     fmt::print("wrote {} ({} {:.1f} s, feedback {}, law {}{}): final error {:.2f} mm, {:.2f} mrad; slip time {:.3f} s, "
-               "peak friction utilisation {:.3f}; {} camera poses{}{}\n",
+               "peak friction utilisation {:.3f} (planned {:.3f}); tracking error rms {:.2f} mm, max {:.2f} mm; "
+               "{} camera poses{}{}\n",
                *out, c.name, r.sim.duration_s, *feedback, *law, cl.law == sim::ControlLaw::kTorque ? ", allocation " + *allocation : "",
                r.final_error.head<2>().norm() * 1e3, r.final_error.z() * 1e3, r.slip_time_s, r.peak_utilisation,
+               r.peak_planned_utilisation, r.rms_tracking_error_m * 1e3, r.max_tracking_error_m * 1e3,
                r.camera_poses, cl.camera.render_and_track ? fmt::format(" ({} tracked frames without a pose)", r.tracker_failures) : "",
                r.stop == controller::StopReason::kNone
                    ? ""

@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # The tables of docs/controller.md: the paper's experiments in closed loop (final position
-# error per feedback) and the torque allocations on the uneven and the slippery floor (slip
-# time, peak friction utilisation). Assumes a release build (scripts/build.sh); outputs go to
-# build/control-tables/.
+# error per feedback) and the torque allocations on the uneven floor, the slippery floor and the
+# square with the arm's centre of mass off centre (slip time, peak friction utilisation).
+# Assumes a release build (scripts/build.sh); outputs go to build/control-tables/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bin=build/bin/omniloc
@@ -27,14 +27,23 @@ for s in paper-exp1 paper-exp2; do
   echo "$row"
 done
 
-echo
-echo "| scenario | allocation | slip time [s] | peak friction utilisation | final error [mm] |"
-echo "|---|---|---|---|---|"
-for s in uneven-floor slippery square+arm-offset; do
-  for a in least-norm paper minmax; do
-    args=(--scenario "${s%%+*}")
-    [ "$s" = square+arm-offset ] && args+=(--config scripts/arm-offset.cfg)
-    line=$("$bin" control "${args[@]}" --law torque --allocation "$a" --feedback fused --out "$out/$s-$a")
-    echo "| $s | $a | $(echo "$line" | field 'slip time') | $(echo "$line" | field 'utilisation') | $(echo "$line" | field 'final error') |"
+# Torque allocations: --force-limit shared (the force least-norm admits within the traction
+# limit, the same for every allocation: equal-force comparison), then per-allocation (each
+# allocation's own largest force within the limit).
+for limit in shared per-allocation; do
+  echo
+  echo "--force-limit $limit:"
+  echo
+  echo "| scenario | allocation | slip time [s] | peak friction utilisation (true) | planned | tracking rms [mm] | final error [mm] |"
+  echo "|---|---|---|---|---|---|---|"
+  for s in uneven-floor slippery square+arm-offset; do
+    for a in least-norm paper minmax; do
+      args=(--scenario "${s%%+*}")
+      [ "$s" = square+arm-offset ] && args+=(--config scripts/arm-offset.cfg)
+      line=$("$bin" control "${args[@]}" --law torque --allocation "$a" --force-limit "$limit" --feedback fused \
+        --out "$out/$s-$a-$limit")
+      echo "| $s | $a | $(echo "$line" | field 'slip time') | $(echo "$line" | field 'utilisation') |" \
+        "$(echo "$line" | field 'planned') | $(echo "$line" | field 'rms') | $(echo "$line" | field 'final error') |"
+    done
   done
 done

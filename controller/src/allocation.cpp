@@ -2,6 +2,8 @@
 
 #include <Eigen/LU>
 #include <cmath>
+#include <limits>
+#include <utility>
 #include <stdexcept>
 
 #include <fmt/format.h>
@@ -171,8 +173,14 @@ AllocationResult TorqueAllocator::allocate(Allocation allocation, const Eigen::V
                                            double mu, double alpha_limit_Nm) const {
   if (!f_world.allFinite() || !std::isfinite(phi_rad))
     throw std::invalid_argument("torque allocation: force or heading not finite");
+  return distribute(allocation, leastNorm(f_world, phi_rad), normal_N, mu, alpha_limit_Nm);
+}
+
+AllocationResult TorqueAllocator::distribute(Allocation allocation, const Eigen::Vector4d& tau0,
+                                             const Eigen::Vector4d& normal_N, double mu,
+                                             double alpha_limit_Nm) const {
+  if (!tau0.allFinite()) throw std::invalid_argument("torque allocation: least-norm torques not finite");
   AllocationResult out;
-  const Eigen::Vector4d tau0 = leastNorm(f_world, phi_rad);
   switch (allocation) {
     case Allocation::kLeastNorm:
       break;
@@ -185,6 +193,26 @@ AllocationResult TorqueAllocator::allocate(Allocation allocation, const Eigen::V
   }
   out.tau_Nm = tau0 + out.alpha_Nm * n_;  // Eq. (11) / (13)
   return out;
+}
+
+bool TorqueAllocator::admissibleAlpha(const Eigen::Vector4d& tau0, const Eigen::Vector4d& capacity_Nm,
+                                      double u, double* lo, double* hi) const {
+  double a = -std::numeric_limits<double>::infinity(), b = std::numeric_limits<double>::infinity();
+  for (int i = 0; i < 4; ++i) {
+    const double bound = u * capacity_Nm(i);
+    if (n_(i) == 0) {
+      if (std::abs(tau0(i)) > bound) return false;
+      continue;
+    }
+    double e0 = (-bound - tau0(i)) / n_(i), e1 = (bound - tau0(i)) / n_(i);
+    if (e0 > e1) std::swap(e0, e1);
+    a = std::max(a, e0);
+    b = std::min(b, e1);
+  }
+  if (a > b) return false;
+  *lo = a;
+  *hi = b;
+  return true;
 }
 
 }  // namespace omniloc::controller

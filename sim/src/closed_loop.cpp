@@ -146,13 +146,7 @@ ClosedLoopResult runClosedLoop(const ScenarioConfig& scenario_in, const ClosedLo
   std::array<int64_t, kWheels> counts_rate_prev{};
 
   controller::FeedbackSupervisor supervisor(cfg.limits);
-  controller::PidGains gains;
-  gains.kp = sc.servo.kp_Nm_per_rad;
-  gains.kv = sc.servo.kv_Nms_per_rad;
-  gains.ki = sc.servo.ki_Nm_per_rad_s;
-  gains.output_limit = sc.plant.motors[0].torque_limit_Nm;
-  gains.integral_limit = sc.servo.integral_limit_rad_s;
-  controller::PositionController position(nom, gains);
+  controller::PositionController position(nom, servoGains(sc));
 
   // Torque law: the controller's model of the platform (nominal geometry, known masses).
   const double mass = sc.plant.totalMass();
@@ -163,7 +157,7 @@ ClosedLoopResult runClosedLoop(const ScenarioConfig& scenario_in, const ClosedLo
                                sc.plant.yawInertiaAboutCom() + 4 * J_wheel * L * L / (r * r));
   fg.kp = Eigen::Vector3d(40.0 * fg.inertia.x(), 40.0 * fg.inertia.y(), 40.0 * fg.inertia.z());
   fg.kv = Eigen::Vector3d(12.0 * fg.inertia.x(), 12.0 * fg.inertia.y(), 12.0 * fg.inertia.z());
-  controller::TorqueController torque(nom.layout(), {fg, cfg.allocation, sc.plant.friction.mu_static, 5.0, cfg.max_utilisation});
+  controller::TorqueController torque(nom.layout(), {fg, cfg.allocation, sc.plant.friction.mu_static, 5.0, cfg.max_utilisation, cfg.force_limit});
   controller::Suspension suspension;
   suspension.weight_N = mass * sc.plant.gravity_mps2;
   for (int i = 0; i < kWheels; ++i) {
@@ -304,6 +298,7 @@ ClosedLoopResult runClosedLoop(const ScenarioConfig& scenario_in, const ClosedLo
         setLoads(a_load_body);
         const Eigen::Vector4d tau_wheel = torque.step(ref, est.x_world, est.xd_world).tau_Nm;
         tau_cmd = tau_wheel / g;
+        out.peak_planned_utilisation = std::max(out.peak_planned_utilisation, controller::peakUtilisation(tau_wheel, torque.capacity_Nm()));
         // The load transfer follows the acceleration this force gives (f_body = J_b^T tau, Eq. (5)),
         // through the suspension's response (kLoadTau_s, as the plant's).
         const Eigen::Vector3d f_body = torque.allocator().J_wheels_twist().transpose() * tau_wheel;
@@ -332,7 +327,13 @@ ClosedLoopResult runClosedLoop(const ScenarioConfig& scenario_in, const ClosedLo
     if (step % log_every == 0) out.control.push_back({t, ref.x_world, est.x_world, T, tau_cmd, supervisor.stopped()});
     ++step;
   };
-  auto observe = [&](double, const Plant& plant) {
+  double sum_sq_tracking = 0.0;
+  int64_t tracking_steps = 0;
+  auto observe = [&](double t, const Plant& plant) {
+    const double e = (sc.reference.sample(t).x_world.head<2>() - plant.T_world_body().head<2>()).norm();
+    sum_sq_tracking += e * e;
+    ++tracking_steps;
+    out.max_tracking_error_m = std::max(out.max_tracking_error_m, e);
     bool any = false;
     for (int i = 0; i < kWheels; ++i) {
       const size_t w = static_cast<size_t>(i);
@@ -343,6 +344,7 @@ ClosedLoopResult runClosedLoop(const ScenarioConfig& scenario_in, const ClosedLo
     if (any) out.slip_time_s += dt;
   };
   out.sim = simulate(sc, observe, drive);
+  if (tracking_steps > 0) out.rms_tracking_error_m = std::sqrt(sum_sq_tracking / static_cast<double>(tracking_steps));
   out.sim.frames = {};
   out.sim.dropped_frames.clear();
   for (const CameraFrame& f : frames) {

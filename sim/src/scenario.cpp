@@ -59,6 +59,16 @@ const std::vector<ScenarioInfo>& scenarioCatalogue() {
   return list;
 }
 
+controller::PidGains servoGains(const ScenarioConfig& c) {
+  controller::PidGains gains;
+  gains.kp = c.servo.kp_Nm_per_rad;
+  gains.kv = c.servo.kv_Nms_per_rad;
+  gains.ki = c.servo.ki_Nm_per_rad_s;
+  gains.output_limit = c.plant.motors[0].torque_limit_Nm;
+  gains.integral_limit = c.servo.integral_limit_rad_s;
+  return gains;
+}
+
 ScenarioConfig makeScenario(const std::string& name, uint64_t seed) {
   ScenarioConfig c = defaults(name, seed);
   using controller::MotionLimits;

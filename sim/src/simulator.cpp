@@ -71,13 +71,7 @@ SimResult simulate(const ScenarioConfig& c, const StepObserver& observer, const 
 
   // Servo state (motor side, rad). Eq. (4): tau = kp e + kv de/dt + ki int(e).
   WheelArray target{}, err_prev{};
-  controller::PidGains gains;
-  gains.kp = c.servo.kp_Nm_per_rad;
-  gains.kv = c.servo.kv_Nms_per_rad;
-  gains.ki = c.servo.ki_Nm_per_rad_s;
-  gains.output_limit = c.plant.motors[0].torque_limit_Nm;
-  gains.integral_limit = c.servo.integral_limit_rad_s;
-  std::vector<controller::Pid> pids(kWheels, controller::Pid(gains));
+  std::vector<controller::Pid> pids(kWheels, controller::Pid(servoGains(c)));
   const int64_t log_every = std::max<int64_t>(1, std::llround(1.0 / (c.encoders.rate_hz * dt)));
   if (!(2.0 * c.encoders.jitter_s < static_cast<double>(log_every) * dt))
     throw std::invalid_argument("simulate: encoder jitter must stay below half the logging period");

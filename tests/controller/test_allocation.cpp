@@ -323,15 +323,16 @@ TEST(TorqueControl, ForceCommandIsEq6) {
                std::invalid_argument);
 }
 
-// Traction limit: a force command beyond the friction capacity is scaled down along its own
-// direction until the peak utilisation equals the limit; below it nothing changes.
+// Per-allocation traction limit: a force command beyond the friction capacity is scaled down
+// along its own direction until the allocation's peak utilisation equals the limit; below it
+// nothing changes.
 TEST(TorqueControl, TractionLimitScalesTheForceCommand) {
   const ForceGains g{{45.0, 45.0, 1.8}, {400.0, 400.0, 50.0}, {80.0, 80.0, 10.0}};
   ReferenceSample ref;
   ref.xdd_world = Eigen::Vector3d(3.0, 1.0, 0.5);  // 135 N along x: beyond mu N on two wheels
   const Eigen::Vector4d N(140, 90, 100, 110);
   for (Allocation a : {Allocation::kLeastNorm, Allocation::kMinMax}) {
-    TorqueControlConfig c{g, a, 0.2, 2.0, 0.9};
+    TorqueControlConfig c{g, a, 0.2, 2.0, 0.9, ForceLimit::kPerAllocation};
     TorqueController limited(data::paperLayout(kR, kL), c);
     c.max_utilisation = 0.0;
     TorqueController free(data::paperLayout(kR, kL), c);
@@ -352,6 +353,50 @@ TEST(TorqueControl, TractionLimitScalesTheForceCommand) {
   }
   EXPECT_THROW(TorqueController(data::paperLayout(kR, kL), {g, Allocation::kLeastNorm, 0.5, 2.0, -1.0}),
                std::invalid_argument);
+}
+
+// Shared force limit: where the limit binds, every allocation delivers the force least-norm
+// admits (J^T tau equal), none plans above the limit, min-max plans no higher than least-norm;
+// per-allocation, min-max admits at least as much force (more where the loads let it).
+TEST(TorqueControl, SharedForceLimitGivesEveryAllocationTheSameForce) {
+  const ForceGains g{{45.0, 45.0, 1.8}, {400.0, 400.0, 50.0}, {80.0, 80.0, 10.0}};
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0), load(20.0, 200.0);
+  const auto wheels = data::paperLayout(kR, kL);
+  const double kU = 0.9, kMu = 0.2;
+  int binding = 0, more_force = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    ReferenceSample ref;
+    ref.xdd_world = Eigen::Vector3d(3 * u(rng), 3 * u(rng), 4 * u(rng));
+    const Eigen::Vector3d x(0.01 * u(rng), 0.01 * u(rng), 3 * u(rng)), xd = Eigen::Vector3d::Zero();
+    const Eigen::Vector4d N(load(rng), load(rng), load(rng), load(rng));
+    const Eigen::Matrix<double, 4, 3> J = data::paperJacobianWorld(kR, kL, x.z());
+    std::vector<Eigen::Vector4d> tau;
+    for (ForceLimit mode : {ForceLimit::kShared, ForceLimit::kPerAllocation})
+      for (Allocation a : {Allocation::kLeastNorm, Allocation::kPaper, Allocation::kMinMax}) {
+        TorqueController c(wheels, {g, a, kMu, 5.0, kU, mode});
+        c.setNormalLoads(N);
+        tau.push_back(c.step(ref, x, xd).tau_Nm);
+      }
+    const TorqueAllocator alloc(wheels);
+    const Eigen::Vector4d C = alloc.frictionCapacity(N, kMu);
+    const Eigen::Vector3d f_ln = J.transpose() * tau[0];
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_LT((J.transpose() * tau[static_cast<size_t>(k)] - f_ln).norm(), 1e-9 * (1 + f_ln.norm()));
+      EXPECT_LE(peakUtilisation(tau[static_cast<size_t>(k)], C), kU * (1 + 1e-12));
+      EXPECT_LE(peakUtilisation(tau[static_cast<size_t>(k + 3)], C), kU * (1 + 1e-12));
+    }
+    EXPECT_LE(peakUtilisation(tau[2], C), peakUtilisation(tau[0], C) * (1 + 1e-12));
+    EXPECT_LT((tau[3] - tau[0]).norm(), 1e-12);  // least-norm: both modes are the same
+    const Eigen::Vector3d f_mm = J.transpose() * tau[5];
+    EXPECT_GE(f_mm.norm(), f_ln.norm() * (1 - 1e-12));
+    if (peakUtilisation(tau[0], C) > kU * (1 - 1e-9)) ++binding;
+    if (f_mm.norm() > 1.01 * f_ln.norm()) ++more_force;
+  }
+  EXPECT_GT(binding, 150);
+  EXPECT_GT(more_force, 100);
+  EXPECT_EQ(parseForceLimit("per-allocation"), ForceLimit::kPerAllocation);
+  EXPECT_THROW(parseForceLimit("each"), std::invalid_argument);
 }
 
 }  // namespace

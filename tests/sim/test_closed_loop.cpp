@@ -92,27 +92,34 @@ TEST(ControlLoop, WatchdogStopsOnStaleEstimate) {
 }
 
 struct AllocationRow {
-  double slip_time_s, peak_utilisation;
+  double slip_time_s, peak_utilisation, rms_tracking_m;
 };
 
-// Torque control (Eq. (6) + (11), traction limit 0.9 of the predicted capacity) on fused
-// feedback. Min-max never slips longer than least-norm; where the traction limit does not bind
-// (uneven floor; square with the centre of mass far off centre) its peak friction utilisation
-// is also never higher, and far lower with the offset centre of mass. On `slippery` both hit
-// the limit and min-max's peak is the higher one (it delivers more force at the same margin):
-// printed, see docs/controller.md. On the flat floors the paper's criterion collapses to
-// least-norm (statics: equal diagonal load sums), so those runs are identical; on the uneven
-// floor it acts.
+std::vector<AllocationRow> allocationRows(const std::string& name, controller::ForceLimit limit) {
+  std::vector<AllocationRow> rows;
+  ClosedLoopConfig cfg;
+  cfg.force_limit = limit;
+  for (Allocation a : {Allocation::kLeastNorm, Allocation::kPaper, Allocation::kMinMax}) {
+    const ClosedLoopResult r = run(name, Feedback::kFused, ControlLaw::kTorque, a, cfg);
+    rows.push_back({r.slip_time_s, r.peak_utilisation, r.rms_tracking_error_m});
+    std::printf("[control] %s %s %s: slip time %.3f s, peak friction utilisation %.3f (planned %.3f), "
+                "tracking rms %.2f mm, final error %.2f mm\n",
+                name.c_str(), std::string(controller::forceLimitName(limit)).c_str(),
+                std::string(controller::allocationName(a)).c_str(), r.slip_time_s, r.peak_utilisation,
+                r.peak_planned_utilisation, r.rms_tracking_error_m * 1e3, r.final_error.head<2>().norm() * 1e3);
+  }
+  return rows;
+}
+
+// Torque control (Eq. (6) + (11)) on fused feedback, traction limit 0.9 of the predicted
+// capacity, the force it admits shared by the allocations (decided from least-norm): min-max
+// never slips longer and never reaches a higher peak TRUE friction utilisation than
+// least-norm, on all three (1e-9: rounding of the plant's traction), and far lower with the
+// offset centre of mass. On the flat floors the paper's criterion collapses to least-norm
+// (statics: equal diagonal load sums), so those runs are identical; on the uneven floor it acts.
 TEST(ControlLoop, MinMaxAllocationNeverWorseThanLeastNorm) {
-  for (const char* name : {"uneven-floor", "square+arm-offset", "slippery"}) {
-    std::vector<AllocationRow> rows;
-    for (Allocation a : {Allocation::kLeastNorm, Allocation::kPaper, Allocation::kMinMax}) {
-      const ClosedLoopResult r = run(name, Feedback::kFused, ControlLaw::kTorque, a);
-      rows.push_back({r.slip_time_s, r.peak_utilisation});
-      std::printf("[control] %s %s: slip time %.3f s, peak friction utilisation %.3f, final error %.1f mm\n", name,
-                  std::string(controller::allocationName(a)).c_str(), r.slip_time_s, r.peak_utilisation,
-                  r.final_error.head<2>().norm() * 1e3);
-    }
+  for (const char* name : {"uneven-floor", "slippery", "square+arm-offset"}) {
+    const std::vector<AllocationRow> rows = allocationRows(name, controller::ForceLimit::kShared);
     const std::string n = name;
     if (n != "uneven-floor") {
       EXPECT_EQ(rows[1].slip_time_s, rows[0].slip_time_s) << name;
@@ -121,12 +128,20 @@ TEST(ControlLoop, MinMaxAllocationNeverWorseThanLeastNorm) {
       EXPECT_GT(rows[1].peak_utilisation, rows[0].peak_utilisation + 0.1);  // the paper's alpha acts
     }
     EXPECT_LE(rows[2].slip_time_s, rows[0].slip_time_s) << name;
-    if (n == "slippery") continue;
     EXPECT_LE(rows[2].peak_utilisation, rows[0].peak_utilisation + 1e-9) << name;
     if (n == "square+arm-offset") {
       EXPECT_LT(rows[2].peak_utilisation, 0.6 * rows[0].peak_utilisation);
     }
   }
+}
+
+// The second experiment: each allocation's own force within the limit. On `slippery` the limit
+// binds and min-max, with the lower peak for a given force, delivers more force at the same
+// margin: it tracks the aggressive reference better than least-norm, without slipping longer.
+TEST(ControlLoop, PerAllocationLimitLetsMinMaxDeliverMoreForce) {
+  const std::vector<AllocationRow> rows = allocationRows("slippery", controller::ForceLimit::kPerAllocation);
+  EXPECT_LT(rows[2].rms_tracking_m, rows[0].rms_tracking_m);
+  EXPECT_LE(rows[2].slip_time_s, rows[0].slip_time_s);
 }
 
 std::filesystem::path tempDir() {

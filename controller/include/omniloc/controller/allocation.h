@@ -76,6 +76,14 @@ class TorqueAllocator {
   AllocationResult allocate(Allocation allocation, const Eigen::Vector3d& f_world, double phi_rad,
                             const Eigen::Vector4d& normal_N, double mu,
                             double alpha_limit_Nm) const;
+  // The same for a given least-norm part tau0 = J^{+T} f_d (finite).
+  AllocationResult distribute(Allocation allocation, const Eigen::Vector4d& tau0_Nm,
+                              const Eigen::Vector4d& normal_N, double mu,
+                              double alpha_limit_Nm) const;
+  // The interval [lo, hi] of alpha with |tau0_i + alpha n_i| <= u C_i on every wheel; false
+  // (lo, hi untouched) when it is empty. u >= 0.
+  bool admissibleAlpha(const Eigen::Vector4d& tau0_Nm, const Eigen::Vector4d& capacity_Nm,
+                       double u, double* lo, double* hi) const;
 
  private:
   Eigen::Matrix<double, 4, 3> J_b_;

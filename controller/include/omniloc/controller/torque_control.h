@@ -10,6 +10,7 @@
 #include <omniloc/controller/trajectory.h>
 
 #include <Eigen/Core>
+#include <string_view>
 
 namespace omniloc::controller {
 
@@ -23,6 +24,19 @@ struct ForceGains {
 Eigen::Vector3d forceCommand(const ForceGains& gains, const ReferenceSample& reference,
                              const Eigen::Vector3d& x_world, const Eigen::Vector3d& xd_world);
 
+// Which force the traction limit admits when it binds.
+// - shared: decided once from the least-norm allocation (the force scaled, direction kept, until
+//   least-norm's planned peak utilisation equals the limit); every allocation then distributes
+//   that SAME force, its alpha clipped to the interval that keeps every wheel within the limit
+//   (it contains alpha = 0; min-max's alpha always lies in it). Allocations compare at equal
+//   force; a wheel without load that least-norm would drive admits no force at all.
+// - per-allocation: each allocation's own torques are scaled until their planned peak equals
+//   the limit, so min-max (lower peak for the same force) admits more force.
+enum class ForceLimit { kShared, kPerAllocation };
+// "shared", "per-allocation"; throws std::invalid_argument otherwise.
+ForceLimit parseForceLimit(std::string_view name);
+std::string_view forceLimitName(ForceLimit limit);
+
 struct TorqueControlConfig {
   ForceGains gains;
   Allocation allocation = Allocation::kLeastNorm;
@@ -30,8 +44,9 @@ struct TorqueControlConfig {
   double alpha_limit_Nm = 1.0;  // bound on the paper's alpha
   // Traction limit (0 = off): when the allocated torques would use more than this fraction of
   // a wheel's friction capacity r mu N_i (the loads of setNormalLoads), the force command is
-  // scaled down, direction kept, until the peak utilisation equals it (tau and alpha scale).
+  // scaled down, direction kept, until the peak utilisation equals it (force_limit says whose).
   double max_utilisation = 0.0;
+  ForceLimit force_limit = ForceLimit::kShared;
 };
 
 class TorqueController {
@@ -49,6 +64,8 @@ class TorqueController {
   AllocationResult step(const ReferenceSample& reference, const Eigen::Vector3d& x_world,
                         const Eigen::Vector3d& xd_world) const;
   const TorqueAllocator& allocator() const { return allocator_; }
+  // r_i mu N_i of the loads of setNormalLoads [N m] (zero before).
+  const Eigen::Vector4d& capacity_Nm() const { return capacity_Nm_; }
 
  private:
   TorqueAllocator allocator_;

@@ -26,10 +26,12 @@
 //   nominal suspension, floor and centre of mass, with the load transfer of the acceleration
 //   the last force command gives (a = f / m, at most mu g, low-passed over 20 ms; the centre of
 //   mass shifted by -h a / g); the force command scaled down where it would
-//   use more than max_utilisation of a wheel's predicted friction capacity).
+//   use more than max_utilisation of a wheel's predicted friction capacity; force_limit: the
+//   force least-norm admits, shared by every allocation, or each allocation's own).
 
 #include <omniloc/controller/allocation.h>
 #include <omniloc/controller/feedback.h>
+#include <omniloc/controller/torque_control.h>
 #include <omniloc/sim/simulator.h>
 
 #include <filesystem>
@@ -70,6 +72,7 @@ struct ClosedLoopConfig {
   // Torque law: traction limit on the predicted peak friction utilisation (static loads, the
   // scenario's mu_static; controller::TorqueControlConfig::max_utilisation); 0 = off.
   double max_utilisation = 0.9;
+  controller::ForceLimit force_limit = controller::ForceLimit::kShared;  // whose force the limit admits
 };
 
 // One row of control.csv per encoder sample (the last row: the run's end, last estimate and command).
@@ -89,6 +92,9 @@ struct ClosedLoopResult {
   double t_stop_s = 0.0;
   double slip_time_s = 0.0;             // time with at least one wheel slipping
   double peak_utilisation = 0.0;        // max over steps and wheels of |traction| / (mu_static N)
+  double peak_planned_utilisation = 0.0;  // torque law: max of the controller's |tau_i| / (r mu N_i)
+  double rms_tracking_error_m = 0.0;    // position, reference - truth, over every step
+  double max_tracking_error_m = 0.0;
   Eigen::Vector3d final_error = Eigen::Vector3d::Zero();  // reference end - true final pose
 };
 

@@ -6,6 +6,7 @@
 // Output: the dataset folder of docs/dataset.md plus truth.json.
 // Clocks: simulation time = encoder clock; t_camera = t_encoder - camera offset.
 
+#include <omniloc/controller/pid.h>
 #include <omniloc/controller/trajectory.h>
 #include <omniloc/data/camera.h>
 #include <omniloc/data/encoders.h>
@@ -91,6 +92,8 @@ const std::vector<ScenarioInfo>& scenarioCatalogue();
 // scenario's reference and conditions; `seed` draws whatever the scenario randomises.
 // Throws std::invalid_argument for an unknown name.
 ScenarioConfig makeScenario(const std::string& name, uint64_t seed);
+// The per-motor PID of the scenario's servos (ServoParams; output limit: motor 1's torque limit).
+controller::PidGains servoGains(const ScenarioConfig& config);
 
 // Applies a --config file of `key: value` lines ('#' comments); values are numbers or
 // comma-separated lists. Throws data::InputError (file:line: key: reason).
