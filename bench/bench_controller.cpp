@@ -12,6 +12,7 @@
 
 #include <Eigen/SVD>
 #include <random>
+#include <string>
 #include <vector>
 
 #include <benchmark/benchmark.h>
@@ -65,6 +66,26 @@ void BM_TorqueStep(benchmark::State& state) {
     k = (k + 1) & 1023;
   }
   state.SetLabel(std::string(allocationName(allocation)));
+}
+
+// The step of `omniloc control --law torque`: traction limit 0.9 on mu = 0.2 (the `slippery`
+// floor, where it binds), range(1) = 0 shared / 1 per-allocation force limit.
+void BM_TorqueStepLimited(benchmark::State& state) {
+  const Fixture& fx = fixture();
+  const Allocation allocation = static_cast<Allocation>(state.range(0));
+  const ForceLimit limit = state.range(1) == 0 ? ForceLimit::kShared : ForceLimit::kPerAllocation;
+  TorqueController ctrl(data::paperLayout(kR, kL), {fx.gains, allocation, 0.2, 5.0, 0.9, limit});
+  ctrl.setNormalLoads(fx.normal_N);
+  double t = 0.0;
+  size_t k = 0;
+  for (auto _ : state) {
+    const ReferenceSample ref = fx.path.sample(t);
+    const AllocationResult r = ctrl.step(ref, fx.x[k], fx.xd[k]);
+    benchmark::DoNotOptimize(r);
+    t = t + kDt < fx.path.duration_s() ? t + kDt : 0.0;
+    k = (k + 1) & 1023;
+  }
+  state.SetLabel(std::string(allocationName(allocation)) + " " + std::string(forceLimitName(limit)));
 }
 
 // Peer: J^{+T} f_d and n from a JacobiSVD of J(phi)^T every step, then the same alpha rule.
@@ -125,6 +146,7 @@ void BM_PathSample(benchmark::State& state) {
 
 #define OMNILOC_ALLOCATIONS ->Arg(0)->Arg(1)->Arg(2)
 BENCHMARK(BM_TorqueStep) OMNILOC_ALLOCATIONS;
+BENCHMARK(BM_TorqueStepLimited)->ArgsProduct({{0, 1, 2}, {0, 1}});
 BENCHMARK(BM_TorqueStepSvdPeer) OMNILOC_ALLOCATIONS;
 BENCHMARK(BM_PositionStep);
 BENCHMARK(BM_PathSample);
