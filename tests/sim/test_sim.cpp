@@ -246,7 +246,12 @@ namespace {
 struct PaperRun {
   double true_travel_m, odometry_travel_m, odometry_error_m, slip_m;
   size_t slip_intervals;
+  Eigen::Vector4d s_m = Eigen::Vector4d::Zero();  // signed slip integral of u_i per wheel
+  double max_redundant_m = 0.0;                   // max over time of |n . s|
 };
+
+// Redundant direction of the paper layout: n^T J = 0 for any L and radii (n spans ker J^T).
+const Eigen::Vector4d kRedundant(0.5, -0.5, 0.5, -0.5);
 
 // Runs a paper scenario and dead-reckons its encoders on the NOMINAL platform.
 PaperRun runPaper(const std::string& name, bool true_targets, bool ideal = false, bool ripple = true) {
@@ -255,12 +260,15 @@ PaperRun runPaper(const std::string& name, bool true_targets, bool ideal = false
   c.servo.ideal = ideal;
   if (!ripple)
     for (WheelParams& w : c.plant.wheels) w.ripple = 0.0;
-  const SimResult r = simulate(c);
+  PaperRun p{};
+  const SimResult r = simulate(c, [&](double, const Plant& plant) {
+    for (size_t i = 0; i < kWheels; ++i) p.s_m(static_cast<Eigen::Index>(i)) += plant.slipVelocity()[i] * c.dt_s;
+    p.max_redundant_m = std::max(p.max_redundant_m, std::abs(kRedundant.dot(p.s_m)));
+  });
   const data::Trajectory odo = odometry::deadReckon(c.nominal, r.encoders);
   const mrpt::math::TPose2D& a = r.groundtruth.T_world_body.front();
   const mrpt::math::TPose2D& t = r.groundtruth.T_world_body.back();
   const mrpt::math::TPose2D& o = odo.T_world_body.back();  // starts at the identity = start pose
-  PaperRun p{};
   p.true_travel_m = std::hypot(t.x - a.x, t.y - a.y);
   p.odometry_travel_m = std::hypot(o.x, o.y);
   p.odometry_error_m = std::hypot(t.x - a.x - o.x, t.y - a.y - o.y);
@@ -271,11 +279,14 @@ PaperRun runPaper(const std::string& name, bool true_targets, bool ideal = false
 
 // Paper Sec. 4: exp1 drives with wheels 1 and 3 only (2 and 4 free): no over-constraint, no
 // slip, and the platform ends short of the 40 cm the nominal odometry reports (smaller true
-// radii). exp2 position-controls all four wheels: their targets (nominal Jacobian) disagree
-// with the true geometry, the servos fight and wheels slip; with targets consistent with the
-// true geometry the same servos do not slip. Ideal servos (wheel rates imposed exactly) on the
-// nominal targets still slip: the four targets themselves disagree with the true geometry;
-// on true-geometry targets (and no roller ripple, which those targets do not know) they do not.
+// radii). exp2 position-controls all four wheels: the rolling constraint J x = R theta + s
+// (s: slip integral, surface metres) fixes the redundant part n . s = -n^T R theta, so the
+// nominal-Jacobian targets theta, which disagree with the true radii R, force a slip.
+// Ideal servos (rates imposed exactly) on those targets slip by exactly the geometric bound
+// sum |s_i| = |n . s| / |n_i| = 2 |n^T R theta_end| (one wheel slips, monotonically); with
+// targets consistent with the true geometry (and no roller ripple, which they do not know) they
+// do not slip. The real servos on consistent targets do not slip either, so every slip is the
+// fight; on nominal targets their own errors add to it (more slip than the ideal ones).
 TEST(Sim, PaperExperimentsShortfallAndOverconstraintSlip) {
   const PaperRun e1 = runPaper("paper-exp1", false);
   EXPECT_EQ(e1.slip_intervals, 0u);
@@ -286,28 +297,45 @@ TEST(Sim, PaperExperimentsShortfallAndOverconstraintSlip) {
   const PaperRun e2 = runPaper("paper-exp2", false);
   EXPECT_NEAR(e2.odometry_travel_m, 0.4 * std::sqrt(2.0), 0.002);
   EXPECT_GT(e2.slip_intervals, 0u);
-  EXPECT_GT(e2.slip_m, 5e-4);
 
   const PaperRun e2c = runPaper("paper-exp2", true);
   EXPECT_EQ(e2c.slip_intervals, 0u);
   EXPECT_LT(e2c.slip_m, 1e-9);
 
-  const PaperRun e2i = runPaper("paper-exp2", false, true);
-  EXPECT_GT(e2i.slip_m, 1e-4);
-  EXPECT_LT(e2i.slip_m, 0.5 * e2.slip_m);  // the servos' own errors add to the fight
+  // Geometric bound of the nominal targets (heading held at 0 by the reference).
+  const ScenarioConfig c = makeScenario("paper-exp2", 1);
+  const Eigen::Vector3d x_end = c.reference.sample(c.reference.duration_s()).x_world;
+  const Eigen::Vector4d theta_end = data::paperJacobianWorld(c.nominal.wheel_radius_m, c.nominal.half_base_m, 0.0) * x_end;
+  Eigen::Vector4d R_theta;
+  for (Eigen::Index i = 0; i < kWheels; ++i) R_theta(i) = c.plant.wheels[static_cast<size_t>(i)].radius_m * theta_end(i);
+  const double bound_m = 2.0 * std::abs(kRedundant.dot(R_theta));
+  ASSERT_GT(bound_m, 1e-4);  // the true radii do disagree with the targets
+
+  const PaperRun e2i = runPaper("paper-exp2", false, true, false);
+  EXPECT_NEAR(e2i.slip_m, bound_m, 0.02 * bound_m);
+  EXPECT_NEAR(std::abs(kRedundant.dot(e2i.s_m)), 0.5 * bound_m, 0.01 * bound_m);
   const PaperRun e2ic = runPaper("paper-exp2", true, true, false);
   EXPECT_EQ(e2ic.slip_intervals, 0u);
   EXPECT_LT(e2ic.slip_m, 1e-9);
+  EXPECT_GT(e2.slip_m, 2.0 * e2i.slip_m);  // the servos' own errors add to the fight
 
+  // Pose effect of the slip, J^+ s of the paper layout (x: (s2 - s4) / 2, y: (s1 - s3) / 2).
+  auto poseOfSlip = [](const Eigen::Vector4d& s) { return 0.5 * std::hypot(s(1) - s(3), s(0) - s(2)); };
+  // The finding of docs/simulator.md: one wheel sheds the fight both ways (no alternation
+  // between the 1-3 and 2-4 pairs), so the slip moves the pose by no more than its redundant part.
+  EXPECT_LE(poseOfSlip(e2.s_m), e2.max_redundant_m + 1e-9);
   std::printf("[sim] paper-exp1: true travel %.1f cm, odometry %.1f cm, error %.1f cm (paper: 37.7 cm of 40 cm)\n",
               e1.true_travel_m * 100, e1.odometry_travel_m * 100, e1.odometry_error_m * 100);
   std::printf("[sim] paper-exp2: odometry error %.1f cm after %.1f cm, slip %.1f mm in %zu intervals (paper: 8.8 cm after 56.6 cm)\n",
               e2.odometry_error_m * 100, e2.odometry_travel_m * 100, e2.slip_m * 1e3, e2.slip_intervals);
+  std::printf("[sim] paper-exp2: signed slip %.2f %.2f %.2f %.2f mm, max |n.s| %.2f mm, pose effect |J+ s| %.2f mm\n",
+              e2.s_m(0) * 1e3, e2.s_m(1) * 1e3, e2.s_m(2) * 1e3, e2.s_m(3) * 1e3, e2.max_redundant_m * 1e3, poseOfSlip(e2.s_m) * 1e3);
   std::printf("[sim] paper-exp2, targets from the true geometry: slip %.2g mm, odometry error %.1f cm\n", e2c.slip_m * 1e3,
               e2c.odometry_error_m * 100);
-  std::printf("[sim] paper-exp2, ideal servos: slip %.1f mm on nominal targets, %.2g mm on true-geometry targets (no ripple)\n",
-              e2i.slip_m * 1e3, e2ic.slip_m * 1e3);
+  std::printf("[sim] paper-exp2, ideal servos (no ripple): slip %.3f mm on nominal targets (bound 2|n^T R theta| = %.3f mm), %.2g mm on true-geometry targets\n",
+              e2i.slip_m * 1e3, bound_m * 1e3, e2ic.slip_m * 1e3);
 }
 
 }  // namespace
 }  // namespace omniloc::sim
+
