@@ -4,7 +4,8 @@
 //   wheel identification, re-fit, exact-arc integration), with and without covariance, and
 //   on a log with a 1-s wheel spin every 20 s;
 // - FusedOdometry: the same result from fusedOdometry (decoding, then one streaming pass of
-//   slip test and integration);
+//   slip test and integration); *ReplayOptions: with the options `omniloc replay` sets
+//   (covariance on, glitches and slips reported only, a wheel-naming hook);
 // - CPose2DComposition: decoding + fixed J^+ + composing mrpt::poses::CPose2D increments;
 // - EigenSvdPerSample: decoding + JacobiSVD pseudo-inverse solve per sample + exact arc
 //   (on the first 1e5 samples: it is slow);
@@ -51,11 +52,20 @@ const test::SimLog& slippingLog() {
   return log;
 }
 
-void robust(benchmark::State& state, bool covariance, bool slipping = false, bool fused = false) {
+void robust(benchmark::State& state, bool covariance, bool slipping = false, bool fused = false,
+            bool replay_options = false) {
   const data::Platform p = test::simPlatform();
   const data::EncoderLog& log = slipping ? slippingLog().log : benchLog().log;
   odometry::OdometryOptions o;
   o.covariance = covariance;
+  std::vector<odometry::SlipInterval> history;
+  if (replay_options) {  // as runReplay sets them without --robust (no video: the hook keeps the history)
+    o.decode.report_only = true;
+    o.exclude_slipping_wheel = false;
+    o.identify_slip_wheels = [&history](const odometry::DecodedEncoders&, std::vector<odometry::SlipInterval>& s) {
+      history = s;
+    };
+  }
   odometry::OdometryResult r;  // storage reused across iterations, as the peers reuse theirs
   const auto run = fused ? &odometry::fusedOdometry
                          : static_cast<void (*)(const data::Platform&, const data::EncoderLog&,
@@ -75,6 +85,7 @@ void BM_RobustOdometrySlipping(benchmark::State& state) { robust(state, false, t
 void BM_FusedOdometry(benchmark::State& state) { robust(state, false, false, true); }
 void BM_FusedOdometryWithCovariance(benchmark::State& state) { robust(state, true, false, true); }
 void BM_FusedOdometrySlipping(benchmark::State& state) { robust(state, false, true, true); }
+void BM_FusedOdometryReplayOptions(benchmark::State& state) { robust(state, true, false, true, true); }
 
 // The stages of RobustOdometry alone.
 void BM_StageDecode(benchmark::State& state) {
@@ -164,6 +175,7 @@ BENCHMARK(BM_RobustOdometrySlipping)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_FusedOdometry)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_FusedOdometryWithCovariance)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_FusedOdometrySlipping)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_FusedOdometryReplayOptions)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_StageDecode)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_StageSlipTest)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_StageArcIntegration)->Unit(benchmark::kMillisecond);

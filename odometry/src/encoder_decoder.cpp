@@ -132,60 +132,85 @@ void decodeEncoders(const data::EncoderLog& log, const data::Platform& platform,
   double* dth = out.dtheta.data();
   Eigen::Index j = 0;  // last accepted sample
   size_t a = 0;        // its index in the log
-  for (size_t b = 1; b < L; ++b) {
-    const double t_last = out.t_s[static_cast<size_t>(j)], t = log.t_encoder_s[b];
-    if (!(t > t_last)) [[unlikely]] {
-      out.glitches.push_back({t == t_last ? GlitchKind::kTimeRepeat : GlitchKind::kTimeBackwards, b, b, -1,
-                              fmt::format("t = {:.6f} s after {:.6f} s: sample dropped", t, t_last)});
-      continue;
+  auto jump = [&](size_t b, int i, int64_t d, double dt, double* dj, uint32_t& ex) {
+    out.glitches.push_back({GlitchKind::kJump, b, b, i,
+                            fmt::format("{} counts in {:.6f} s ({:.1f} rad/s > {} rad/s){}", d, dt,
+                                        static_cast<double>(d) * q / dt, options.max_wheel_rate_rad_s,
+                                        options.report_only ? "" : ": increment excluded")});
+    if (!options.report_only) {
+      ex |= 1u << i;
+      dj[i] = 0.0;
     }
-    ++j;
-    out.t_s[static_cast<size_t>(j)] = t;
-    out.source_sample[static_cast<size_t>(j)] = b;
-    const double dt = t - t_last;
-    const double max_counts = counts_per_s * dt;
-    const int64_t* ta = ticks + a * static_cast<size_t>(n);
-    const int64_t* tb = ticks + b * static_cast<size_t>(n);
-    double* dj = dth + j * n;
-    uint32_t ex = 0, zero = 0;
-    for (int i = 0; i < n; ++i) {
-      // countDelta: difference modulo 2^bits, sign-extended.
-      int64_t d = 0;
-      if (bits != 0)
-        d = static_cast<int64_t>((static_cast<uint64_t>(tb[i]) - static_cast<uint64_t>(ta[i])) << shift) >> shift;
-      else if (__builtin_sub_overflow(tb[i], ta[i], &d))
-        d = tb[i] > ta[i] ? INT64_MAX : INT64_MIN;  // beyond int64: saturated, a jump at any rate
-      const double dd = static_cast<double>(d);
-      dj[i] = q * dd;
-      zero |= static_cast<uint32_t>(d == 0) << i;
-      if (std::abs(dd) > max_counts) [[unlikely]] {
-        out.glitches.push_back({GlitchKind::kJump, b, b, i,
-                                fmt::format("{} counts in {:.6f} s ({:.1f} rad/s > {} rad/s){}", d, dt, dd * q / dt,
-                                            options.max_wheel_rate_rad_s,
-                                            options.report_only ? "" : ": increment excluded")});
-        if (!options.report_only) {
-          ex |= 1u << i;
-          dj[i] = 0.0;
-        }
-      }
-    }
-    out.excluded[static_cast<size_t>(j)] = ex;
-    a = b;
-    if (!stuck_test || (zero | open_runs) == 0) [[likely]] continue;
-    zero &= ~ex;
-    for (int i = 0; i < n; ++i) {
-      const uint32_t bit = 1u << i;
-      if (!(zero & bit)) {
-        if (open_runs & bit) closeRun(i, j - 1);
-        open_runs &= ~bit;
+  };
+  // kFour: 4 wheels and a wrapping counter (the common case), unrolled with one jump branch
+  // per sample; otherwise a loop over the runtime wheel count. Same arithmetic either way.
+  auto pass = [&]<bool kFour>() {
+    constexpr int kN = kFour ? 4 : 0;
+    const int nw = kFour ? kN : n;
+    for (size_t b = 1; b < L; ++b) {
+      const double t_last = out.t_s[static_cast<size_t>(j)], t = log.t_encoder_s[b];
+      if (!(t > t_last)) [[unlikely]] {
+        out.glitches.push_back({t == t_last ? GlitchKind::kTimeRepeat : GlitchKind::kTimeBackwards, b, b, -1,
+                                fmt::format("t = {:.6f} s after {:.6f} s: sample dropped", t, t_last)});
         continue;
       }
-      open_runs |= bit;
-      if (run_start[static_cast<size_t>(i)] < 0) run_start[static_cast<size_t>(i)] = j;
-      const bool others_move = (ex & ~bit) == 0 && (zero & ~bit) == 0;
-      if (others_move) run_predicted[static_cast<size_t>(i)] += predict.row(i).dot(out.dtheta.col(j));
+      ++j;
+      out.t_s[static_cast<size_t>(j)] = t;
+      out.source_sample[static_cast<size_t>(j)] = b;
+      const double dt = t - t_last;
+      const double max_counts = counts_per_s * dt;
+      const int64_t* ta = ticks + a * static_cast<size_t>(nw);
+      const int64_t* tb = ticks + b * static_cast<size_t>(nw);
+      double* dj = dth + j * nw;
+      uint32_t ex = 0, zero = 0;
+      if constexpr (kFour) {
+        int64_t d[4];
+        uint32_t over = 0;
+        for (int i = 0; i < 4; ++i) {
+          // countDelta: difference modulo 2^bits, sign-extended.
+          d[i] = static_cast<int64_t>((static_cast<uint64_t>(tb[i]) - static_cast<uint64_t>(ta[i])) << shift) >> shift;
+          const double dd = static_cast<double>(d[i]);
+          dj[i] = q * dd;
+          zero |= static_cast<uint32_t>(d[i] == 0) << i;
+          over |= static_cast<uint32_t>(std::abs(dd) > max_counts) << i;
+        }
+        if (over) [[unlikely]] {
+          for (int i = 0; i < 4; ++i)
+            if (over & (1u << i)) jump(b, i, d[i], dt, dj, ex);
+        }
+      } else {
+        for (int i = 0; i < nw; ++i) {
+          int64_t d = 0;
+          if (bits != 0)
+            d = static_cast<int64_t>((static_cast<uint64_t>(tb[i]) - static_cast<uint64_t>(ta[i])) << shift) >> shift;
+          else if (__builtin_sub_overflow(tb[i], ta[i], &d))
+            d = tb[i] > ta[i] ? INT64_MAX : INT64_MIN;  // beyond int64: saturated, a jump at any rate
+          const double dd = static_cast<double>(d);
+          dj[i] = q * dd;
+          zero |= static_cast<uint32_t>(d == 0) << i;
+          if (std::abs(dd) > max_counts) [[unlikely]] jump(b, i, d, dt, dj, ex);
+        }
+      }
+      out.excluded[static_cast<size_t>(j)] = ex;
+      a = b;
+      if (!stuck_test || (zero | open_runs) == 0) [[likely]] continue;
+      zero &= ~ex;
+      for (int i = 0; i < nw; ++i) {
+        const uint32_t bit = 1u << i;
+        if (!(zero & bit)) {
+          if (open_runs & bit) closeRun(i, j - 1);
+          open_runs &= ~bit;
+          continue;
+        }
+        open_runs |= bit;
+        if (run_start[static_cast<size_t>(i)] < 0) run_start[static_cast<size_t>(i)] = j;
+        const bool others_move = (ex & ~bit) == 0 && (zero & ~bit) == 0;
+        if (others_move) run_predicted[static_cast<size_t>(i)] += predict.row(i).dot(out.dtheta.col(j));
+      }
     }
-  }
+  };
+  if (n == 4 && bits != 0) pass.template operator()<true>();
+  else pass.template operator()<false>();
   const Eigen::Index K = j + 1;
   for (int i = 0; i < n && predict.size() > 0; ++i) closeRun(i, K - 1);
   if (static_cast<size_t>(K) < L) {

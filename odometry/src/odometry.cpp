@@ -70,6 +70,139 @@ class MaskedFits {
   bool scratch_valid_ = false;
 };
 
+// Dead reckoning of decoded samples in order, the per-sample step of both passes: the
+// least-squares fit to the wheels not excluded (held twist if they do not determine the
+// motion), the covariance recursion of odometry.h, the exact-arc step.
+class Integration {
+ public:
+  Integration(const data::Platform& platform, const DecodedEncoders& dec, const OdometryOptions& opt,
+              OdometryResult& res)
+      : dec_(dec),
+        res_(res),
+        fits_(data::wheelJacobian(platform.layout())),
+        n_(static_cast<int>(dec.dtheta.rows())),
+        covariance_(opt.covariance),
+        var_w_(platform.radPerCount() * platform.radPerCount() / 6.0),
+        sr2_(opt.slip.radius_tolerance * opt.slip.radius_tolerance),
+        C_(Mat3X::Zero(3, n_)),
+        d_(dec.dtheta.data()),
+        excluded_(dec.excluded.data()) {
+    const size_t K = dec.size();
+    res.trajectory.t_s = dec.t_s;
+    res.trajectory.T_world_body.resize(K);
+    res.covariance.resize(opt.covariance ? K : 0);
+    poses_ = res.trajectory.T_world_body.data();
+    if (K == 0) return;
+    poses_[0] = arc_.pose();
+    if (covariance_) res.covariance[0].setZero();
+    const double* F0 = fits_.get(0);
+    fast_ = n_ == 4 && F0 != nullptr && !covariance_;
+    if (F0 && n_ == 4) std::copy(F0, F0 + 12, F_);
+  }
+
+  // Samples [j0, j1), all inside `iv` (its wheel excluded) or outside any interval (nullptr).
+  void run(size_t j0, size_t j1, const SlipInterval* iv) {
+    for (size_t k = j0; k < j1; ++k) {
+      if (fast_ && !iv) {  // tight loop while all four wheels are valid
+        size_t j = k;
+        for (; j < j1 && excluded_[j] == 0; ++j) stepAll(j);
+        if (j > k) {
+          k = j - 1;
+          continue;
+        }
+      }
+      step(k, iv);
+    }
+  }
+  // Sample k with all four wheels valid, outside any interval (fast_ only).
+  [[gnu::always_inline]] void stepAll(size_t k) {
+    const double* dk = d_ + 4 * k;
+    const double x0 = F_[0] * dk[0] + F_[1] * dk[1] + F_[2] * dk[2] + F_[3] * dk[3];
+    const double x1 = F_[4] * dk[0] + F_[5] * dk[1] + F_[6] * dk[2] + F_[7] * dk[3];
+    const double x2 = F_[8] * dk[0] + F_[9] * dk[1] + F_[10] * dk[2] + F_[11] * dk[3];
+    arc_.step(x0, x1, x2);
+    poses_[k] = arc_.pose();
+    xi_last_[0] = x0;
+    xi_last_[1] = x1;
+    xi_last_[2] = x2;
+    k_last_ = k;
+  }
+  bool fast() const { return fast_; }
+
+ private:
+  void step(size_t k, const SlipInterval* iv) {
+    const int n = n_;
+    const double* dk = d_ + static_cast<size_t>(n) * k;
+    const uint32_t mask = excluded_[k] | (iv ? 1u << iv->wheel : 0u);
+    double xi[3];
+    const double* Fk = fits_.get(mask);
+    if (Fk) {
+      for (int r = 0; r < 3; ++r) {
+        double acc = 0;
+        for (int i = 0; i < n; ++i) acc += Fk[r * n + i] * dk[i];
+        xi_last_[r] = xi[r] = acc;
+      }
+      k_last_ = k;
+    } else {  // hold the last fitted twist (zero before the first fit)
+      const std::vector<double>& t = dec_.t_s;
+      const double scale = k_last_ == 0 ? 0.0 : (t[k] - t[k - 1]) / (t[k_last_] - t[k_last_ - 1]);
+      for (int r = 0; r < 3; ++r) xi[r] = xi_last_[r] * scale;
+      ++res_.held_samples;
+    }
+    if (covariance_) {
+      Eigen::Matrix3d A, B;
+      composeArcJacobians(arc_.pose(), Eigen::Vector3d(xi[0], xi[1], xi[2]), A, B);
+      if (Fk) {
+        // Column sums instead of dynamic-size products: no heap in the loop.
+        Eigen::Matrix3d Qxi = Eigen::Matrix3d::Zero(), AC_BGt = Eigen::Matrix3d::Zero(),
+                        BGBGt = Eigen::Matrix3d::Zero();
+        Mat3X BG(3, n);
+        const Mat3X AC = A * C_;
+        for (int i = 0; i < n; ++i) {
+          const Eigen::Vector3d Fi(Fk[i], Fk[n + i], Fk[2 * n + i]);
+          Qxi.noalias() += var_w_ * Fi * Fi.transpose();
+          BG.col(i) = B * Fi * dk[i];
+          AC_BGt.noalias() += AC.col(i) * BG.col(i).transpose();
+          BGBGt.noalias() += BG.col(i) * BG.col(i).transpose();
+        }
+        if (iv) {
+          for (int h = 0; h < n; ++h) {
+            const double* Fh = fits_.get(excluded_[k] | (1u << h));
+            if (!Fh) continue;
+            Eigen::Vector3d diff(-xi[0], -xi[1], -xi[2]);
+            for (int i = 0; i < n; ++i) diff += Eigen::Vector3d(Fh[i], Fh[n + i], Fh[2 * n + i]) * dk[i];
+            Qxi += iv->wheel_probability[static_cast<size_t>(h)] * diff * diff.transpose();
+          }
+        }
+        P_ = A * P_ * A.transpose() + AC_BGt + AC_BGt.transpose() + sr2_ * BGBGt + B * Qxi * B.transpose();
+        C_ = AC + sr2_ * BG;
+      } else {
+        P_ = A * P_ * A.transpose();  // held twist: no wheel information (uncertainty not modelled)
+        C_ = A * C_;
+      }
+      res_.covariance[k] = P_;
+    }
+    arc_.step(xi[0], xi[1], xi[2]);
+    poses_[k] = arc_.pose();
+  }
+
+  const DecodedEncoders& dec_;
+  OdometryResult& res_;
+  MaskedFits fits_;
+  int n_;
+  bool covariance_, fast_ = false;
+  double var_w_, sr2_;
+  ArcIntegrator arc_{{0, 0, 0}};
+  Eigen::Matrix3d P_ = Eigen::Matrix3d::Zero();
+  Mat3X C_;
+  double xi_last_[3] = {0, 0, 0};  // last fitted increment, at sample k_last_
+  size_t k_last_ = 0;
+  double F_[12] = {};  // J^+ of all four wheels, row-major
+  const double* d_;
+  const uint32_t* excluded_;
+  mrpt::math::TPose2D* poses_ = nullptr;
+};
+
 }  // namespace
 
 OdometryResult robustOdometry(const data::Platform& platform, const data::EncoderLog& log,
@@ -83,331 +216,70 @@ void robustOdometry(const data::Platform& platform, const data::EncoderLog& log,
                     OdometryResult& res) {
   decodeEncoders(log, platform, opt.decode, res.decoded);
   const DecodedEncoders& dec = res.decoded;
-  const int n = log.wheel_count;
-  const size_t K = dec.size();
-  const Eigen::MatrixX3d J = data::wheelJacobian(platform.layout());
   res.slips.clear();
   res.held_samples = 0;
-  if (opt.slip.enabled && n == 4) res.slips = detectSlip(dec, platform, opt.slip);
+  if (opt.slip.enabled && log.wheel_count == 4) res.slips = detectSlip(dec, platform, opt.slip);
   if (opt.identify_slip_wheels && !res.slips.empty()) opt.identify_slip_wheels(dec, res.slips);
-
-  MaskedFits fits(J);
-  res.trajectory.t_s = dec.t_s;
-  res.trajectory.T_world_body.resize(K);
-  res.covariance.resize(opt.covariance ? K : 0);
-  if (K == 0) return;
-
-  const double q = platform.radPerCount();
-  const double var_w = q * q / 6.0;
-  const double sr2 = opt.slip.radius_tolerance * opt.slip.radius_tolerance;
-  ArcIntegrator arc({0, 0, 0});
-  res.trajectory.T_world_body[0] = arc.pose();
-  if (opt.covariance) res.covariance[0].setZero();
-  Eigen::Matrix3d P = Eigen::Matrix3d::Zero();
-  Mat3X C = Mat3X::Zero(3, n);
-  double xi_last[3] = {0, 0, 0};  // last fitted increment, at sample k_last
-  size_t k_last = 0;
-  const double* d = dec.dtheta.data();
-  const double* F0 = fits.get(0);
-  const bool four = n == 4 && F0 != nullptr;
-  // Slip intervals are sorted and disjoint: a cursor gives the interval of each sample.
-  size_t next_slip = 0;
-  const auto nslips = res.slips.size();
-  mrpt::math::TPose2D* poses = res.trajectory.T_world_body.data();
-  const uint32_t* excluded = dec.excluded.data();
-  const bool fast = four && !opt.covariance;
-  double F[12] = {};
-  if (four) std::copy(F0, F0 + 12, F);
-  for (size_t k = 1; k < K; ++k) {
-    while (next_slip < nslips && res.slips[next_slip].last < k) ++next_slip;
-    if (fast) {  // tight loop over samples outside slip intervals with all wheels valid
-      const size_t end = opt.exclude_slipping_wheel && next_slip < nslips ? res.slips[next_slip].first : K;
-      size_t j = k;
-      for (; j < end && excluded[j] == 0; ++j) {
-        const double* dj = d + 4 * j;
-        const double x0 = F[0] * dj[0] + F[1] * dj[1] + F[2] * dj[2] + F[3] * dj[3];
-        const double x1 = F[4] * dj[0] + F[5] * dj[1] + F[6] * dj[2] + F[7] * dj[3];
-        const double x2 = F[8] * dj[0] + F[9] * dj[1] + F[10] * dj[2] + F[11] * dj[3];
-        arc.step(x0, x1, x2);
-        poses[j] = arc.pose();
-      }
-      if (j > k) {
-        k_last = j - 1;
-        const double* dl = d + 4 * k_last;
-        for (int r = 0; r < 3; ++r)
-          xi_last[r] = F[4 * r] * dl[0] + F[4 * r + 1] * dl[1] + F[4 * r + 2] * dl[2] + F[4 * r + 3] * dl[3];
-        k = j - 1;
-        continue;
-      }
-    }
-    const double* dk = d + static_cast<size_t>(n) * k;
-    const bool in_slip = opt.exclude_slipping_wheel && next_slip < nslips && res.slips[next_slip].first <= k;
-    const uint32_t mask = excluded[k] | (in_slip ? 1u << res.slips[next_slip].wheel : 0u);
-    double xi[3];
-    const double* Fk = fits.get(mask);
-    if (Fk) {
-      for (int r = 0; r < 3; ++r) {
-        double acc = 0;
-        for (int i = 0; i < n; ++i) acc += Fk[r * n + i] * dk[i];
-        xi_last[r] = xi[r] = acc;
-      }
-      k_last = k;
-    } else {  // hold the last fitted twist (zero before the first fit)
-      const double scale = k_last == 0 ? 0.0 : (dec.t_s[k] - dec.t_s[k - 1]) / (dec.t_s[k_last] - dec.t_s[k_last - 1]);
-      for (int r = 0; r < 3; ++r) xi[r] = xi_last[r] * scale;
-      ++res.held_samples;
-    }
-    if (opt.covariance) {
-      Eigen::Matrix3d A, B;
-      composeArcJacobians(arc.pose(), Eigen::Vector3d(xi[0], xi[1], xi[2]), A, B);
-      if (Fk) {
-        // Column sums instead of dynamic-size products: no heap in the loop.
-        Eigen::Matrix3d Qxi = Eigen::Matrix3d::Zero(), AC_BGt = Eigen::Matrix3d::Zero(), BGBGt = Eigen::Matrix3d::Zero();
-        Mat3X BG(3, n);
-        const Mat3X AC = A * C;
-        for (int i = 0; i < n; ++i) {
-          const Eigen::Vector3d Fi(Fk[i], Fk[n + i], Fk[2 * n + i]);
-          Qxi.noalias() += var_w * Fi * Fi.transpose();
-          BG.col(i) = B * Fi * dk[i];
-          AC_BGt.noalias() += AC.col(i) * BG.col(i).transpose();
-          BGBGt.noalias() += BG.col(i) * BG.col(i).transpose();
-        }
-        if (in_slip) {
-          const SlipInterval& iv = res.slips[next_slip];
-          for (int h = 0; h < n; ++h) {
-            const double* Fh = fits.get(dec.excluded[k] | (1u << h));
-            if (!Fh) continue;
-            Eigen::Vector3d diff(-xi[0], -xi[1], -xi[2]);
-            for (int i = 0; i < n; ++i) diff += Eigen::Vector3d(Fh[i], Fh[n + i], Fh[2 * n + i]) * dk[i];
-            Qxi += iv.wheel_probability[static_cast<size_t>(h)] * diff * diff.transpose();
-          }
-        }
-        P = A * P * A.transpose() + AC_BGt + AC_BGt.transpose() + sr2 * BGBGt + B * Qxi * B.transpose();
-        C = AC + sr2 * BG;
-      } else {
-        P = A * P * A.transpose();  // held twist: no wheel information (uncertainty not modelled)
-        C = A * C;
-      }
-      res.covariance[k] = P;
-    }
-    arc.step(xi[0], xi[1], xi[2]);
-    poses[k] = arc.pose();
+  Integration integ(platform, dec, opt, res);
+  // Slip intervals are sorted and disjoint.
+  size_t next = 1;
+  for (const SlipInterval& iv : res.slips) {
+    integ.run(next, iv.first, nullptr);
+    integ.run(iv.first, iv.last + 1, opt.exclude_slipping_wheel ? &iv : nullptr);
+    next = iv.last + 1;
   }
+  if (dec.size() > 0) integ.run(next, dec.size(), nullptr);
 }
 
 void fusedOdometry(const data::Platform& platform, const data::EncoderLog& log, const OdometryOptions& opt,
                    OdometryResult& res) {
-  // A whole-recording wheel identification hook (camera twist) needs every interval before integrating.
-  if (log.wheel_count != 4 || !opt.slip.enabled || opt.identify_slip_wheels) {
+  // A whole-recording wheel identification hook (camera twist) renames the wheels of every
+  // interval: it must run before integrating when the slipping wheel is excluded; otherwise the
+  // wheel does not enter the integration and the hook runs at the end.
+  if (log.wheel_count != 4 || !opt.slip.enabled || (opt.identify_slip_wheels && opt.exclude_slipping_wheel)) {
     robustOdometry(platform, log, opt, res);
     return;
   }
   decodeEncoders(log, platform, opt.decode, res.decoded);
   const DecodedEncoders& dec = res.decoded;
-  constexpr int n = 4;
   const size_t K = dec.size();
-  const Eigen::MatrixX3d J = data::wheelJacobian(platform.layout());
-  const Eigen::VectorXd nv = nullVector(J);  // throws like detectSlip for a bad layout
+  const Eigen::VectorXd nv = nullVector(data::wheelJacobian(platform.layout()));  // throws like detectSlip
   res.slips.clear();
   res.held_samples = 0;
-  MaskedFits fits(J);
-  res.trajectory.t_s = dec.t_s;
-  res.trajectory.T_world_body.resize(K);
-  res.covariance.resize(opt.covariance ? K : 0);
+  Integration integ(platform, dec, opt, res);
   if (K == 0) return;
-
-  // Integration state and per-sample step: the body of robustOdometry's loop.
-  const double q = platform.radPerCount();
-  const double var_w = q * q / 6.0;
-  const double sr2 = opt.slip.radius_tolerance * opt.slip.radius_tolerance;
-  ArcIntegrator arc({0, 0, 0});
-  res.trajectory.T_world_body[0] = arc.pose();
-  if (opt.covariance) res.covariance[0].setZero();
-  Eigen::Matrix3d P = Eigen::Matrix3d::Zero();
-  Mat3X C = Mat3X::Zero(3, n);
-  double xi_last[3] = {0, 0, 0};
-  size_t k_last = 0;
-  const double* d = dec.dtheta.data();
-  const double* F0 = fits.get(0);
-  const bool fast = F0 != nullptr && !opt.covariance;
-  double F[12] = {};
-  if (F0) std::copy(F0, F0 + 12, F);
-  mrpt::math::TPose2D* poses = res.trajectory.T_world_body.data();
-  const uint32_t* excluded = dec.excluded.data();
-  // Samples [j0, j1), all inside `iv` (the interval whose wheel is excluded) or outside any (nullptr).
-  auto integrate = [&](size_t j0, size_t j1, const SlipInterval* iv) {
-    for (size_t k = j0; k < j1; ++k) {
-      if (fast && !iv) {
-        size_t j = k;
-        for (; j < j1 && excluded[j] == 0; ++j) {
-          const double* dj = d + 4 * j;
-          const double x0 = F[0] * dj[0] + F[1] * dj[1] + F[2] * dj[2] + F[3] * dj[3];
-          const double x1 = F[4] * dj[0] + F[5] * dj[1] + F[6] * dj[2] + F[7] * dj[3];
-          const double x2 = F[8] * dj[0] + F[9] * dj[1] + F[10] * dj[2] + F[11] * dj[3];
-          arc.step(x0, x1, x2);
-          poses[j] = arc.pose();
-        }
-        if (j > k) {
-          k_last = j - 1;
-          const double* dl = d + 4 * k_last;
-          for (int r = 0; r < 3; ++r)
-            xi_last[r] = F[4 * r] * dl[0] + F[4 * r + 1] * dl[1] + F[4 * r + 2] * dl[2] + F[4 * r + 3] * dl[3];
-          k = j - 1;
-          continue;
-        }
-      }
-      const double* dk = d + static_cast<size_t>(n) * k;
-      const uint32_t mask = excluded[k] | (iv ? 1u << iv->wheel : 0u);
-      double xi[3];
-      const double* Fk = fits.get(mask);
-      if (Fk) {
-        for (int r = 0; r < 3; ++r) {
-          double acc = 0;
-          for (int i = 0; i < n; ++i) acc += Fk[r * n + i] * dk[i];
-          xi_last[r] = xi[r] = acc;
-        }
-        k_last = k;
-      } else {
-        const double scale = k_last == 0 ? 0.0 : (dec.t_s[k] - dec.t_s[k - 1]) / (dec.t_s[k_last] - dec.t_s[k_last - 1]);
-        for (int r = 0; r < 3; ++r) xi[r] = xi_last[r] * scale;
-        ++res.held_samples;
-      }
-      if (opt.covariance) {
-        Eigen::Matrix3d A, B;
-        composeArcJacobians(arc.pose(), Eigen::Vector3d(xi[0], xi[1], xi[2]), A, B);
-        if (Fk) {
-          Eigen::Matrix3d Qxi = Eigen::Matrix3d::Zero(), AC_BGt = Eigen::Matrix3d::Zero(), BGBGt = Eigen::Matrix3d::Zero();
-          Mat3X BG(3, n);
-          const Mat3X AC = A * C;
-          for (int i = 0; i < n; ++i) {
-            const Eigen::Vector3d Fi(Fk[i], Fk[n + i], Fk[2 * n + i]);
-            Qxi.noalias() += var_w * Fi * Fi.transpose();
-            BG.col(i) = B * Fi * dk[i];
-            AC_BGt.noalias() += AC.col(i) * BG.col(i).transpose();
-            BGBGt.noalias() += BG.col(i) * BG.col(i).transpose();
-          }
-          if (iv) {
-            for (int h = 0; h < n; ++h) {
-              const double* Fh = fits.get(dec.excluded[k] | (1u << h));
-              if (!Fh) continue;
-              Eigen::Vector3d diff(-xi[0], -xi[1], -xi[2]);
-              for (int i = 0; i < n; ++i) diff += Eigen::Vector3d(Fh[i], Fh[n + i], Fh[2 * n + i]) * dk[i];
-              Qxi += iv->wheel_probability[static_cast<size_t>(h)] * diff * diff.transpose();
-            }
-          }
-          P = A * P * A.transpose() + AC_BGt + AC_BGt.transpose() + sr2 * BGBGt + B * Qxi * B.transpose();
-          C = AC + sr2 * BG;
-        } else {
-          P = A * P * A.transpose();
-          C = A * C;
-        }
-        res.covariance[k] = P;
-      }
-      arc.step(xi[0], xi[1], xi[2]);
-      poses[k] = arc.pose();
-    }
-  };
   if (K < 3) {  // detectSlip: no test
-    integrate(1, K, nullptr);
+    integ.run(1, K, nullptr);
     return;
   }
 
-  // Slip test: the same statistic, threshold, runs, trim and wheel identification as detectSlip.
-  const double nn[4] = {nv(0), nv(1), nv(2), nv(3)};
-  const double n2[4] = {nn[0] * nn[0], nn[1] * nn[1], nn[2] * nn[2], nn[3] * nn[3]};
-  const double var_q = q * q / 6.0;
-  const double sr2_slip = sr2;
-  const Eigen::Index Ki = static_cast<Eigen::Index>(K);
-  std::vector<double> dts;
-  const Eigen::Index stride = std::max<Eigen::Index>(1, (Ki - 1) / 4096);
-  for (Eigen::Index k = 1; k < Ki; k += stride)
-    dts.push_back(dec.t_s[static_cast<size_t>(k)] - dec.t_s[static_cast<size_t>(k - 1)]);
-  std::nth_element(dts.begin(), dts.begin() + static_cast<long>(dts.size() / 2), dts.end());
-  const double dt_med = dts[dts.size() / 2];
-  const Eigen::Index W = std::max<Eigen::Index>(1, std::lround(opt.slip.window_s / dt_med));
-  const double z = slipThreshold(opt.slip.false_alarms_per_hour, static_cast<double>(W) * dt_med);
-  const double z2 = z * z;
-  auto residual = [&](Eigen::Index k) {
-    const double* dk = d + 4 * k;
-    return excluded[k] ? 0.0 : nn[0] * dk[0] + nn[1] * dk[1] + nn[2] * dk[2] + nn[3] * dk[3];
-  };
-  auto sampleSignificant = [&](Eigen::Index j) {
-    const double* dj = d + 4 * j;
-    const double var = var_q + sr2_slip * (n2[0] * dj[0] * dj[0] + n2[1] * dj[1] * dj[1] + n2[2] * dj[2] * dj[2] + n2[3] * dj[3] * dj[3]);
-    const double sj = residual(j);
-    return sj * sj > z2 * var;
-  };
-  auto makeInterval = [&](Eigen::Index k1, Eigen::Index k2) {
-    return detail::makeSlipInterval(dec, nn, W, Ki, k1, k2, residual, sampleSignificant);
-  };
-
-  size_t next = 1;                           // next sample to integrate
-  Eigen::Index g_first = -1, g_last = -1;    // pending group of merged runs
-  auto finishGroup = [&] {
-    SlipInterval iv = makeInterval(g_first, g_last);
-    integrate(next, iv.first, nullptr);
-    integrate(iv.first, iv.last + 1, opt.exclude_slipping_wheel ? &iv : nullptr);
-    next = iv.last + 1;
-    res.slips.push_back(std::move(iv));
-    g_first = -1;
-  };
-  double S = 0, Th[4] = {0, 0, 0, 0};
-  Eigen::Index run_first = -1;
-  std::vector<double> ring(static_cast<size_t>(W), 0.0);
-  size_t slot_index = static_cast<size_t>(1 % W);  // k mod W without a division per sample
+  // Slip test of detectSlip; integration one window behind it.
+  detail::WindowTest test(dec, nv, platform.radPerCount(), opt.slip);
+  detail::RunGrouper groups(test.W);
+  const Eigen::Index W = test.W, Ki = static_cast<Eigen::Index>(K);
+  const bool fast = integ.fast();
+  const uint32_t* excluded = dec.excluded.data();
+  size_t next = 1;  // next sample to integrate
   for (Eigen::Index k = 1; k < Ki; ++k) {
-    const double* dk = d + 4 * k;
-    const double sk = residual(k);
-    double& slot = ring[slot_index];
-    if (++slot_index == static_cast<size_t>(W)) slot_index = 0;
-    S += sk - slot;
-    slot = sk;
-    for (int i = 0; i < 4; ++i) Th[i] += dk[i];
-    if (k > W) {
-      const double* dw = d + 4 * (k - W);
-      for (int i = 0; i < 4; ++i) Th[i] -= dw[i];
+    if (groups.push(k, test.push(k), k == Ki - 1)) {
+      SlipInterval iv = detail::makeSlipInterval(dec, test, Ki, groups.first(), groups.last());
+      integ.run(next, iv.first, nullptr);
+      integ.run(iv.first, iv.last + 1, opt.exclude_slipping_wheel ? &iv : nullptr);
+      next = iv.last + 1;
+      res.slips.push_back(std::move(iv));
     }
-    const double var = var_q + sr2_slip * (n2[0] * Th[0] * Th[0] + n2[1] * Th[1] * Th[1] + n2[2] * Th[2] * Th[2] + n2[3] * Th[3] * Th[3]);
-    const bool flagged = S * S > z2 * var;
-    if (flagged && run_first < 0) run_first = k;
-    if ((!flagged || k == Ki - 1) && run_first >= 0) {
-      const Eigen::Index last = flagged ? k : k - 1;
-      if (g_first >= 0 && run_first - g_last <= W) {
-        g_last = last;
-      } else {
-        if (g_first >= 0) finishGroup();
-        g_first = run_first;
-        g_last = last;
-      }
-      run_first = -1;
+    if (!groups.idle() || k - W + 2 <= static_cast<Eigen::Index>(next)) continue;
+    // Any later interval starts at or after k - W + 2 (trimmed start >= first flagged - W + 1).
+    const auto safe = static_cast<size_t>(k - W + 2);
+    if (fast && safe == next + 1 && excluded[next] == 0) {
+      integ.stepAll(next);  // in the same iteration as the window test: the two dependency chains overlap
+    } else {
+      integ.run(next, safe, nullptr);
     }
-    if (run_first >= 0) continue;
-    if (g_first >= 0) {
-      // No later run can merge once a window has passed (its first window would start after g_last + W).
-      if (k >= g_last + W) finishGroup();
-    } else if (k - W + 2 > static_cast<Eigen::Index>(next)) {
-      // Any later interval starts at or after k - W + 2 (trimmed start >= first flagged - W + 1).
-      const auto safe = static_cast<size_t>(k - W + 2);
-      if (fast && safe == next + 1 && excluded[next] == 0) {
-        // One step in the same iteration as the window test: the two dependency chains overlap.
-        const double* dj = d + 4 * next;
-        const double x0 = F[0] * dj[0] + F[1] * dj[1] + F[2] * dj[2] + F[3] * dj[3];
-        const double x1 = F[4] * dj[0] + F[5] * dj[1] + F[6] * dj[2] + F[7] * dj[3];
-        const double x2 = F[8] * dj[0] + F[9] * dj[1] + F[10] * dj[2] + F[11] * dj[3];
-        arc.step(x0, x1, x2);
-        poses[next] = arc.pose();
-        xi_last[0] = x0;
-        xi_last[1] = x1;
-        xi_last[2] = x2;
-        k_last = next;
-      } else {
-        integrate(next, safe, nullptr);
-      }
-      next = safe;
-    }
+    next = safe;
   }
-  if (g_first >= 0) finishGroup();
-  integrate(next, K, nullptr);
+  integ.run(next, K, nullptr);
+  if (opt.identify_slip_wheels && !res.slips.empty()) opt.identify_slip_wheels(dec, res.slips);
 }
 
 void writeCovarianceCsv(const data::Trajectory& traj, const std::vector<Eigen::Matrix3d>& cov,

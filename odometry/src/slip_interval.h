@@ -1,4 +1,5 @@
-// Private to odometry/: the end of the slip test shared by detectSlip and fusedOdometry.
+// Private to odometry/: the slip test (slip.h) shared by detectSlip and fusedOdometry: its
+// constants, the sliding-window statistic, and the interval trim + wheel identification.
 #pragma once
 
 #include <omniloc/odometry/slip.h>
@@ -6,17 +7,126 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <vector>
 
 namespace omniloc::odometry::detail {
 
-// A flagged run of windows [k1, k2] (window length W samples, K samples in all) as a slip
-// interval: trimmed to its significant samples (the hull if none stands out alone), its peak
-// residual, and the slipping wheel by leave-one-out roughness of the wheel rates over
-// [a - W, b + W]: p_i ∝ R_i^(-m/2). residual(k) is n . dtheta_k, significant(k) the per-sample test.
-template <class Residual, class Significant>
-SlipInterval makeSlipInterval(const DecodedEncoders& dec, const double n[4], Eigen::Index W, Eigen::Index K,
-                              Eigen::Index k1, Eigen::Index k2, const Residual& residual,
-                              const Significant& significant) {
+// The window test of slip.h on decoded 4-wheel increments: S = n . (theta_k - theta_{k-W}),
+// var(S) = q^2/6 + sigma_r^2 sum_i n_i^2 Theta_i^2, flagged when S^2 > z*^2 var(S).
+class WindowTest {
+ public:
+  // nv: unit null vector (nullVector); K >= 2 decoded samples.
+  WindowTest(const DecodedEncoders& dec, const Eigen::VectorXd& nv, double rad_per_count, const SlipOptions& opt)
+      : d_(dec.dtheta.data()), ex_(dec.excluded.data()) {
+    for (int i = 0; i < 4; ++i) {
+      n[i] = nv(i);
+      n2_[i] = n[i] * n[i];
+    }
+    var_q_ = rad_per_count * rad_per_count / 6.0;
+    sr2_ = opt.radius_tolerance * opt.radius_tolerance;
+    // Median sample period, from at most ~4096 evenly spread increments.
+    const auto K = static_cast<Eigen::Index>(dec.size());
+    std::vector<double> dts;
+    const Eigen::Index stride = std::max<Eigen::Index>(1, (K - 1) / 4096);
+    for (Eigen::Index k = 1; k < K; k += stride)
+      dts.push_back(dec.t_s[static_cast<size_t>(k)] - dec.t_s[static_cast<size_t>(k - 1)]);
+    std::nth_element(dts.begin(), dts.begin() + static_cast<long>(dts.size() / 2), dts.end());
+    const double dt_med = dts[dts.size() / 2];
+    W = std::max<Eigen::Index>(1, std::lround(opt.window_s / dt_med));
+    const double z = slipThreshold(opt.false_alarms_per_hour, static_cast<double>(W) * dt_med);
+    z2_ = z * z;
+    ring_.assign(static_cast<size_t>(W), 0.0);
+    slot_ = static_cast<size_t>(1 % W);
+  }
+
+  // n . dtheta_k; 0 for a sample with an excluded wheel.
+  double residual(Eigen::Index k) const {
+    const double* dk = d_ + 4 * k;
+    return ex_[k] ? 0.0 : n[0] * dk[0] + n[1] * dk[1] + n[2] * dk[2] + n[3] * dk[3];
+  }
+  // The same test on the single increment j (W = 1).
+  bool significant(Eigen::Index j) const {
+    const double* dj = d_ + 4 * j;
+    const double var = var_q_ + sr2_ * (n2_[0] * dj[0] * dj[0] + n2_[1] * dj[1] * dj[1] + n2_[2] * dj[2] * dj[2] +
+                                        n2_[3] * dj[3] * dj[3]);
+    const double sj = residual(j);
+    return sj * sj > z2_ * var;
+  }
+  // Adds increment k (called for k = 1, 2, ... in order) and tests the window ending there.
+  [[gnu::always_inline]] bool push(Eigen::Index k) {
+    const double* dk = d_ + 4 * k;
+    const double sk = residual(k);
+    double& slot = ring_[slot_];  // residual of k - W (0 before the window fills)
+    if (++slot_ == static_cast<size_t>(W)) slot_ = 0;
+    S_ += sk - slot;
+    slot = sk;
+    for (int i = 0; i < 4; ++i) Th_[i] += dk[i];
+    if (k > W) {
+      const double* dw = d_ + 4 * (k - W);
+      for (int i = 0; i < 4; ++i) Th_[i] -= dw[i];
+    }
+    const double var = var_q_ + sr2_ * (n2_[0] * Th_[0] * Th_[0] + n2_[1] * Th_[1] * Th_[1] +
+                                        n2_[2] * Th_[2] * Th_[2] + n2_[3] * Th_[3] * Th_[3]);
+    return S_ * S_ > z2_ * var;
+  }
+
+  double n[4];        // null vector
+  Eigen::Index W = 1; // window [samples]
+
+ private:
+  const double* d_;
+  const uint32_t* ex_;
+  double n2_[4], var_q_, sr2_, z2_;
+  std::vector<double> ring_;
+  size_t slot_ = 0;  // k mod W for the next k, without a division per sample
+  double S_ = 0, Th_[4] = {0, 0, 0, 0};
+};
+
+// Runs of flagged windows merged into groups when a run starts at most W after the previous
+// one ended. Fed window by window; a group is complete once a window has passed after it
+// without a new run (no later run can merge).
+class RunGrouper {
+ public:
+  explicit RunGrouper(Eigen::Index W) : W_(W) {}
+  // Window k (k = 1, 2, ...; at_end for the last); true when a group completed: first(), last().
+  bool push(Eigen::Index k, bool flagged, bool at_end) {
+    if (flagged && run_first_ < 0) run_first_ = k;
+    if ((!flagged || at_end) && run_first_ >= 0) {
+      const Eigen::Index last = flagged ? k : k - 1;
+      if (g_first_ >= 0 && run_first_ - g_last_ <= W_) {
+        g_last_ = last;
+      } else {  // g_first_ < 0 here: a group is completed before a run could start beyond W
+        g_first_ = run_first_;
+        g_last_ = last;
+      }
+      run_first_ = -1;
+    }
+    if (run_first_ < 0 && g_first_ >= 0 && (k >= g_last_ + W_ || at_end)) return complete();
+    return false;
+  }
+  bool idle() const { return run_first_ < 0 && g_first_ < 0; }  // no run or group open
+  Eigen::Index first() const { return done_first_; }
+  Eigen::Index last() const { return done_last_; }
+
+ private:
+  bool complete() {
+    done_first_ = g_first_;
+    done_last_ = g_last_;
+    g_first_ = -1;
+    return true;
+  }
+  Eigen::Index W_, run_first_ = -1, g_first_ = -1, g_last_ = -1, done_first_ = -1, done_last_ = -1;
+};
+
+// A group of flagged windows [k1, k2] (K samples in all) as a slip interval: trimmed to its
+// significant samples (the hull if none stands out alone), its peak residual, and the slipping
+// wheel by leave-one-out roughness of the wheel rates over [a - W, b + W]: p_i ∝ R_i^(-m/2).
+inline SlipInterval makeSlipInterval(const DecodedEncoders& dec, const WindowTest& test, Eigen::Index K,
+                                     Eigen::Index k1, Eigen::Index k2) {
+  const Eigen::Index W = test.W;
+  const double* n = test.n;
+  auto residual = [&](Eigen::Index k) { return test.residual(k); };
+  auto significant = [&](Eigen::Index j) { return test.significant(j); };
   const double* d = dec.dtheta.data();
   Eigen::Index a = std::max<Eigen::Index>(1, k1 - W + 1), b = k2;
   const Eigen::Index a0 = a, b0 = b;

@@ -95,6 +95,29 @@ TEST(Fused, SameAsReferenceOnSimulatedSlip) {
   }
 }
 
+// omniloc replay without --robust: slips reported only, a hook renames their wheels (camera).
+TEST(Fused, SameAsReferenceWithWheelHookReportOnly) {
+  test::SimOptions so;
+  so.seed = 3;
+  so.slips = {{8.0, 9.5, 0, 1.0, 4.0}, {20.0, 21.0, 1, 0.4, 0.0}};
+  const test::SimLog sim = test::simulate(test::simPlatform(), so);
+  OdometryOptions o = withCovariance(true);
+  o.exclude_slipping_wheel = false;
+  o.decode.report_only = true;
+  size_t calls = 0;
+  o.identify_slip_wheels = [&calls](const DecodedEncoders& dec, std::vector<SlipInterval>& slips) {
+    ++calls;
+    ASSERT_GT(dec.size(), 0u);
+    for (SlipInterval& s : slips) s.wheel = (s.wheel + 1) % 4;
+  };
+  expectSame(test::simPlatform(), sim.log, o);
+  EXPECT_EQ(calls, 2u);  // once per pass
+  OdometryResult r;
+  fusedOdometry(test::simPlatform(), sim.log, o, r);
+  ASSERT_EQ(r.slips.size(), 2u);
+  EXPECT_EQ(r.slips[0].wheel, 1);  // renamed from wheel 0
+}
+
 TEST(Fused, SameAsReferenceWithGlitches) {
   test::SimOptions o;
   o.duration_s = 12;

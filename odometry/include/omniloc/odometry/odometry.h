@@ -59,9 +59,10 @@ void robustOdometry(const data::Platform& platform, const data::EncoderLog& log,
 // The same result in one streaming pass after decoding (4 wheels, slip test on): per sample the
 // window statistic of detectSlip and the exact-arc step, the integration one window behind the
 // test so that each slip interval (trim and wheel identification included) is known before its
-// samples are integrated. Agrees with robustOdometry (poses to rounding, slip intervals and
-// glitches exactly; tests/odometry/test_fused_pass.cpp); other configurations (other wheel counts, slip
-// test off, an identify_slip_wheels hook) call robustOdometry.
+// samples are integrated. Agrees with robustOdometry bit for bit (tests/odometry/test_fused_pass.cpp).
+// An identify_slip_wheels hook runs after the pass when exclude_slipping_wheel is off (the wheel
+// does not enter the integration); other wheel counts, slip test off, or a hook with
+// exclude_slipping_wheel call robustOdometry.
 void fusedOdometry(const data::Platform& platform, const data::EncoderLog& log, const OdometryOptions& options,
                    OdometryResult& result);
 
