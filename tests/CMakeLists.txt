@@ -49,6 +49,10 @@ omniloc_test(test_odometry_robust
   SOURCES odometry/test_slip.cpp odometry/test_robust_real.cpp odometry/test_covariance.cpp odometry/test_fused_pass.cpp
   LIBS omniloc::odometry mrpt::poses fmt::fmt)
 add_dependencies(test_odometry_robust omniloc)
+# slip intervals on simulated recordings against the simulator's truth (issue 3)
+omniloc_test(test_slip_sim
+  SOURCES odometry/test_slip_sim.cpp
+  LIBS omniloc::sim omniloc::odometry)
 omniloc_test(test_sim
   SOURCES sim/test_sim.cpp sim/test_sim_calibration.cpp
   LIBS omniloc::sim omniloc::odometry nlohmann_json::nlohmann_json)

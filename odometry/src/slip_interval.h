@@ -44,14 +44,6 @@ class WindowTest {
     const double* dk = d_ + 4 * k;
     return ex_[k] ? 0.0 : n[0] * dk[0] + n[1] * dk[1] + n[2] * dk[2] + n[3] * dk[3];
   }
-  // The same test on the single increment j (W = 1).
-  bool significant(Eigen::Index j) const {
-    const double* dj = d_ + 4 * j;
-    const double var = var_q_ + sr2_ * (n2_[0] * dj[0] * dj[0] + n2_[1] * dj[1] * dj[1] + n2_[2] * dj[2] * dj[2] +
-                                        n2_[3] * dj[3] * dj[3]);
-    const double sj = residual(j);
-    return sj * sj > z2_ * var;
-  }
   // Adds increment k (called for k = 1, 2, ... in order) and tests the window ending there.
   [[gnu::always_inline]] bool push(Eigen::Index k) {
     const double* dk = d_ + 4 * k;
@@ -118,24 +110,41 @@ class RunGrouper {
   Eigen::Index W_, run_first_ = -1, g_first_ = -1, g_last_ = -1, done_first_ = -1, done_last_ = -1;
 };
 
-// A group of flagged windows [k1, k2] (K samples in all) as a slip interval: trimmed to its
-// significant samples (the hull if none stands out alone), its peak residual, and the slipping
-// wheel by leave-one-out roughness of the wheel rates over [a - W, b + W]: p_i ∝ R_i^(-m/2).
+// A group of flagged windows [k1, k2] (K samples in all) as a slip interval: its ends placed
+// by the change-point rule of slip.h inside the first and last flagged windows, its peak
+// residual, and the slipping wheel by leave-one-out roughness of the wheel rates over
+// [a - W, b + W]: p_i ∝ R_i^(-m/2).
 inline SlipInterval makeSlipInterval(const DecodedEncoders& dec, const WindowTest& test, Eigen::Index K,
                                      Eigen::Index k1, Eigen::Index k2) {
   const Eigen::Index W = test.W;
   const double* n = test.n;
-  auto residual = [&](Eigen::Index k) { return test.residual(k); };
-  auto significant = [&](Eigen::Index j) { return test.significant(j); };
   const double* d = dec.dtheta.data();
-  Eigen::Index a = std::max<Eigen::Index>(1, k1 - W + 1), b = k2;
-  const Eigen::Index a0 = a, b0 = b;
-  while (a < b && !significant(a)) ++a;
-  while (b > a && !significant(b)) --b;
-  if (a == b && !significant(a)) {  // spread-out slip: keep the hull
-    a = a0;
-    b = b0;
+  auto residual = [&](Eigen::Index k) { return test.residual(k); };
+  // Start: the a in the first flagged window [k1 - W + 1, k1] where the residual summed from a
+  // to k1, signed like that window's sum, peaks (the latest a on ties).
+  const Eigen::Index a_lo = std::max<Eigen::Index>(1, k1 - W + 1), b_lo = std::max<Eigen::Index>(1, k2 - W + 1);
+  double sum_w = 0;
+  for (Eigen::Index j = a_lo; j <= k1; ++j) sum_w += residual(j);
+  const double sgn_a = sum_w < 0 ? -1.0 : 1.0;
+  Eigen::Index a = k1;
+  double acc = 0, top = -std::numeric_limits<double>::infinity();
+  for (Eigen::Index j = k1; j >= a_lo; --j) {
+    acc += sgn_a * residual(j);
+    if (acc > top) top = acc, a = j;
   }
+  // End: the b in the last flagged window [k2 - W + 1, k2] where the residual summed from the
+  // window's start to b, signed like that window's sum, peaks (the earliest b on ties).
+  sum_w = 0;
+  for (Eigen::Index j = b_lo; j <= k2; ++j) sum_w += residual(j);
+  const double sgn_b = sum_w < 0 ? -1.0 : 1.0;
+  Eigen::Index b = k2;
+  acc = 0;
+  top = -std::numeric_limits<double>::infinity();
+  for (Eigen::Index j = b_lo; j <= k2; ++j) {
+    acc += sgn_b * residual(j);
+    if (acc > top) top = acc, b = j;
+  }
+  if (b < a) std::swap(a, b);  // one short burst: both windows overlap
   SlipInterval iv;
   iv.first = static_cast<size_t>(a);
   iv.last = static_cast<size_t>(b);

@@ -1,6 +1,7 @@
 #include <omniloc/sim/simulator.h>
 
 #include <omniloc/controller/pid.h>
+#include <omniloc/odometry/slip.h>
 
 #include <algorithm>
 #include <cmath>
@@ -49,6 +50,74 @@ class SlipTracker {
   std::array<int, kWheels> current_{-1, -1, -1, -1}, last_{-1, -1, -1, -1};
 };
 
+// SlipTruthParams: per wheel, the slip and wheel turn over the trailing window of `steps`
+// physics steps, tested at the window's centre time.
+class DetectableSlipTracker {
+ public:
+  DetectableSlipTracker(const ScenarioConfig& c, double dt) : steps_(std::max<int64_t>(1, std::llround(c.slip_truth.window_s / dt))) {
+    const Eigen::VectorXd n = odometry::nullVector(data::wheelJacobian(c.nominal.layout()));
+    for (int i = 0; i < kWheels; ++i) n_[static_cast<size_t>(i)] = n(i);
+    const double q = c.nominal.radPerCount();
+    var_q_ = q * q / 6.0;
+    sr2_ = c.slip_truth.radius_tolerance * c.slip_truth.radius_tolerance;
+    const double z = odometry::slipThreshold(c.slip_truth.false_alarms_per_hour, static_cast<double>(steps_) * dt);
+    z2_ = z * z;
+    r_ = c.nominal.wheel_radius_m;
+    gap_ = static_cast<double>(steps_) * dt;
+    ring_.assign(static_cast<size_t>(steps_), {});
+  }
+  // After the step ending at t: slip velocities u [m/s], wheel rates [rad/s] and slip flags of that step.
+  void update(double t, double dt, const WheelArray& u, const WheelArray& rate, const std::array<bool, kWheels>& slipping,
+              std::vector<Interval>& out) {
+    Sample& old = ring_[static_cast<size_t>(next_)];
+    old.slipping = slipping;
+    for (size_t i = 0; i < kWheels; ++i) {
+      const double slip = u[i] * dt / r_, turn = rate[i] * dt;
+      slip_[i] += slip - old.slip[i];
+      turn_[i] += turn - old.turn[i];
+      old.slip[i] = slip;
+      old.turn[i] = turn;
+    }
+    next_ = (next_ + 1) % steps_;
+    if (++seen_ < steps_) return;
+    double var = var_q_;
+    for (size_t j = 0; j < kWheels; ++j) var += sr2_ * n_[j] * n_[j] * turn_[j] * turn_[j];
+    // The window's centre step (next_ is now the oldest).
+    const int64_t centre = steps_ - 1 - steps_ / 2;
+    const double tc = t - static_cast<double>(centre) * dt;
+    const Sample& mid = ring_[static_cast<size_t>((next_ + steps_ / 2) % steps_)];
+    for (int i = 0; i < kWheels; ++i) {
+      const size_t w = static_cast<size_t>(i);
+      const double s = n_[w] * slip_[w];
+      if (mid.slipping[w] && s * s > z2_ * var) {
+        if (open_[w] < 0) {
+          if (last_[w] >= 0 && tc - out[static_cast<size_t>(last_[w])].t_end_s < gap_) {
+            open_[w] = last_[w];
+          } else {
+            out.push_back({tc, tc, i + 1});
+            open_[w] = static_cast<int>(out.size()) - 1;
+          }
+        }
+        out[static_cast<size_t>(open_[w])].t_end_s = tc;
+      } else if (open_[w] >= 0) {
+        last_[w] = open_[w];
+        open_[w] = -1;
+      }
+    }
+  }
+
+ private:
+  struct Sample {
+    WheelArray slip{}, turn{};
+    std::array<bool, kWheels> slipping{};
+  };
+  int64_t steps_, next_ = 0, seen_ = 0;
+  WheelArray n_{}, slip_{}, turn_{};
+  double var_q_, sr2_, z2_, r_, gap_;
+  std::vector<Sample> ring_;
+  std::array<int, kWheels> open_{-1, -1, -1, -1}, last_{-1, -1, -1, -1};
+};
+
 }  // namespace
 
 SimResult simulate(const ScenarioConfig& c, const StepObserver& observer) { return simulate(c, observer, {}); }
@@ -84,6 +153,7 @@ SimResult simulate(const ScenarioConfig& c, const StepObserver& observer, const 
   std::uniform_real_distribution<double> jitter(-c.encoders.jitter_s, c.encoders.jitter_s);
   res.encoders.wheel_count = kWheels;
   SlipTracker slips;
+  DetectableSlipTracker detectable(c, dt);
   WheelArray load_sum{};
 
   auto counts = [&](int i) {
@@ -162,6 +232,7 @@ SimResult simulate(const ScenarioConfig& c, const StepObserver& observer, const 
     }
     const double t_next = static_cast<double>(k + 1) * dt;
     slips.update(t_next, plant.slipping(), res.slips);
+    detectable.update(t_next, dt, plant.slipVelocity(), plant.wheelRate(), plant.slipping(), res.detectable_slips);
     truth(t_next);
     if (observer) observer(t_next, plant);
     if ((k + 1) % log_every == 0) log(t_next);

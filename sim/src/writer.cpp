@@ -53,6 +53,13 @@ std::string truthJson(const ScenarioConfig& c, const SimResult& r) {
   j["friction_patches"] = patches;  // [x, y, radius, mu_static, mu_kinetic], world [m]
   j["slip_threshold_mps"] = c.plant.friction.slip_threshold_mps;
   j["slip_intervals"] = intervals(r.slips);  // [t_start, t_end, wheel 1..4], encoder clock
+  // What an encoder test can see (SlipTruthParams in simulator.h), same format.
+  j["detectable_slip_intervals"] = intervals(r.detectable_slips);
+  j["detectable_slip"] = {{"window_s", c.slip_truth.window_s},
+                          {"radius_tolerance", c.slip_truth.radius_tolerance},
+                          {"false_alarms_per_hour", c.slip_truth.false_alarms_per_hour},
+                          {"rule", "slipping and |n_i| |int u_i dt| / r over the window centred at t > z* sqrt(q^2/6 + "
+                                   "sigma_r^2 sum_j n_j^2 Theta_j^2); gaps shorter than a window merged"}};
   j["slip_distance_m"] = array(r.slip_distance_m);
   j["occlusions"] = intervals(r.occlusions);  // [t_start, t_end, LED 1..3], encoder clock
   j["dropped_frames"] = array(r.dropped_frames);

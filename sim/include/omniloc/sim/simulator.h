@@ -67,6 +67,20 @@ struct CameraSimParams {
   double distractor_rate_radps = 0.3;
 };
 
+// Truth for encoder-based slip detection: a wheel slips DETECTABLY while it slips (|u_i| above
+// the plant's slip threshold) and its slip over the test window centred there, as wheel angle
+// along the residual direction, |n_i| |int u_i dt| / r over [t - T/2, t + T/2] (r nominal), exceeds z* times the encoder residual noise of that window,
+// sqrt(q^2/6 + sigma_r^2 sum_j n_j^2 Theta_j^2) (quantisation q of the nominal encoder,
+// relative radius tolerance sigma_r, Theta_j the wheel turns over the window; the model of
+// odometry/slip.h), z* set by the false-alarm rate. Slip below it (a wheel creeping at the
+// level of a radius error) is indistinguishable from rolling by any encoder test at that rate.
+// Gaps shorter than one window are merged.
+struct SlipTruthParams {
+  double window_s = 0.1;
+  double radius_tolerance = 0.01;
+  double false_alarms_per_hour = 1.0;
+};
+
 struct ScenarioConfig {
   std::string name;
   uint64_t seed = 1;
@@ -79,6 +93,7 @@ struct ScenarioConfig {
   controller::Path reference{Eigen::Vector3d::Zero()};  // x_d(t) of the body origin
   EncoderSimParams encoders;
   CameraSimParams camera;
+  SlipTruthParams slip_truth;
 };
 
 struct ScenarioInfo {
@@ -103,7 +118,8 @@ struct SimResult {
   data::Trajectory truth_1khz;        // every physics step (for rendering and tests)
   data::FrameLog frames;              // delivered frames, camera clock
   std::vector<int64_t> dropped_frames;
-  std::vector<Interval> slips;        // [t_start, t_end, wheel]
+  std::vector<Interval> slips;        // [t_start, t_end, wheel]: |u| above the plant's slip threshold
+  std::vector<Interval> detectable_slips;  // the same, detectable from the encoders (SlipTruthParams)
   std::vector<Interval> occlusions;   // [t_start, t_end, LED], encoder clock
   WheelArray slip_distance_m{};       // integral of |u_i| dt
   WheelArray mean_normal_load_N{};

@@ -1,0 +1,86 @@
+// Slip intervals on the simulator's physics (issue 3 acceptance): the `calibration` scenario's
+// four slip events against truth.json's detectable slip intervals (sim/simulator.h,
+// SlipTruthParams), and false intervals on slip-free simulated driving. Encoders only.
+
+#include <omniloc/odometry/odometry.h>
+#include <omniloc/sim/simulator.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include <gtest/gtest.h>
+
+namespace omniloc::odometry {
+namespace {
+
+TEST(SlipSim, CalibrationScenarioIntervalsWithinATenthOfASecond) {
+  const sim::ScenarioConfig c = sim::makeScenario("calibration", 1);
+  const sim::SimResult r = sim::simulate(c);
+  OdometryResult o;
+  fusedOdometry(c.nominal, r.encoders, {}, o);  // omniloc replay without video: wheels from the history
+  for (const sim::Interval& s : r.slips) std::printf("plant slip    %.3f-%.3f wheel %d\n", s.t_start_s, s.t_end_s, s.index);
+  for (const sim::Interval& s : r.detectable_slips)
+    std::printf("detectable    %.3f-%.3f wheel %d\n", s.t_start_s, s.t_end_s, s.index);
+  for (const SlipInterval& s : o.slips)
+    std::printf("detected      %.3f-%.3f wheel %d (confidence %.3f)\n", s.t_start_s, s.t_end_s, s.wheel + 1, s.confidence);
+  ASSERT_EQ(r.detectable_slips.size(), 4u);
+  EXPECT_EQ(o.slips.size(), r.detectable_slips.size());  // no false interval
+  int right_wheel = 0;
+  for (const sim::Interval& truth : r.detectable_slips) {
+    // The detected interval overlapping the truth interval most.
+    const SlipInterval* best = nullptr;
+    double best_overlap = 0;
+    for (const SlipInterval& s : o.slips) {
+      const double overlap = std::min(s.t_end_s, truth.t_end_s) - std::max(s.t_start_s, truth.t_start_s);
+      if (overlap > best_overlap) best_overlap = overlap, best = &s;
+    }
+    ASSERT_NE(best, nullptr) << "truth " << truth.t_start_s << "-" << truth.t_end_s << " not found";
+    EXPECT_NEAR(best->t_start_s, truth.t_start_s, 0.1) << "wheel " << truth.index;
+    EXPECT_NEAR(best->t_end_s, truth.t_end_s, 0.1) << "wheel " << truth.index;
+    std::printf("truth wheel %d: start %+.3f s, end %+.3f s, named wheel %d\n", truth.index,
+                best->t_start_s - truth.t_start_s, best->t_end_s - truth.t_end_s, best->wheel + 1);
+    right_wheel += best->wheel + 1 == truth.index;
+  }
+  EXPECT_GE(right_wheel, 3);
+  // Every plant-level slip event is a detectable one: the detectable intervals start with them.
+  ASSERT_EQ(r.slips.size(), 4u);
+  for (size_t k = 0; k < 4; ++k) EXPECT_NEAR(r.detectable_slips[k].t_start_s, r.slips[k].t_start_s, 0.1);
+}
+
+// Slip-free driving: random moves on a grippy floor (the calibration scenario's mu 1.1,
+// centred arm), servo targets through the true geometry (no over-constraint fight between the
+// servos, the slip source of the nominal targets), 10+ minutes in all. A detected interval is
+// false when no plant slip (|u| above the plant threshold, padded by one 0.1-s window) overlaps
+// it; at most one per 10 minutes (the test's nominal rate is 1 per hour).
+TEST(SlipSim, AtMostOneFalseIntervalPerTenMinutesOfSlipFreeDriving) {
+  double total_s = 0;
+  size_t detected = 0, false_intervals = 0, plant_slips = 0, runs = 0;
+  for (uint64_t seed = 1; total_s < 600.0; ++seed, ++runs) {
+    sim::ScenarioConfig c = sim::makeScenario("random", seed);
+    c.plant.friction.mu_static = 1.1;
+    c.plant.friction.mu_kinetic = 1.0;
+    c.plant.chassis.arm_com_body_m.setZero();
+    c.servo.true_geometry_targets = true;
+    const sim::SimResult r = sim::simulate(c);
+    OdometryResult o;
+    fusedOdometry(c.nominal, r.encoders, {}, o);
+    for (const SlipInterval& s : o.slips) {
+      const bool real = std::any_of(r.slips.begin(), r.slips.end(), [&](const sim::Interval& p) {
+        return p.t_start_s - 0.1 < s.t_end_s && s.t_start_s < p.t_end_s + 0.1;
+      });
+      false_intervals += !real;
+      std::printf("seed %llu: %s interval %.3f-%.3f wheel %d, peak %.3g rad\n", static_cast<unsigned long long>(seed),
+                  real ? "plant-slip" : "FALSE", s.t_start_s, s.t_end_s, s.wheel + 1, s.peak_rad);
+    }
+    detected += o.slips.size();
+    plant_slips += r.slips.size();
+    total_s += r.duration_s;
+  }
+  std::printf("%zu runs, %.1f min: %zu plant slip intervals, %zu detected, %zu false\n", runs, total_s / 60,
+              plant_slips, detected, false_intervals);
+  EXPECT_LE(static_cast<double>(false_intervals), total_s / 600.0);
+}
+
+}  // namespace
+}  // namespace omniloc::odometry
