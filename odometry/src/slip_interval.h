@@ -37,12 +37,24 @@ class WindowTest {
     z2_ = z * z;
     ring_.assign(static_cast<size_t>(W), 0.0);
     slot_ = static_cast<size_t>(1 % W);
+    change_point_end = opt.change_point_end;
   }
 
   // n . dtheta_k; 0 for a sample with an excluded wheel.
   double residual(Eigen::Index k) const {
     const double* dk = d_ + 4 * k;
     return ex_[k] ? 0.0 : n[0] * dk[0] + n[1] * dk[1] + n[2] * dk[2] + n[3] * dk[3];
+  }
+  // Variance of the single increment j's residual (the model with W = 1).
+  double variance(Eigen::Index j) const {
+    const double* dj = d_ + 4 * j;
+    return var_q_ + sr2_ * (n2_[0] * dj[0] * dj[0] + n2_[1] * dj[1] * dj[1] + n2_[2] * dj[2] * dj[2] +
+                            n2_[3] * dj[3] * dj[3]);
+  }
+  // The test on the single increment j.
+  bool significant(Eigen::Index j) const {
+    const double sj = residual(j);
+    return sj * sj > z2_ * variance(j);
   }
   // Adds increment k (called for k = 1, 2, ... in order) and tests the window ending there.
   [[gnu::always_inline]] bool push(Eigen::Index k) {
@@ -63,6 +75,7 @@ class WindowTest {
   }
 
   double n[4];        // null vector
+  bool change_point_end = false;  // SlipOptions::change_point_end
   Eigen::Index W = 1; // window [samples]
 
  private:
@@ -111,7 +124,7 @@ class RunGrouper {
 };
 
 // A group of flagged windows [k1, k2] (K samples in all) as a slip interval: its ends placed
-// by the change-point rule of slip.h inside the first and last flagged windows, its peak
+// by the rules of slip.h, its peak
 // residual, and the slipping wheel by leave-one-out roughness of the wheel rates over
 // [a - W, b + W]: p_i ∝ R_i^(-m/2).
 inline SlipInterval makeSlipInterval(const DecodedEncoders& dec, const WindowTest& test, Eigen::Index K,
@@ -120,29 +133,33 @@ inline SlipInterval makeSlipInterval(const DecodedEncoders& dec, const WindowTes
   const double* n = test.n;
   const double* d = dec.dtheta.data();
   auto residual = [&](Eigen::Index k) { return test.residual(k); };
-  // Start: the a in the first flagged window [k1 - W + 1, k1] where the residual summed from a
-  // to k1, signed like that window's sum, peaks (the latest a on ties).
-  const Eigen::Index a_lo = std::max<Eigen::Index>(1, k1 - W + 1), b_lo = std::max<Eigen::Index>(1, k2 - W + 1);
-  double sum_w = 0;
-  for (Eigen::Index j = a_lo; j <= k1; ++j) sum_w += residual(j);
-  const double sgn_a = sum_w < 0 ? -1.0 : 1.0;
-  Eigen::Index a = k1;
-  double acc = 0, top = -std::numeric_limits<double>::infinity();
-  for (Eigen::Index j = k1; j >= a_lo; --j) {
-    acc += sgn_a * residual(j);
-    if (acc > top) top = acc, a = j;
-  }
-  // End: the b in the last flagged window [k2 - W + 1, k2] where the residual summed from the
-  // window's start to b, signed like that window's sum, peaks (the earliest b on ties).
-  sum_w = 0;
-  for (Eigen::Index j = b_lo; j <= k2; ++j) sum_w += residual(j);
-  const double sgn_b = sum_w < 0 ? -1.0 : 1.0;
-  Eigen::Index b = k2;
-  acc = 0;
-  top = -std::numeric_limits<double>::infinity();
-  for (Eigen::Index j = b_lo; j <= k2; ++j) {
-    acc += sgn_b * residual(j);
-    if (acc > top) top = acc, b = j;
+  const Eigen::Index a_lo = std::max<Eigen::Index>(1, k1 - W + 1);
+  Eigen::Index a = a_lo, b = k2;
+  if (test.change_point_end) {
+    // End: the maximum-likelihood change point in the last flagged window [k2 - W + 1, k2] for
+    // "slip of one sign up to b, none after": b maximises A_b^2 / V_b, A_b = sigma * sum s_j and
+    // V_b = sum var(s_j) over j = k2 - W + 1 .. b (sigma: the sign of that window's sum).
+    const Eigen::Index b_lo = std::max<Eigen::Index>(1, k2 - W + 1);
+    double sum_w = 0;
+    for (Eigen::Index j = b_lo; j <= k2; ++j) sum_w += residual(j);
+    const double sgn = sum_w < 0 ? -1.0 : 1.0;
+    double acc = 0, var = 0, top = -std::numeric_limits<double>::infinity();
+    for (Eigen::Index j = b_lo; j <= k2; ++j) {
+      acc += sgn * residual(j);
+      var += test.variance(j);
+      const double gain = acc > 0 ? acc * acc / var : 0.0;
+      if (gain > top) top = gain, b = j;
+    }
+    while (a < b && !test.significant(a)) ++a;
+    if (!test.significant(a)) a = a_lo;
+  } else {
+    // Both ends trimmed to the first/last increment significant alone (the hull if none is).
+    while (a < b && !test.significant(a)) ++a;
+    while (b > a && !test.significant(b)) --b;
+    if (a == b && !test.significant(a)) {
+      a = a_lo;
+      b = k2;
+    }
   }
   if (b < a) std::swap(a, b);  // one short burst: both windows overlap
   SlipInterval iv;
