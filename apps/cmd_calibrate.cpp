@@ -101,6 +101,7 @@ Command addCalibrateCommand(CLI::App& app) {
         vision::TrackSummary summary;
         r.reference = vision::trackVideo(*d.video, *d.frames, d.folder / "frames.csv", *d.camera,
                                          d.folder / "camera.yaml", d.platform, 0.0, vision::TrackerOptions{}, &summary);
+        if (summary.truncated) throw *summary.truncated;  // calibration uses whole recordings only
         spdlog::info("{} frames, {} with a pose", summary.frames, r.reference.size());
         if (!tracks_out->empty()) {
           std::filesystem::create_directories(*tracks_out);

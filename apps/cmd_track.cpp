@@ -103,6 +103,12 @@ Command addTrackCommand(CLI::App& app) {
                1e3 * summary.track_s / n);
     fmt::print("wrote {} ({} poses, {} clock)\n", *out, trajectory.size(),
                offset->has_value() || !calib->empty() ? "encoder" : "camera");
+    // A truncated video: what was tracked up to the cut is written above, and the run still fails.
+    if (summary.truncated) {
+      spdlog::error("{} frames of {} tracked and written; the rest of frames.csv has no video", summary.frames,
+                    frames.size());
+      throw *summary.truncated;
+    }
     return 0;
   }};
 }

@@ -1,14 +1,20 @@
 #!/usr/bin/env bash
-# Fresh Debian 12 machine to a passing test suite: install, build, run ctest (release preset).
-# Usage: scripts/test.sh [--asan]
-#   --asan  then the same suite built with AddressSanitizer + UBSan (preset asan, benchmarks off)
-#           into build-asan/. Not yet in CI: its build time on a cold 2-core machine is unmeasured
-#           (see docs/robustness.md).
+# Fresh Debian 12 machine to a passing test suite (what CI runs): install, build and run ctest
+# with the release preset, then the same suite built with AddressSanitizer + UBSan (preset asan,
+# benchmarks off) into build-asan/. Usage: scripts/test.sh [--no-asan]
+#   --no-asan  release suite only (the asan stage adds about half an hour on 2 cores cold;
+#              docs/robustness.md has the measured times)
 set -euo pipefail
 cd "$(dirname "$0")/.."
+asan=1
+case "${1:-}" in
+  --no-asan) asan=0 ;;
+  "") ;;
+  *) echo "usage: scripts/test.sh [--no-asan]" >&2; exit 2 ;;
+esac
 scripts/build.sh
 ctest --preset release -j2 --timeout 600
-[ "${1:-}" = --asan ] || exit 0
+[ "$asan" = 1 ] || exit 0
 start=$(date +%s)
 cmake --preset asan
 cmake --build --preset asan

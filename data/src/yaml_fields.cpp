@@ -1,8 +1,9 @@
 #include "yaml_fields.h"
 
+#include "yaml_screen.h"
+
 #include <cmath>
 #include <fstream>
-#include <vector>
 
 #include <fmt/format.h>
 #include <opencv2/core/eigen.hpp>
@@ -11,62 +12,9 @@ namespace omniloc::data::detail {
 
 YamlFile::YamlFile(const std::filesystem::path& path) : file_(path.string()) {
   if (!std::filesystem::exists(path)) throw InputError(file_, 0, "", "no such file");
-  // OpenCV 4.6's YAML parser loops forever on some text after a "---" document marker
-  // (found by fuzzing, tests/fuzz): omniloc's files never need any, so such lines are refused.
-  // It also hangs on some indentation (a line indented between two open block levels), on an
-  // indented document marker and on a top level that is not a map; all are refused here,
-  // outside flow collections ([ ], { }), whose continuation lines may stand at any indentation.
   {
     std::ifstream in(path, std::ios::binary);
-    std::string line;
-    int flow_depth = 0;            // open '[' and '{', across lines
-    int map_depth = 0;             // open '{' (flow mappings), across lines
-    std::vector<size_t> levels;    // indentation of the open block levels
-    for (int number = 1; std::getline(in, line); ++number) {
-      while (!line.empty() && line.back() == '\r') line.pop_back();
-      if (number == 1 && line.rfind('%', 0) == 0) continue;  // the directive %YAML:1.0: not content
-      const size_t indent = line.find_first_not_of(' ');
-      if (indent != std::string::npos && line[indent] == '%')
-        throw InputError(file_, number, "", "a % directive may only stand at the start of the first line");
-      const bool blank = indent == std::string::npos || line[indent] == '#';
-      const bool marker = !blank && line.compare(indent, 3, "---") == 0;
-      if (marker) {
-        if (indent > 0) throw InputError(file_, number, "", "the document marker --- must start its line");
-        const size_t rest = line.find_first_not_of(" \t", 3);
-        if (rest != std::string::npos && line[rest] != '#')
-          throw InputError(file_, number, "", "the document marker --- must stand alone on its line");
-      }
-      if (!blank && !marker && flow_depth == 0) {
-        bool closed = false;  // the line closes a deeper level...
-        while (!levels.empty() && levels.back() > indent) {
-          levels.pop_back();
-          closed = true;
-        }
-        if (levels.empty() || levels.back() < indent) {
-          if (closed)  // ...but does not return to an enclosing one
-            throw InputError(file_, number, "", "indentation does not match any enclosing level");
-          levels.push_back(indent);
-        }
-        const char c = line[indent];  // a top-level sequence or flow collection can hang the parser too
-        if (levels.size() == 1 && (c == '[' || c == '{' || c == '-'))
-          throw InputError(file_, number, "", "top level must be a map of key: value");
-      }
-      for (char c : line) {
-        if ((static_cast<unsigned char>(c) < 0x20 && c != '\t') || c == 0x7f)
-          throw InputError(file_, number, "", "control character in the line");
-      }
-      for (char c : line) {
-        if (c == '#' || c == '"' || c == '\'') break;  // comments and quoted text: not scanned further
-        if (c == '`' || c == '@')  // YAML's reserved indicators; omniloc's files use neither
-          throw InputError(file_, number, "", fmt::format("reserved character '{}'", c));
-        if ((c == '{' || c == '[') && map_depth > 0)
-          throw InputError(file_, number, "", "collections nested inside a { } mapping are not supported");
-        if (c == '{') ++map_depth;
-        if (c == '}' && map_depth > 0) --map_depth;
-        if (c == '{' || c == '[') ++flow_depth;
-        if ((c == '}' || c == ']') && flow_depth > 0) --flow_depth;
-      }
-    }
+    screenYaml(in, file_);  // OpenCV 4.6's parser hangs on some malformed input: only omniloc's grammar reaches it
   }
   try {
     fs_.open(file_, cv::FileStorage::READ);
@@ -137,13 +85,19 @@ std::vector<double> YamlFile::numbers(const std::string& key) const {
 
 Eigen::MatrixXd YamlFile::matrix(const std::string& key, int rows, int cols) const {
   cv::FileNode n = node(key);
+  const std::string kNotMatrix = "not an OpenCV matrix (!!opencv-matrix with rows, cols, dt, data)";
+  // The size is checked before OpenCV allocates it (a fuzzed rows x cols asks for gigabytes).
+  if (!n.isMap() || !n["rows"].isInt() || !n["cols"].isInt() || !n["dt"].isString()) fail(key, kNotMatrix);
+  const int file_rows = static_cast<int>(n["rows"]), file_cols = static_cast<int>(n["cols"]);
+  if (file_rows != rows || file_cols != cols)
+    fail(key, fmt::format("must be {}x{}, got {}x{}", rows, cols, file_rows, file_cols));
   cv::Mat m;
   try {
     n >> m;
   } catch (const cv::Exception&) {
-    fail(key, "not an OpenCV matrix (!!opencv-matrix with rows, cols, dt, data)");
+    fail(key, kNotMatrix);
   }
-  if (m.empty()) fail(key, "not an OpenCV matrix (!!opencv-matrix with rows, cols, dt, data)");
+  if (m.empty()) fail(key, kNotMatrix);
   if (m.rows != rows || m.cols != cols)
     fail(key, fmt::format("must be {}x{}, got {}x{}", rows, cols, m.rows, m.cols));
   cv::Mat md;

@@ -143,26 +143,95 @@ TEST(Calibration, AppliesRadiiAndScalesLayout) {
                                 bad.string() + ": wheel_radii: has 3 radii but the platform has 4 wheels");
 }
 
-// OpenCV 4.6's YAML parser hangs on these (found by fuzzing); omniloc refuses them first.
-TEST(Calibration, RefusesYamlThatHangsTheParser) {
+// The message starts with `prefix` (the rest explains the grammar).
+template <typename F>
+void expectErrorStartingWith(F&& f, const std::string& prefix) {
+  try {
+    f();
+    ADD_FAILURE() << "no exception; expected: " << prefix;
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()).substr(0, prefix.size()), prefix) << e.what();
+  }
+}
+
+// OpenCV 4.6's YAML parser hangs on some malformed files (found by fuzzing); omniloc accepts only
+// its own grammar (data/src/yaml_screen.h) and refuses the rest, with the line, before OpenCV sees it.
+TEST(Calibration, RefusesYamlOutsideOmnilocsGrammar) {
   test::TempDir dir;
-  auto a = dir.write("a.yaml", "%YAML:1.0\nwheels:\n    - a\n  x: -0.1\n");
-  test::expectError<InputError>([&] { readCalibration(a); },
-                                a.string() + ":4: indentation does not match any enclosing level");
-  auto b = dir.write("b.yaml", "%YAML:1.0\n ---%YAML:1.0\nhalf_base: 0.3\n");
-  test::expectError<InputError>([&] { readCalibration(b); }, b.string() + ":2: the document marker --- must start its line");
-  auto c = dir.write("c.yaml", "%YAML:1.0\n---\n[ 0.1, 0.1, 0.1 ]\nhalf_base: 0.3\n");
-  test::expectError<InputError>([&] { readCalibration(c); }, c.string() + ":3: top level must be a map of key: value");
-  auto d = dir.write("d.yaml", "%YAML:1.0\n %YAML:1.0\nhalf_base: 0.3\n");
-  test::expectError<InputError>([&] { readCalibration(d); },
-                                d.string() + ":2: a % directive may only stand at the start of the first line");
-  auto e = dir.write("e.yaml", "%YAML:1.0\nhalf_base: 0.3\n \rx: 1\n");
-  test::expectError<InputError>([&] { readCalibration(e); }, e.string() + ":3: control character in the line");
-  auto f = dir.write("f.yaml", "%YAML:1.0\nhalf_base: `0.3\n");
-  test::expectError<InputError>([&] { readCalibration(f); }, f.string() + ":2: reserved character '`'");
-  // Continuation lines of a flow sequence may stand at any indentation.
-  auto ok = dir.write("ok.yaml", "%YAML:1.0\n---\nwheel_radii: [ 0.1, 0.11,\n   0.12, 0.13 ]\nhalf_base: 0.5\n");
+  const auto expectRefused = [&](const std::string& content, const std::string& message) {
+    const auto p = dir.write("bad.yaml", content);
+    expectErrorStartingWith([&] { readCalibration(p); }, p.string() + ":" + message);
+  };
+  // Hang families found by fuzzing, old and new.
+  expectRefused("%YAML:1.0\nwheels:\n    - a\n  x: -0.1\n", "4: indentation does not match any enclosing level");
+  expectRefused("%YAML:1.0\n ---%YAML:1.0\nhalf_base: 0.3\n", "2: document marker: only one ---");
+  expectRefused("%YAML:1.0\n---\n[ 0.1, 0.1, 0.1 ]\nhalf_base: 0.3\n", "3: expected a key");
+  expectRefused("%YAML:1.0\n %YAML:1.0\nhalf_base: 0.3\n", "2: a % directive may only stand at the start of the first line");
+  expectRefused("%YAML:1.0\nhalf_base: 0.3\n \rx: 1\n", "3: control character in the line");
+  expectRefused("%YAML:1.0\nhalf_base: `0.3\n", "2: expected a value, got '`'");
+  expectRefused("%YAML:1.0\n---\n\x9d\xa7[ 0.1\nhalf_base: 0.3\n", "3: expected a key");              // unbalanced [ after junk
+  expectRefused("%YAML:1.0\n---\nhalf_base: 0.3\nwheel_radii: [ 0.1, 0.1,\nx: 1\n", "5: the [ ] or { } opened on line 4");
+  expectRefused("%YAML:1.0\n---\nhalf_base: 0.3\n...\nwheel_radii: [ 0.1 ]\n", "4: document marker");  // ... then content
+  expectRefused("%YAML:1.0\n---\nwheel_radii: [ 0.1 ]\n---\nhalf_base: 0.3\n", "4: document marker");
+  // Everything outside the grammar, not only what is known to hang.
+  expectRefused("%YAML:1.1\n---\nhalf_base: 0.3\n", "1: the only directive allowed is %YAML:1.0");
+  expectRefused("%YAML:1.0\n---\nhalf_base: &a 0.3\n", "3: expected a value, got '&'");
+  expectRefused("%YAML:1.0\n---\nhalf_base: !!float 0.3\n", "3: expected a value, got '!'");
+  expectRefused("%YAML:1.0\n---\nhalf_base:\t0.3\n", "3: tab character (indent with spaces)");
+  expectRefused("%YAML:1.0\n---\nhalf_base: 0.3 0.4\n", "3: unexpected '0' after the value");
+  expectRefused("%YAML:1.0\n---\nhalf_base: 0.3#c\n", "3: unexpected '#' after the value");
+  expectRefused("%YAML:1.0\n---\nwheel_radii: [ 0.1, [ 0.2 ] ]\n", "3: expected a value, got '['");
+  expectRefused("%YAML:1.0\n---\nwheel_radii: { a: { b: 1 } }\n", "3: expected a value, got '{'");
+  expectRefused("%YAML:1.0\n---\nwheel_radii: [ 0.1, 0.2\n", "3: [ or { never closed");
+  expectRefused("%YAML:1.0\n---\nwheel_radii:\nhalf_base: 0.3\n", "3: wheel_radii: no value");
+  expectRefused("%YAML:1.0\n---\n  half_base: 0.3\n", "3: top level must be a map");
+  expectRefused("%YAML:1.0\n---\nhalf_base: 0.3\n- 1\n", "4: a sequence item among map keys");
+  expectRefused("%YAML:1.0\n---\na:\n b:\n  c:\n   d:\n    e: 1\n", "7: more than 4 levels of nesting");
+  expectRefused("%YAML:1.0\n---\nhalf_base: ...\n", "3: not a plain value: \"...\"");
+  expectRefused("%YAML:1.0\n---\nhalf_base: \"a\\\"\n", "3: only printable ASCII without \\ inside a quoted string");
+  expectRefused("", " no key: value entries");
+  // Comments, CRLF, continuation lines at any deeper indentation, flow maps in a sequence: accepted.
+  const auto ok = dir.write("ok.yaml",
+                            "%YAML:1.0\r\n---\r\n# calibration\r\nwheel_radii: [ 0.1, 0.11,  # radii [m]\r\n"
+                            "         0.12, 0.13 ]\r\n  # indented comment\r\nhalf_base: 0.5   # [m]\r\n"
+                            "extra:\r\n  - { a: 1, b: \"x y\" }\r\n  - { a: 2,\r\n      b: -.inf }\r\n  - -1e-3\r\n");
   EXPECT_EQ(readCalibration(ok).wheel_radii_m.size(), 4u);
+}
+
+// A fuzzed !!opencv-matrix asked OpenCV for a 64 GB cv::Mat: sizes are screened before it allocates.
+TEST(Camera, RefusesImplausibleMatrixSizesBeforeAllocating) {
+  test::TempDir dir;
+  const std::string head = "%YAML:1.0\n---\nimage_width: 640\nimage_height: 480\ncamera_matrix: !!opencv-matrix\n";
+  const auto expectRefused = [&](const std::string& matrix, const std::string& message) {
+    const auto p = dir.write("camera.yaml", head + matrix);
+    expectErrorStartingWith([&] { readCamera(p); }, p.string() + message);
+  };
+  expectRefused("  rows: 3000000\n  cols: 3\n  dt: d\n  data: [ 1 ]\n",
+                ":6: camera_matrix.rows: must be an integer in [1, 10000], got \"3000000\"");
+  expectRefused("  rows: 3\n  cols: -3\n  dt: d\n  data: [ 1 ]\n", ":7: camera_matrix.cols: must be an integer in [1, 10000]");
+  expectRefused("  rows: 10000\n  cols: 10000\n  dt: d\n  data: [ 1 ]\n",
+                ":5: camera_matrix: !!opencv-matrix of 10000 x 10000: more than 1000000 elements");
+  expectRefused("  rows: 3\n  cols: 3\n  dt: q\n  data: [ 1 ]\n", ":8: camera_matrix.dt: not an OpenCV element type");
+  expectRefused("  rows: 3\n  cols: 3\n  data: [ 1 ]\n", ":5: camera_matrix: !!opencv-matrix needs rows, cols, dt and data");
+  expectRefused("  rows: 3\n  cols: 3\n  dt: d\n  data: [ 1 ]\n  step: 1\n",
+                ":10: camera_matrix.step: !!opencv-matrix has only rows, cols, dt and data");
+  // Within the grammar but not the expected size: refused from rows and cols, before the data is read.
+  expectRefused("  rows: 1000\n  cols: 1000\n  dt: d\n  data: [ 1 ]\n", ": camera_matrix: must be 3x3, got 1000x1000");
+  expectRefused("  rows: 3\n  cols: 3\n  dt: d\n  data: [ 1 ]\n", ": camera_matrix: not an OpenCV matrix");
+}
+
+TEST(Calibration, WrittenFilesPassTheGrammar) {
+  test::TempDir dir;
+  Calibration c;
+  c.wheel_radii_m = {0.1, 0.11, 0.12, 0.13, 0.14, 0.15, 0.16, 0.17};  // long enough for OpenCV to wrap the line
+  c.wheel_radii_sigma_m = {1e-5, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5};
+  c.half_base_m = 0.3;
+  c.half_base_sigma_m = 1e-4;
+  c.camera_time_offset_s = 0.04;
+  writeCalibration(c, dir.path() / "calib.yaml");
+  const Calibration r = readCalibration(dir.path() / "calib.yaml");
+  EXPECT_EQ(r.wheel_radii_m, c.wheel_radii_m);
+  EXPECT_EQ(r.half_base_m, 0.3);
 }
 
 TEST(Dataset, ChecksWheelCount) {

@@ -348,6 +348,21 @@ TEST_F(Faults, OneSampleRecordingGivesOnePose) {
   EXPECT_FALSE(fs::exists(dir_.path() / "calib.yaml"));
 }
 
+// `omniloc sim` and `omniloc calibrate` write no NaN/inf either (the replay outputs are scanned
+// by every replayOk above). The simulated recording here has no video (binary, not scanned).
+TEST_F(Faults, SimAndCalibrateOutputsAreFinite) {
+  expectNoNonFinite(in());
+  const fs::path calib = out() / "calib.yaml";
+  fs::create_directories(out());
+  const CmdResult c = omniloc(
+      "calibrate " + in().string() + " --pose-source groundtruth --segment 0.25 --out " + calib.string(),
+      dir_.path() / "log.txt");
+  ASSERT_EQ(c.status, 0) << c.output;
+  ASSERT_TRUE(fs::exists(calib));
+  expectNoNonFinite(out());
+  EXPECT_NE(readLines(calib).size(), 0u);
+}
+
 // The ceiling video: a 2 s simulated recording with FFV1 video, tracked by `omniloc track`.
 class VideoFaults : public ::testing::Test {
  protected:
@@ -380,6 +395,24 @@ class VideoFaults : public ::testing::Test {
     EXPECT_EQ(r.status, 2) << r.output;
     EXPECT_NE(r.output.find("omniloc: error: " + where), std::string::npos) << r.output;
     EXPECT_FALSE(fs::exists(dir_.path() / "out/camera.tum"));
+  }
+  // Exit 2 with the error, but every frame read before the video ended is tracked and written:
+  // one track.csv row each, their poses as on the clean video (same times, <= 1 mm), all finite.
+  void expectErrorKeepingTrackedFrames(const CmdResult& r, const std::string& where) const {
+    EXPECT_EQ(r.status, 2) << r.output;
+    EXPECT_NE(r.output.find("omniloc: error: " + where), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("tracked and written"), std::string::npos) << r.output;
+    const Lines log = readLines(dir_.path() / "out/track.csv");
+    ASSERT_GT(log.size(), 1u);
+    const data::Trajectory t = data::readTum(dir_.path() / "out/camera.tum");
+    EXPECT_EQ(t.size(), log.size() - 1) << "a pose on every frame read, as on the clean video";
+    ASSERT_LE(t.size(), clean_->size());
+    for (size_t k = 0; k < t.size(); ++k) {
+      EXPECT_EQ(t.t_s[k], clean_->t_s[k]);
+      EXPECT_LT(std::hypot(t.T_world_body[k].x - clean_->T_world_body[k].x,
+                           t.T_world_body[k].y - clean_->T_world_body[k].y), 1e-3) << "t = " << t.t_s[k];
+    }
+    expectNoNonFinite(dir_.path() / "out");
   }
 
   static TempDir* base_;
@@ -422,12 +455,15 @@ TEST_F(VideoFaults, CorruptedFramesInTheMiddleGiveNoPoseNotAWrongOne) {
   }
 }
 
-TEST_F(VideoFaults, TruncatedVideoIsAnErrorNamingBothFiles) {
+TEST_F(VideoFaults, TruncatedVideoKeepsWhatWasTrackedAndFails) {
   const fs::path video = in() / "video.mkv";
   fs::resize_file(video, fs::file_size(video) * 6 / 10);
   const CmdResult r = track();
-  expectError(r, video.string() + ": video ends after ");
+  expectErrorKeepingTrackedFrames(r, video.string() + ": video ends after ");
   EXPECT_NE(r.output.find("but frames.csv lists " + std::to_string(frames_.size() - 1)), std::string::npos);
+  const size_t read = readLines(dir_.path() / "out/track.csv").size() - 1;
+  EXPECT_LT(read, frames_.size() - 1);
+  EXPECT_GT(read, (frames_.size() - 1) / 3) << "60 % of the file holds more than a third of the frames";
 }
 
 TEST_F(VideoFaults, MissingOrExtraFrameRowsAreErrors) {
@@ -435,11 +471,14 @@ TEST_F(VideoFaults, MissingOrExtraFrameRowsAreErrors) {
   f.erase(f.begin() + 30);
   writeLines(in() / "frames.csv", f);
   expectError(track(), (in() / "frames.csv").string() + ":" + std::to_string(frames_.size() - 1) + ": frame: video.mkv has more frames");
+  // An extra row looks like a video cut after its last frame: every frame is tracked and kept.
   f = frames_;
   const Lines last = split(f.back());
   f.push_back(std::to_string(std::stoll(last[0]) + 1) + "," + std::to_string(std::stod(last[1]) + 0.04));
   writeLines(in() / "frames.csv", f);
-  expectError(track(), (in() / "video.mkv").string() + ": video ends after " + std::to_string(frames_.size() - 1));
+  expectErrorKeepingTrackedFrames(track(), (in() / "video.mkv").string() + ": video ends after " +
+                                               std::to_string(frames_.size() - 1));
+  EXPECT_EQ(readLines(dir_.path() / "out/track.csv").size(), frames_.size());
 }
 
 TEST_F(VideoFaults, CameraClockJumpingBackIsAnError) {

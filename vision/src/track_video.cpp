@@ -31,10 +31,13 @@ data::Trajectory trackVideo(const std::filesystem::path& video, const data::Fram
     const auto t1 = clock::now();
     s.decode_s += std::chrono::duration<double>(t1 - t0).count();
     if (!ok) {
-      if (k < frames.size())
-        throw data::InputError(video.string(), 0, "",
-                               fmt::format("video ends after {} frames but {} lists {}", k,
-                                           frames_file.filename().string(), frames.size()));
+      if (k < frames.size()) {
+        data::InputError e(video.string(), 0, "",
+                           fmt::format("video ends after {} frames but {} lists {}", k,
+                                       frames_file.filename().string(), frames.size()));
+        if (!summary) throw e;
+        s.truncated = e;
+      }
       break;
     }
     if (k >= frames.size())

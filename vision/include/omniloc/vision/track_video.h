@@ -4,12 +4,14 @@
 // plus time_offset_s (t_encoder = t_camera + camera_time_offset, docs/dataset.md).
 
 #include <omniloc/data/camera.h>
+#include <omniloc/data/error.h>
 #include <omniloc/data/frames.h>
 #include <omniloc/data/platform.h>
 #include <omniloc/data/trajectory.h>
 #include <omniloc/vision/tracker.h>
 
 #include <filesystem>
+#include <optional>
 #include <vector>
 
 namespace omniloc::vision {
@@ -18,10 +20,13 @@ struct TrackSummary {
   size_t frames = 0, three_leds = 0, two_leds = 0, no_pose = 0, full_searches = 0;
   double decode_s = 0, track_s = 0;  // wall time spent decoding and tracking
   std::vector<TrackResult> results;  // one per frame, in file order
+  std::optional<data::InputError> truncated;  // the video ended before frames.csv: frames read are kept
 };
 
 // Throws data::InputError naming the file: video unreadable, frame count or size different
-// from frames.csv / camera.yaml.
+// from frames.csv / camera.yaml. A video that ends before frames.csv does (truncated file) is
+// thrown too without a summary; with one, the frames read are tracked and returned and the
+// error is left in summary->truncated for the caller to report.
 data::Trajectory trackVideo(const std::filesystem::path& video, const data::FrameLog& frames,
                             const std::filesystem::path& frames_file, const data::CameraModel& camera,
                             const std::filesystem::path& camera_file, const data::Platform& platform,

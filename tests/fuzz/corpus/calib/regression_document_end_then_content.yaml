@@ -1,0 +1,5 @@
+%YAML:1.0
+---
+half_base: 0.3
+...
+wheel_radii: [ 0.1, 0.1, 0.1 ]
