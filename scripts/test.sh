@@ -2,8 +2,8 @@
 # Fresh Debian 12 machine to a passing test suite (what CI runs): install, build and run ctest
 # with the release preset, then the same suite built with AddressSanitizer + UBSan (preset asan,
 # benchmarks off) into build-asan/. Usage: scripts/test.sh [--no-asan]
-#   --no-asan  release suite only (the asan stage adds about half an hour on 2 cores cold;
-#              docs/robustness.md has the measured times)
+#   --no-asan  release suite only (the asan stage adds an estimated 20 min on 2 idle cores,
+#              cold build and tests; docs/robustness.md has the measurements)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 asan=1
