@@ -164,6 +164,11 @@ Command addReplayCommand(CLI::App& app) {
       fmt::print("time: {:.2f} s in all; video decoding {:.2f} s, tracking {:.2f} s (in parallel); {:.1f}x real time\n",
                  r.wall_s, r.decode_s, r.track_s,
                  r.wall_s > 0 ? (r.dataset.encoders.t_encoder_s.back() - r.dataset.encoders.t_encoder_s.front()) / r.wall_s : 0.0);
+    if (r.track && r.track->truncated) {
+      fmt::print(stderr, "omniloc: error: {}; the files in {} are complete and cover t <= {:.3f} s (encoder clock)\n",
+                 r.track->truncated->what(), *out, r.interrupted_at_s);
+      return 2;
+    }
     if (r.interrupted) {
       fmt::print(stderr, "omniloc: interrupted: the files in {} are complete and cover t <= {:.3f} s (encoder clock)\n",
                  *out, r.interrupted_at_s);

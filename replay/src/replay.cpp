@@ -168,10 +168,12 @@ data::Trajectory trackVideoPipelined(const data::Dataset& d, vision::TrackSummar
       if (stop && stop->load()) break;
       cv::Mat frame = queue.pop();
       if (frame.empty()) {
+        // Truncated video: the frames read are kept (the caller cuts the recording there) and the error is left in
+        // the summary for the caller to report.
         if (k < d.frames->size())
-          throw data::InputError(video.string(), 0, "",
-                                 fmt::format("video ends after {} frames but {} lists {}", k,
-                                             frames_file.filename().string(), d.frames->size()));
+          s.truncated.emplace(video.string(), 0, "",
+                              fmt::format("video ends after {} frames but {} lists {}", k,
+                                          frames_file.filename().string(), d.frames->size()));
         break;
       }
       if (k >= d.frames->size())
@@ -252,8 +254,9 @@ ReplayResult runReplay(const ReplayOptions& opt) {
     r.decode_s = r.track->decode_s;
     r.track_s = r.track->track_s;
     if (r.track->frames < d.frames->size()) {
-      // Interrupted: cut the recording at the last tracked frame (camera clock + the known offset).
-      r.interrupted = true;
+      // Interrupted or a truncated video: cut the recording at the last tracked frame (camera clock + the known
+      // offset).
+      r.interrupted = !r.track->truncated;
       // Unknown offset: keep the encoders up to the offset search range beyond, for the calibration.
       const double t_cut = (r.track->frames ? d.frames->t_camera_s[r.track->frames - 1] : d.frames->t_camera_s.front()) +
                            (given && given->camera_time_offset_s ? *given->camera_time_offset_s
@@ -261,9 +264,10 @@ ReplayResult runReplay(const ReplayOptions& opt) {
       cutEncoders(r.dataset.encoders, t_cut);
       if (r.dataset.groundtruth) cutTrajectory(*r.dataset.groundtruth, t_cut);
       r.interrupted_at_s = t_cut;
-      note(r, fmt::format("INTERRUPTED while tracking: {} of {} frames processed; encoders and ground truth cut at "
-                          "t = {:.3f} s (encoder clock); every output covers that part only",
-                          r.track->frames, d.frames->size(), t_cut));
+      note(r, fmt::format("{}: {} of {} frames processed; encoders and ground truth cut at t = {:.3f} s (encoder "
+                          "clock); every output covers that part only",
+                          r.track->truncated ? "TRUNCATED VIDEO" : "INTERRUPTED while tracking", r.track->frames,
+                          d.frames->size(), t_cut));
     }
     note(r, fmt::format("tracked {} frames: {} poses ({} from three LEDs, {} from two)", r.track->frames,
                         camera_clock.size(), r.track->three_leds, r.track->two_leds));

@@ -466,6 +466,28 @@ TEST_F(VideoFaults, TruncatedVideoKeepsWhatWasTrackedAndFails) {
   EXPECT_GT(read, (frames_.size() - 1) / 3) << "60 % of the file holds more than a third of the frames";
 }
 
+// `omniloc replay` on the same cut video: the recording is cut at the last frame read (as after
+// Ctrl-C), every stage runs on that part, the files are complete and finite, and it exits 2
+// with the error.
+TEST_F(VideoFaults, ReplayOfATruncatedVideoKeepsWhatWasProcessedAndFails) {
+  const fs::path video = in() / "video.mkv";
+  fs::resize_file(video, fs::file_size(video) * 6 / 10);
+  const fs::path out = dir_.path() / "replay";
+  const CmdResult r = omniloc("replay " + in().string() + " --no-report --out " + out.string(), dir_.path() / "log.txt");
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_NE(r.output.find("omniloc: error: " + video.string() + ": video ends after "), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("are complete and cover t <= "), std::string::npos) << r.output;
+  const data::Trajectory cam = data::readTum(out / "camera.tum");
+  const data::Trajectory odo = data::readTum(out / "odometry.tum");
+  ASSERT_GT(cam.size(), (frames_.size() - 1) / 3) << "60 % of the file holds more than a third of the frames";
+  EXPECT_LT(cam.size(), clean_->size());
+  ASSERT_GT(odo.size(), 10u);
+  // Cut at the last frame read plus the clock-offset search range (0.5 s, the offset is estimated from this part).
+  EXPECT_LE(odo.t_s.back(), cam.t_s.back() + 0.5 + 1e-3) << "encoders cut near the last tracked frame";
+  EXPECT_LT(odo.t_s.back(), data::readTum(in() / "groundtruth.tum").t_s.back() - 0.1) << "the recording was cut";
+  expectNoNonFinite(out);
+}
+
 TEST_F(VideoFaults, MissingOrExtraFrameRowsAreErrors) {
   Lines f = frames_;
   f.erase(f.begin() + 30);

@@ -89,7 +89,7 @@ struct ReplayResult {
   data::EvaluateOptions metric_options;       // max_diff_s, delta_s used
   std::vector<std::string> notes;             // what replay decided, for the report
   bool interrupted = false;                   // stopped early (ReplayOptions::stop)
-  double interrupted_at_s = 0;                // encoder-clock end of what was processed
+  double interrupted_at_s = 0;                // encoder-clock end of what was processed (interrupted or truncated video)
   double decode_s = 0, track_s = 0, wall_s = 0;  // tracking thread times and the whole run [s]
   std::vector<std::filesystem::path> written;
 };
