@@ -51,11 +51,8 @@ const Fixture& fixture() {
   return f;
 }
 
-void BM_TorqueStep(benchmark::State& state) {
-  const Fixture& fx = fixture();
-  const Allocation allocation = static_cast<Allocation>(state.range(0));
-  TorqueController ctrl(data::paperLayout(kR, kL), {fx.gains, allocation, 0.5, 5.0});
-  ctrl.setNormalLoads(fx.normal_N);
+// The timed loop: one control step per iteration along the fixture's path.
+void runTorqueSteps(benchmark::State& state, const Fixture& fx, TorqueController& ctrl) {
   double t = 0.0;
   size_t k = 0;
   for (auto _ : state) {
@@ -65,6 +62,14 @@ void BM_TorqueStep(benchmark::State& state) {
     t = t + kDt < fx.path.duration_s() ? t + kDt : 0.0;
     k = (k + 1) & 1023;
   }
+}
+
+void BM_TorqueStep(benchmark::State& state) {
+  const Fixture& fx = fixture();
+  const Allocation allocation = static_cast<Allocation>(state.range(0));
+  TorqueController ctrl(data::paperLayout(kR, kL), {fx.gains, allocation, 0.5, 5.0});
+  ctrl.setNormalLoads(fx.normal_N);
+  runTorqueSteps(state, fx, ctrl);
   state.SetLabel(std::string(allocationName(allocation)));
 }
 
@@ -76,15 +81,7 @@ void BM_TorqueStepLimited(benchmark::State& state) {
   const ForceLimit limit = state.range(1) == 0 ? ForceLimit::kShared : ForceLimit::kPerAllocation;
   TorqueController ctrl(data::paperLayout(kR, kL), {fx.gains, allocation, 0.2, 5.0, 0.9, limit});
   ctrl.setNormalLoads(fx.normal_N);
-  double t = 0.0;
-  size_t k = 0;
-  for (auto _ : state) {
-    const ReferenceSample ref = fx.path.sample(t);
-    const AllocationResult r = ctrl.step(ref, fx.x[k], fx.xd[k]);
-    benchmark::DoNotOptimize(r);
-    t = t + kDt < fx.path.duration_s() ? t + kDt : 0.0;
-    k = (k + 1) & 1023;
-  }
+  runTorqueSteps(state, fx, ctrl);
   state.SetLabel(std::string(allocationName(allocation)) + " " + std::string(forceLimitName(limit)));
 }
 
