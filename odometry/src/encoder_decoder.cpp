@@ -86,16 +86,16 @@ void decodeEncoders(const data::EncoderLog& log, const data::Platform& platform,
   const double q = platform.radPerCount();
   const Eigen::MatrixXd predict = leaveOneOutPredictors(data::wheelJacobian(platform.layout()));
   out.glitches.clear();
-  out.t_s.clear();
-  out.source_sample.clear();
   if (log.size() == 0) {
+    out.t_s.clear();
+    out.source_sample.clear();
     out.dtheta.resize(n, 0);
     out.excluded.clear();
     return;
   }
 
-  // One pass: time rule, increments, jumps, stuck runs. Storage sized for every sample,
-  // shrunk at the end if samples were dropped.
+  // One pass: time rule, increments, jumps, stuck runs. Storage sized for every sample (every
+  // element is written below), shrunk at the end if samples were dropped.
   const size_t L = log.size();
   out.t_s.resize(L);
   out.source_sample.resize(L);
@@ -142,22 +142,45 @@ void decodeEncoders(const data::EncoderLog& log, const data::Platform& platform,
       dj[i] = 0.0;
     }
   };
+  // Stuck-run bookkeeping of sample j (rare: a zero increment or an open run), out of line.
+  auto stuck = [&](uint32_t zero, uint32_t ex) __attribute__((noinline)) {
+    zero &= ~ex;
+    for (int i = 0; i < n; ++i) {
+      const uint32_t bit = 1u << i;
+      if (!(zero & bit)) {
+        if (open_runs & bit) closeRun(i, j - 1);
+        open_runs &= ~bit;
+        continue;
+      }
+      open_runs |= bit;
+      if (run_start[static_cast<size_t>(i)] < 0) run_start[static_cast<size_t>(i)] = j;
+      const bool others_move = (ex & ~bit) == 0 && (zero & ~bit) == 0;
+      if (others_move) run_predicted[static_cast<size_t>(i)] += predict.row(i).dot(out.dtheta.col(j));
+    }
+  };
   // kFour: 4 wheels and a wrapping counter (the common case), unrolled with one jump branch
   // per sample; otherwise a loop over the runtime wheel count. Same arithmetic either way.
+  // Raw output pointers and the last time in locals: the stores cannot alias them.
   auto pass = [&]<bool kFour>() {
     constexpr int kN = kFour ? 4 : 0;
     const int nw = kFour ? kN : n;
+    double* ts = out.t_s.data();
+    size_t* src = out.source_sample.data();
+    uint32_t* exv = out.excluded.data();
+    const double* tlog = log.t_encoder_s.data();
+    double t_last = ts[0];
     for (size_t b = 1; b < L; ++b) {
-      const double t_last = out.t_s[static_cast<size_t>(j)], t = log.t_encoder_s[b];
+      const double t = tlog[b];
       if (!(t > t_last)) [[unlikely]] {
         out.glitches.push_back({t == t_last ? GlitchKind::kTimeRepeat : GlitchKind::kTimeBackwards, b, b, -1,
                                 fmt::format("t = {:.6f} s after {:.6f} s: sample dropped", t, t_last)});
         continue;
       }
       ++j;
-      out.t_s[static_cast<size_t>(j)] = t;
-      out.source_sample[static_cast<size_t>(j)] = b;
+      ts[j] = t;
+      src[j] = b;
       const double dt = t - t_last;
+      t_last = t;
       const double max_counts = counts_per_s * dt;
       const int64_t* ta = ticks + a * static_cast<size_t>(nw);
       const int64_t* tb = ticks + b * static_cast<size_t>(nw);
@@ -191,22 +214,10 @@ void decodeEncoders(const data::EncoderLog& log, const data::Platform& platform,
           if (std::abs(dd) > max_counts) [[unlikely]] jump(b, i, d, dt, dj, ex);
         }
       }
-      out.excluded[static_cast<size_t>(j)] = ex;
+      exv[j] = ex;
       a = b;
       if (!stuck_test || (zero | open_runs) == 0) [[likely]] continue;
-      zero &= ~ex;
-      for (int i = 0; i < nw; ++i) {
-        const uint32_t bit = 1u << i;
-        if (!(zero & bit)) {
-          if (open_runs & bit) closeRun(i, j - 1);
-          open_runs &= ~bit;
-          continue;
-        }
-        open_runs |= bit;
-        if (run_start[static_cast<size_t>(i)] < 0) run_start[static_cast<size_t>(i)] = j;
-        const bool others_move = (ex & ~bit) == 0 && (zero & ~bit) == 0;
-        if (others_move) run_predicted[static_cast<size_t>(i)] += predict.row(i).dot(out.dtheta.col(j));
-      }
+      stuck(zero, ex);
     }
   };
   if (n == 4 && bits != 0) pass.template operator()<true>();

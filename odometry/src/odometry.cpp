@@ -104,9 +104,11 @@ class Integration {
   void run(size_t j0, size_t j1, const SlipInterval* iv) {
     for (size_t k = j0; k < j1; ++k) {
       if (fast_ && !iv) {  // tight loop while all four wheels are valid
+        Quiet q = quiet();
         size_t j = k;
-        for (; j < j1 && excluded_[j] == 0; ++j) stepAll(j);
+        for (; j < j1 && excluded_[j] == 0; ++j) q.step(j);
         if (j > k) {
+          resume(q, j - 1);
           k = j - 1;
           continue;
         }
@@ -114,18 +116,70 @@ class Integration {
       step(k, iv);
     }
   }
-  // Sample k with all four wheels valid, outside any interval (fast_ only).
-  [[gnu::always_inline]] void stepAll(size_t k) {
-    const double* dk = d_ + 4 * k;
-    const double x0 = F_[0] * dk[0] + F_[1] * dk[1] + F_[2] * dk[2] + F_[3] * dk[3];
-    const double x1 = F_[4] * dk[0] + F_[5] * dk[1] + F_[6] * dk[2] + F_[7] * dk[3];
-    const double x2 = F_[8] * dk[0] + F_[9] * dk[1] + F_[10] * dk[2] + F_[11] * dk[3];
-    arc_.step(x0, x1, x2);
-    poses_[k] = arc_.pose();
-    xi_last_[0] = x0;
-    xi_last_[1] = x1;
-    xi_last_[2] = x2;
-    k_last_ = k;
+  // The all-wheels step (fast() only) on a copy of the state that the compiler can keep in
+  // registers (the members may alias the pose stores): quiet(), Quiet::step()..., resume().
+  // Batched: increments() of up to kBlock samples (independent: vectorised), then apply() in order.
+  static constexpr int kBlock = 128;
+  struct Increments {
+    double bx[kBlock], by[kBlock], a[kBlock], ca[kBlock], sa[kBlock];
+  };
+  struct Quiet {
+    ArcIntegrator arc;
+    double F[12];
+    const double* d;
+    mrpt::math::TPose2D* poses;
+    [[gnu::always_inline]] void twist(size_t k, double& x0, double& x1, double& x2) const {
+      const double* dk = d + 4 * k;
+      x0 = F[0] * dk[0] + F[1] * dk[1] + F[2] * dk[2] + F[3] * dk[3];
+      x1 = F[4] * dk[0] + F[5] * dk[1] + F[6] * dk[2] + F[7] * dk[3];
+      x2 = F[8] * dk[0] + F[9] * dk[1] + F[10] * dk[2] + F[11] * dk[3];
+    }
+    [[gnu::always_inline]] void step(size_t k) {
+      double x0, x1, x2;
+      twist(k, x0, x1, x2);
+      arc.step(x0, x1, x2);
+      poses[k] = arc.pose();
+    }
+    // ArcIntegrator::increment of samples j0 .. j0 + m - 1 (m <= kBlock) into v.
+    void increments(size_t j0, int m, Increments& v) const { batch(d + 4 * j0, F, m, v); }
+    static void batch(const double* __restrict d, const double* __restrict F, int m, Increments& __restrict v) {
+      for (int i = 0; i < m; ++i) {
+        const double* dk = d + 4 * i;
+        const double x0 = F[0] * dk[0] + F[1] * dk[1] + F[2] * dk[2] + F[3] * dk[3];
+        const double x1 = F[4] * dk[0] + F[5] * dk[1] + F[6] * dk[2] + F[7] * dk[3];
+        const double x2 = F[8] * dk[0] + F[9] * dk[1] + F[10] * dk[2] + F[11] * dk[3];
+        double s_a, c_a;
+        ArcIntegrator::seriesTerms(x2, s_a, c_a);
+        const ArcIntegrator::Increment u = ArcIntegrator::fromTerms(x0, x1, x2, s_a, c_a);
+        v.bx[i] = u.bx, v.by[i] = u.by, v.a[i] = u.a, v.ca[i] = u.ca, v.sa[i] = u.sa;
+      }
+      for (int i = 0; i < m; ++i) {  // beyond the series (rare): exact terms
+        if (v.a[i] * v.a[i] < ArcIntegrator::kSeriesMaxA2) [[likely]] continue;
+        const double* dk = d + 4 * i;
+        const double x2 = v.a[i];
+        const ArcIntegrator::Increment u = ArcIntegrator::increment(
+            F[0] * dk[0] + F[1] * dk[1] + F[2] * dk[2] + F[3] * dk[3],
+            F[4] * dk[0] + F[5] * dk[1] + F[6] * dk[2] + F[7] * dk[3], x2);
+        v.bx[i] = u.bx, v.by[i] = u.by, v.a[i] = u.a, v.ca[i] = u.ca, v.sa[i] = u.sa;
+      }
+    }
+    [[gnu::always_inline]] void apply(const Increments& v, int i, size_t k) {
+      arc.apply({v.bx[i], v.by[i], v.a[i], v.ca[i], v.sa[i]});
+      poses[k] = arc.pose();
+    }
+  };
+  Quiet quiet() const {
+    Quiet q{arc_, {}, d_, poses_};
+    std::copy(F_, F_ + 12, q.F);
+    return q;
+  }
+  // Takes the state back after Quiet steps, the last at sample k_last.
+  void resume(const Quiet& q, size_t k_last) {
+    arc_ = q.arc;
+    const double* dk = d_ + 4 * k_last;
+    for (int r = 0; r < 3; ++r)
+      xi_last_[r] = F_[4 * r] * dk[0] + F_[4 * r + 1] * dk[1] + F_[4 * r + 2] * dk[2] + F_[4 * r + 3] * dk[3];
+    k_last_ = k_last;
   }
   bool fast() const { return fast_; }
 
@@ -260,8 +314,40 @@ void fusedOdometry(const data::Platform& platform, const data::EncoderLog& log, 
   const bool fast = integ.fast();
   const uint32_t* excluded = dec.excluded.data();
   size_t next = 1;  // next sample to integrate
+  Integration::Increments inc;
   for (Eigen::Index k = 1; k < Ki; ++k) {
-    if (groups.push(k, test.push(k), k == Ki - 1)) {
+    bool pushed = false, flagged = false;
+    if (fast && groups.idle()) {
+      // Quiet stretch (no group open, all wheels valid), block by block: window k tested, then
+      // sample k - W + 1 integrated, on local copies, until a window is flagged (pushed) or
+      // window k needs the general path below (not pushed); the last window goes there (at_end).
+      const detail::WindowTest t = test;
+      detail::WindowTest::Sums sums = test.sums;
+      Integration::Quiet q = integ.quiet();
+      const size_t next0 = next;
+      while (k < Ki - 1 && k - W + 1 <= static_cast<Eigen::Index>(next)) {
+        Eigen::Index ke = std::min<Eigen::Index>(k + Integration::kBlock, Ki - 1);
+        for (Eigen::Index e = std::min(k, static_cast<Eigen::Index>(next)); e < ke; ++e)
+          if (excluded[e] != 0) ke = e;
+        if (ke <= k) break;
+        // Samples next .. ke - W are integrated in this block (fewer than kBlock).
+        const Eigen::Index m = std::max<Eigen::Index>(0, ke - W + 1 - static_cast<Eigen::Index>(next));
+        q.increments(next, static_cast<int>(m), inc);
+        int i = 0;
+        for (; k < ke; ++k) {
+          if (t.push(sums, k)) {
+            pushed = flagged = true;
+            break;
+          }
+          if (k - W + 1 == static_cast<Eigen::Index>(next)) q.apply(inc, i++, next++);
+        }
+        if (pushed) break;
+      }
+      test.sums = sums;
+      if (next > next0) integ.resume(q, next - 1);
+    }
+    if (!pushed) flagged = test.push(k);
+    if (groups.push(k, flagged, k == Ki - 1)) {
       SlipInterval iv = detail::makeSlipInterval(dec, test, Ki, groups.first(), groups.last());
       integ.run(next, iv.first, nullptr);
       integ.run(iv.first, iv.last + 1, opt.exclude_slipping_wheel ? &iv : nullptr);
@@ -270,13 +356,8 @@ void fusedOdometry(const data::Platform& platform, const data::EncoderLog& log, 
     }
     if (!groups.idle() || k - W + 2 <= static_cast<Eigen::Index>(next)) continue;
     // Any later interval starts at or after k - W + 2 (trimmed start >= first flagged - W + 1).
-    const auto safe = static_cast<size_t>(k - W + 2);
-    if (fast && safe == next + 1 && excluded[next] == 0) {
-      integ.stepAll(next);  // in the same iteration as the window test: the two dependency chains overlap
-    } else {
-      integ.run(next, safe, nullptr);
-    }
-    next = safe;
+    integ.run(next, static_cast<size_t>(k - W + 2), nullptr);
+    next = static_cast<size_t>(k - W + 2);
   }
   integ.run(next, K, nullptr);
   if (opt.identify_slip_wheels && !res.slips.empty()) opt.identify_slip_wheels(dec, res.slips);

@@ -35,8 +35,6 @@ class WindowTest {
     W = std::max<Eigen::Index>(1, std::lround(opt.window_s / dt_med));
     const double z = slipThreshold(opt.false_alarms_per_hour, static_cast<double>(W) * dt_med);
     z2_ = z * z;
-    ring_.assign(static_cast<size_t>(W), 0.0);
-    slot_ = static_cast<size_t>(1 % W);
     change_point_end = opt.change_point_end;
   }
 
@@ -56,35 +54,38 @@ class WindowTest {
     const double sj = residual(j);
     return sj * sj > z2_ * variance(j);
   }
-  // Adds increment k (called for k = 1, 2, ... in order) and tests the window ending there.
-  [[gnu::always_inline]] bool push(Eigen::Index k) {
+  // Window sums: S and the wheel turns Theta_i over the window ending at the last pushed k.
+  struct Sums {
+    double S = 0, Th[4] = {0, 0, 0, 0};
+  };
+  // Adds increment k (called for k = 1, 2, ... in order) to `s` and tests the window ending
+  // there. The increment leaving the window (k - W) is re-read, not buffered: a hot loop keeps
+  // `s` and a copy of the test in registers.
+  [[gnu::always_inline]] bool push(Sums& s, Eigen::Index k) const {
     const double* dk = d_ + 4 * k;
     const double sk = residual(k);
-    double& slot = ring_[slot_];  // residual of k - W (0 before the window fills)
-    if (++slot_ == static_cast<size_t>(W)) slot_ = 0;
-    S_ += sk - slot;
-    slot = sk;
-    for (int i = 0; i < 4; ++i) Th_[i] += dk[i];
+    const double sw = k > W ? residual(k - W) : 0.0;  // 0 before the window fills
+    s.S += sk - sw;
+    for (int i = 0; i < 4; ++i) s.Th[i] += dk[i];
     if (k > W) {
       const double* dw = d_ + 4 * (k - W);
-      for (int i = 0; i < 4; ++i) Th_[i] -= dw[i];
+      for (int i = 0; i < 4; ++i) s.Th[i] -= dw[i];
     }
-    const double var = var_q_ + sr2_ * (n2_[0] * Th_[0] * Th_[0] + n2_[1] * Th_[1] * Th_[1] +
-                                        n2_[2] * Th_[2] * Th_[2] + n2_[3] * Th_[3] * Th_[3]);
-    return S_ * S_ > z2_ * var;
+    const double var = var_q_ + sr2_ * (n2_[0] * s.Th[0] * s.Th[0] + n2_[1] * s.Th[1] * s.Th[1] +
+                                        n2_[2] * s.Th[2] * s.Th[2] + n2_[3] * s.Th[3] * s.Th[3]);
+    return s.S * s.S > z2_ * var;
   }
+  bool push(Eigen::Index k) { return push(sums, k); }
 
   double n[4];        // null vector
   bool change_point_end = false;  // SlipOptions::change_point_end
   Eigen::Index W = 1; // window [samples]
+  Sums sums;          // of the windows pushed so far
 
  private:
   const double* d_;
   const uint32_t* ex_;
   double n2_[4], var_q_, sr2_, z2_;
-  std::vector<double> ring_;
-  size_t slot_ = 0;  // k mod W for the next k, without a division per sample
-  double S_ = 0, Th_[4] = {0, 0, 0, 0};
 };
 
 // Runs of flagged windows merged into groups when a run starts at most W after the previous

@@ -29,25 +29,39 @@ void composeArcJacobians(const mrpt::math::TPose2D& T_world_body, const Eigen::V
 class ArcIntegrator {
  public:
   explicit ArcIntegrator(const mrpt::math::TPose2D& start);
-  [[gnu::always_inline]] void step(double dx, double dy, double dphi) {
-    double s_a, c_a;  // sin(a)/a, (1 - cos(a))/a
-    const double a = dphi, a2 = a * a;
-    if (a2 < 1e-2) {  // truncation below 3e-18 (s_a) and 2e-20 (c_a)
-      // Horner form with reciprocal constants (no divisions in the hot loop).
-      constexpr double k6 = 1.0 / 6, k20 = 1.0 / 20, k42 = 1.0 / 42, k72 = 1.0 / 72;
-      constexpr double k12 = 1.0 / 12, k30 = 1.0 / 30, k56 = 1.0 / 56, k90 = 1.0 / 90;
-      s_a = 1.0 - a2 * k6 * (1.0 - a2 * k20 * (1.0 - a2 * k42 * (1.0 - a2 * k72)));
-      c_a = 0.5 * a * (1.0 - a2 * k12 * (1.0 - a2 * k30 * (1.0 - a2 * k56 * (1.0 - a2 * k90))));
-    } else {
-      s_a = std::sin(a) / a;
-      c_a = (1.0 - std::cos(a)) / a;
-    }
-    const double bx = s_a * dx - c_a * dy, by = c_a * dx + s_a * dy;
-    x_ += c_ * bx - s_ * by;
-    y_ += s_ * bx + c_ * by;
-    phi_ += a;
-    const double ca = 1.0 - a * c_a, sa = a * s_a;
-    const double c = c_ * ca - s_ * sa, s = s_ * ca + c_ * sa;
+  // One step = increment() (no state: batched by hot loops) + apply() (the state update).
+  struct Increment {
+    double bx, by, a, ca, sa;  // V(a) [dx dy]^T, a = dphi, cos(a), sin(a)
+  };
+  static constexpr double kSeriesMaxA2 = 1e-2;  // series for a^2 below
+  // sin(a)/a and (1 - cos(a))/a by their series; truncation below 3e-18 and 2e-20 for
+  // a^2 < kSeriesMaxA2. Branch-free (vectorisable).
+  [[gnu::always_inline]] static void seriesTerms(double a, double& s_a, double& c_a) {
+    // Horner form with reciprocal constants (no divisions in the hot loop).
+    constexpr double k6 = 1.0 / 6, k20 = 1.0 / 20, k42 = 1.0 / 42, k72 = 1.0 / 72;
+    constexpr double k12 = 1.0 / 12, k30 = 1.0 / 30, k56 = 1.0 / 56, k90 = 1.0 / 90;
+    const double a2 = a * a;
+    s_a = 1.0 - a2 * k6 * (1.0 - a2 * k20 * (1.0 - a2 * k42 * (1.0 - a2 * k72)));
+    c_a = 0.5 * a * (1.0 - a2 * k12 * (1.0 - a2 * k30 * (1.0 - a2 * k56 * (1.0 - a2 * k90))));
+  }
+  static void exactTerms(double a, double& s_a, double& c_a) {
+    s_a = std::sin(a) / a;
+    c_a = (1.0 - std::cos(a)) / a;
+  }
+  [[gnu::always_inline]] static Increment fromTerms(double dx, double dy, double a, double s_a, double c_a) {
+    return {s_a * dx - c_a * dy, c_a * dx + s_a * dy, a, 1.0 - a * c_a, a * s_a};
+  }
+  [[gnu::always_inline]] static Increment increment(double dx, double dy, double dphi) {
+    double s_a, c_a;
+    if (dphi * dphi < kSeriesMaxA2) seriesTerms(dphi, s_a, c_a);
+    else exactTerms(dphi, s_a, c_a);
+    return fromTerms(dx, dy, dphi, s_a, c_a);
+  }
+  [[gnu::always_inline]] void apply(const Increment& v) {
+    x_ += c_ * v.bx - s_ * v.by;
+    y_ += s_ * v.bx + c_ * v.by;
+    phi_ += v.a;
+    const double c = c_ * v.ca - s_ * v.sa, s = s_ * v.ca + c_ * v.sa;
     if ((++steps_ & 15u) == 0) {  // renormalise: |(c, s)| drifts ~1e-16 per step
       const double k = 1.5 - 0.5 * (c * c + s * s);
       c_ = k * c;
@@ -57,6 +71,7 @@ class ArcIntegrator {
       s_ = s;
     }
   }
+  [[gnu::always_inline]] void step(double dx, double dy, double dphi) { apply(increment(dx, dy, dphi)); }
   mrpt::math::TPose2D pose() const { return {x_, y_, phi_}; }
 
  private:
