@@ -2,3 +2,6 @@ omniloc_module(odometry
   SOURCES src/encoder_decoder.cpp src/kinematics.cpp src/integrator.cpp src/slip.cpp src/odometry.cpp
   PUBLIC_DEPS omniloc::data
   PRIVATE_DEPS fmt::fmt)
+# No FMA contraction: the x86-64-v3 clone of fusedOdometry (odometry.cpp) must round exactly as
+# the baseline code it is checked against (robustOdometry, bit-identical results).
+target_compile_options(omniloc_odometry PRIVATE -ffp-contract=off)

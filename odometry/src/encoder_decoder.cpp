@@ -5,6 +5,10 @@
 #include <cstdint>
 #include <stdexcept>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include <Eigen/Cholesky>
 #include <fmt/format.h>
 #include <fmt/os.h>
@@ -69,6 +73,42 @@ Eigen::MatrixXd leaveOneOutPredictors(const Eigen::MatrixX3d& J) {
   }
   return P;
 }
+
+#if defined(__SSE2__)
+// The 4-wheel decode of one sample in two SSE2 lanes pairs, the same numbers as the scalar
+// path: the difference modulo 2^bits sign-extended as (d ^ h) - h (h = 2^(bits-1)), then
+// converted exactly to double by the magic-number trick (valid for |d| < 2^51: bits <= 52).
+class FourWheels {
+ public:
+  FourWheels(int bits, double q)
+      : mask_(_mm_set1_epi64x(static_cast<int64_t>((uint64_t{1} << bits) - 1))),
+        half_(_mm_set1_epi64x(int64_t{1} << (bits - 1))),
+        magic_i_(_mm_set1_epi64x(0x4338000000000000)),
+        magic_(_mm_set1_pd(6755399441055744.0)),  // 1.5 * 2^52
+        q_(_mm_set1_pd(q)),
+        abs_(_mm_castsi128_pd(_mm_set1_epi64x(INT64_MAX))) {}
+  [[gnu::always_inline]] void decode(const int64_t* ta, const int64_t* tb, double max_counts, double* dj,
+                                     uint32_t& zero, uint32_t& over) const {
+    const __m128d f01 = counts(ta, tb), f23 = counts(ta + 2, tb + 2);
+    _mm_storeu_pd(dj, _mm_mul_pd(q_, f01));
+    _mm_storeu_pd(dj + 2, _mm_mul_pd(q_, f23));
+    const __m128d z = _mm_setzero_pd(), m = _mm_set1_pd(max_counts);
+    zero = static_cast<uint32_t>(_mm_movemask_pd(_mm_cmpeq_pd(f01, z)) | _mm_movemask_pd(_mm_cmpeq_pd(f23, z)) << 2);
+    over = static_cast<uint32_t>(_mm_movemask_pd(_mm_cmplt_pd(m, _mm_and_pd(f01, abs_))) |
+                                 _mm_movemask_pd(_mm_cmplt_pd(m, _mm_and_pd(f23, abs_))) << 2);
+  }
+
+ private:
+  [[gnu::always_inline]] __m128d counts(const int64_t* ta, const int64_t* tb) const {
+    const __m128i a = _mm_loadu_si128(reinterpret_cast<const __m128i*>(ta));
+    const __m128i b = _mm_loadu_si128(reinterpret_cast<const __m128i*>(tb));
+    const __m128i d = _mm_sub_epi64(_mm_xor_si128(_mm_and_si128(_mm_sub_epi64(b, a), mask_), half_), half_);
+    return _mm_sub_pd(_mm_castsi128_pd(_mm_add_epi64(d, magic_i_)), magic_);
+  }
+  __m128i mask_, half_, magic_i_;
+  __m128d magic_, q_, abs_;
+};
+#endif
 
 }  // namespace
 
@@ -142,6 +182,10 @@ void decodeEncoders(const data::EncoderLog& log, const data::Platform& platform,
       dj[i] = 0.0;
     }
   };
+  auto timeGlitch = [&](size_t b, double t, double t_last) __attribute__((noinline)) {
+    out.glitches.push_back({t == t_last ? GlitchKind::kTimeRepeat : GlitchKind::kTimeBackwards, b, b, -1,
+                            fmt::format("t = {:.6f} s after {:.6f} s: sample dropped", t, t_last)});
+  };
   // Stuck-run bookkeeping of sample j (rare: a zero increment or an open run), out of line.
   auto stuck = [&](uint32_t zero, uint32_t ex) __attribute__((noinline)) {
     zero &= ~ex;
@@ -161,6 +205,13 @@ void decodeEncoders(const data::EncoderLog& log, const data::Platform& platform,
   // kFour: 4 wheels and a wrapping counter (the common case), unrolled with one jump branch
   // per sample; otherwise a loop over the runtime wheel count. Same arithmetic either way.
   // Raw output pointers and the last time in locals: the stores cannot alias them.
+  auto sext = [shift](int64_t b, int64_t a) {
+    return static_cast<int64_t>((static_cast<uint64_t>(b) - static_cast<uint64_t>(a)) << shift) >> shift;
+  };
+#if defined(__SSE2__)
+  const bool sse2 = bits > 0 && bits <= 52;
+  const FourWheels four(bits > 0 && bits <= 52 ? bits : 16, q);
+#endif
   auto pass = [&]<bool kFour>() {
     constexpr int kN = kFour ? 4 : 0;
     const int nw = kFour ? kN : n;
@@ -169,37 +220,43 @@ void decodeEncoders(const data::EncoderLog& log, const data::Platform& platform,
     uint32_t* exv = out.excluded.data();
     const double* tlog = log.t_encoder_s.data();
     double t_last = ts[0];
+    Eigen::Index jl = j;  // j and a in locals (the size_t stores could alias them)
+    size_t al = a;
     for (size_t b = 1; b < L; ++b) {
       const double t = tlog[b];
       if (!(t > t_last)) [[unlikely]] {
-        out.glitches.push_back({t == t_last ? GlitchKind::kTimeRepeat : GlitchKind::kTimeBackwards, b, b, -1,
-                                fmt::format("t = {:.6f} s after {:.6f} s: sample dropped", t, t_last)});
+        timeGlitch(b, t, t_last);
         continue;
       }
-      ++j;
-      ts[j] = t;
-      src[j] = b;
+      ++jl;
+      ts[jl] = t;
+      src[jl] = b;
       const double dt = t - t_last;
       t_last = t;
       const double max_counts = counts_per_s * dt;
-      const int64_t* ta = ticks + a * static_cast<size_t>(nw);
+      const int64_t* ta = ticks + al * static_cast<size_t>(nw);
       const int64_t* tb = ticks + b * static_cast<size_t>(nw);
-      double* dj = dth + j * nw;
+      double* dj = dth + jl * nw;
       uint32_t ex = 0, zero = 0;
       if constexpr (kFour) {
-        int64_t d[4];
         uint32_t over = 0;
-        for (int i = 0; i < 4; ++i) {
-          // countDelta: difference modulo 2^bits, sign-extended.
-          d[i] = static_cast<int64_t>((static_cast<uint64_t>(tb[i]) - static_cast<uint64_t>(ta[i])) << shift) >> shift;
-          const double dd = static_cast<double>(d[i]);
-          dj[i] = q * dd;
-          zero |= static_cast<uint32_t>(d[i] == 0) << i;
-          over |= static_cast<uint32_t>(std::abs(dd) > max_counts) << i;
+#if defined(__SSE2__)
+        if (sse2) {
+          four.decode(ta, tb, counts_per_s * dt, dj, zero, over);
+        } else
+#endif
+        {
+          for (int i = 0; i < 4; ++i) {
+            // countDelta: difference modulo 2^bits, sign-extended.
+            const double dd = static_cast<double>(sext(tb[i], ta[i]));
+            dj[i] = q * dd;
+            zero |= static_cast<uint32_t>(dd == 0.0) << i;
+            over |= static_cast<uint32_t>(std::abs(dd) > max_counts) << i;
+          }
         }
         if (over) [[unlikely]] {
           for (int i = 0; i < 4; ++i)
-            if (over & (1u << i)) jump(b, i, d[i], dt, dj, ex);
+            if (over & (1u << i)) jump(b, i, sext(tb[i], ta[i]), dt, dj, ex);
         }
       } else {
         for (int i = 0; i < nw; ++i) {
@@ -214,11 +271,14 @@ void decodeEncoders(const data::EncoderLog& log, const data::Platform& platform,
           if (std::abs(dd) > max_counts) [[unlikely]] jump(b, i, d, dt, dj, ex);
         }
       }
-      exv[j] = ex;
-      a = b;
+      exv[jl] = ex;
+      al = b;
       if (!stuck_test || (zero | open_runs) == 0) [[likely]] continue;
+      j = jl;
       stuck(zero, ex);
     }
+    j = jl;
+    a = al;
   };
   if (n == 4 && bits != 0) pass.template operator()<true>();
   else pass.template operator()<false>();

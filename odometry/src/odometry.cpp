@@ -13,6 +13,15 @@
 #include <fmt/format.h>
 #include <fmt/os.h>
 
+// On x86-64 the fused pass is also compiled for x86-64-v3 (AVX2: 4-wide batched increments)
+// and picked at load time by CPU; no FMA contraction in this library (CMakeLists.txt), so
+// both clones give the same bits.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__SANITIZE_ADDRESS__)
+#define OMNILOC_X86_64_V3_CLONE __attribute__((target_clones("arch=x86-64-v3", "default")))
+#else
+#define OMNILOC_X86_64_V3_CLONE
+#endif
+
 namespace omniloc::odometry {
 
 namespace {
@@ -285,7 +294,7 @@ void robustOdometry(const data::Platform& platform, const data::EncoderLog& log,
   if (dec.size() > 0) integ.run(next, dec.size(), nullptr);
 }
 
-void fusedOdometry(const data::Platform& platform, const data::EncoderLog& log, const OdometryOptions& opt,
+OMNILOC_X86_64_V3_CLONE void fusedOdometry(const data::Platform& platform, const data::EncoderLog& log, const OdometryOptions& opt,
                    OdometryResult& res) {
   // A whole-recording wheel identification hook (camera twist) renames the wheels of every
   // interval: it must run before integrating when the slipping wheel is excluded; otherwise the

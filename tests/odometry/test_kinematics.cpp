@@ -85,5 +85,53 @@ TEST(EncoderDecoder, CountDeltaWrapsAt16Bits) {
   EXPECT_EQ(countDelta(0, 32768, 16), -32768);
 }
 
+// The 4-wheel decoder (SSE2 lanes for counters of up to 52 bits, scalar above) against
+// countDelta on random counters of every width: arbitrary start values and upper bits,
+// wraps, zero increments, and jumps beyond the wheel-rate limit.
+TEST(EncoderDecoder, FourWheelDecodeMatchesCountDeltaAtEveryWidth) {
+  std::mt19937_64 rng(7);
+  for (int bits : {1, 2, 8, 12, 16, 24, 32, 51, 52, 53, 62}) {  // platform.yaml allows 0..62
+    data::Platform p;
+    p.wheel_radius_m = 0.1;
+    p.half_base_m = 0.25;
+    p.encoder_counts_per_rev = 1000;
+    p.encoder_bits = bits;
+    data::EncoderLog log;
+    log.wheel_count = 4;
+    const uint64_t mask = (uint64_t{1} << bits) - 1;
+    uint64_t c[4];
+    for (uint64_t& v : c) v = rng();
+    const size_t K = 4000;
+    for (size_t k = 0; k < K; ++k) {
+      log.t_encoder_s.push_back(0.01 * static_cast<double>(k));
+      for (int i = 0; i < 4; ++i) {
+        const uint64_t r = rng();
+        // Mostly small steps, some zero, some beyond the rate limit (100 rad/s = 159 counts/sample).
+        const int64_t step = r % 7 == 0 ? 0 : r % 97 == 0 ? static_cast<int64_t>(rng() >> 1) : static_cast<int64_t>(r % 301) - 150;
+        if (k > 0) c[i] += static_cast<uint64_t>(step);
+        // Stored values keep arbitrary upper bits: only the low `bits` bits are the counter.
+        log.ticks.push_back(static_cast<int64_t>((c[i] & mask) | (r % 3 == 0 ? ~mask : 0)));
+      }
+    }
+    DecodeOptions opt;
+    opt.report_only = true;  // increments kept as decoded: compare them all
+    const DecodedEncoders dec = decodeEncoders(log, p, opt);
+    ASSERT_EQ(dec.size(), K) << bits;
+    const double q = p.radPerCount();
+    size_t jumps = 0, expected_jumps = 0;
+    for (const Glitch& g : dec.glitches) jumps += g.kind == GlitchKind::kJump;
+    for (size_t k = 1; k < K; ++k)
+      for (int i = 0; i < 4; ++i) {
+        const int64_t d = countDelta(log.at(k - 1, i), log.at(k, i), bits);
+        ASSERT_EQ(dec.dtheta(i, static_cast<Eigen::Index>(k)), q * static_cast<double>(d)) << bits << " " << k << " " << i;
+        expected_jumps += std::abs(static_cast<double>(d)) * q / 0.01 > opt.max_wheel_rate_rad_s;
+      }
+    EXPECT_EQ(jumps, expected_jumps) << bits;
+    if (bits >= 16) {
+      EXPECT_GT(expected_jumps, 0u) << bits;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace omniloc::odometry
