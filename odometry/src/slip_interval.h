@@ -123,53 +123,46 @@ class RunGrouper {
   Eigen::Index W_, run_first_ = -1, g_first_ = -1, g_last_ = -1, done_first_ = -1, done_last_ = -1;
 };
 
-// A group of flagged windows [k1, k2] (K samples in all) as a slip interval: its ends placed
-// by the rules of slip.h, its peak
-// residual, and the slipping wheel by leave-one-out roughness of the wheel rates over
-// [a - W, b + W]: p_i ∝ R_i^(-m/2).
-inline SlipInterval makeSlipInterval(const DecodedEncoders& dec, const WindowTest& test, Eigen::Index K,
-                                     Eigen::Index k1, Eigen::Index k2) {
-  const Eigen::Index W = test.W;
+// Trim of slip.h: both ends of the group's hull [k1 - W + 1, k2] moved inwards to the first /
+// last increment significant alone (the hull if none is).
+inline void trimEnds(const WindowTest& test, Eigen::Index k1, Eigen::Index k2, Eigen::Index& a, Eigen::Index& b) {
+  const Eigen::Index a_lo = std::max<Eigen::Index>(1, k1 - test.W + 1);
+  a = a_lo;
+  b = k2;
+  while (a < b && !test.significant(a)) ++a;
+  while (b > a && !test.significant(b)) --b;
+  if (a == b && !test.significant(a)) {
+    a = a_lo;
+    b = k2;
+  }
+}
+
+// The end by the maximum-likelihood change point in the last flagged window [k2 - W + 1, k2]
+// for "slip of one sign up to b, none after", constrained to b >= b_min (the trimmed end):
+// b maximises A_b^2 / V_b, A_b = sigma * sum s_j and V_b = sum var(s_j) over
+// j = k2 - W + 1 .. b (sigma: the sign of that window's sum), over b in [max(b_min, k2 - W + 1), k2].
+inline Eigen::Index changePointEnd(const WindowTest& test, Eigen::Index k2, Eigen::Index b_min) {
+  const Eigen::Index b_lo = std::max<Eigen::Index>(1, k2 - test.W + 1);
+  double sum_w = 0;
+  for (Eigen::Index j = b_lo; j <= k2; ++j) sum_w += test.residual(j);
+  const double sgn = sum_w < 0 ? -1.0 : 1.0;
+  double acc = 0, var = 0, top = -std::numeric_limits<double>::infinity();
+  Eigen::Index b = std::max(b_min, b_lo);
+  for (Eigen::Index j = b_lo; j <= k2; ++j) {
+    acc += sgn * test.residual(j);
+    var += test.variance(j);
+    const double gain = acc > 0 ? acc * acc / var : 0.0;
+    if (j >= b_min && gain > top) top = gain, b = j;
+  }
+  return b;
+}
+
+// Leave-one-out roughness of the wheel rates over increments [lo, hi] (slip.h): fills
+// iv.wheel_probability (p_i ∝ R_i^(-m/2)), iv.wheel and iv.confidence.
+inline void identifyWheel(const DecodedEncoders& dec, const WindowTest& test, Eigen::Index lo, Eigen::Index hi,
+                          SlipInterval& iv) {
   const double* n = test.n;
   const double* d = dec.dtheta.data();
-  auto residual = [&](Eigen::Index k) { return test.residual(k); };
-  const Eigen::Index a_lo = std::max<Eigen::Index>(1, k1 - W + 1);
-  Eigen::Index a = a_lo, b = k2;
-  if (test.change_point_end) {
-    // End: the maximum-likelihood change point in the last flagged window [k2 - W + 1, k2] for
-    // "slip of one sign up to b, none after": b maximises A_b^2 / V_b, A_b = sigma * sum s_j and
-    // V_b = sum var(s_j) over j = k2 - W + 1 .. b (sigma: the sign of that window's sum).
-    const Eigen::Index b_lo = std::max<Eigen::Index>(1, k2 - W + 1);
-    double sum_w = 0;
-    for (Eigen::Index j = b_lo; j <= k2; ++j) sum_w += residual(j);
-    const double sgn = sum_w < 0 ? -1.0 : 1.0;
-    double acc = 0, var = 0, top = -std::numeric_limits<double>::infinity();
-    for (Eigen::Index j = b_lo; j <= k2; ++j) {
-      acc += sgn * residual(j);
-      var += test.variance(j);
-      const double gain = acc > 0 ? acc * acc / var : 0.0;
-      if (gain > top) top = gain, b = j;
-    }
-    while (a < b && !test.significant(a)) ++a;
-    if (!test.significant(a)) a = a_lo;
-  } else {
-    // Both ends trimmed to the first/last increment significant alone (the hull if none is).
-    while (a < b && !test.significant(a)) ++a;
-    while (b > a && !test.significant(b)) --b;
-    if (a == b && !test.significant(a)) {
-      a = a_lo;
-      b = k2;
-    }
-  }
-  if (b < a) std::swap(a, b);  // one short burst: both windows overlap
-  SlipInterval iv;
-  iv.first = static_cast<size_t>(a);
-  iv.last = static_cast<size_t>(b);
-  iv.t_start_s = dec.t_s[iv.first - 1];
-  iv.t_end_s = dec.t_s[iv.last];
-  for (Eigen::Index j = a; j <= b; ++j) iv.peak_rad = std::max(iv.peak_rad, std::abs(residual(j)));
-
-  const Eigen::Index lo = std::max<Eigen::Index>(1, a - W), hi = std::min<Eigen::Index>(K - 1, b + W);
   double R[4] = {0, 0, 0, 0};
   double prev_w[4] = {0, 0, 0, 0}, prev_sig = 0;
   int m = 0;
@@ -178,7 +171,7 @@ inline SlipInterval makeSlipInterval(const DecodedEncoders& dec, const WindowTes
     const double* dj = d + 4 * j;
     double w[4];
     for (int i = 0; i < 4; ++i) w[i] = dj[i] / dt;
-    const double sig = residual(j) / dt;
+    const double sig = test.residual(j) / dt;
     if (j > lo) {
       double common = 0, dw[4];
       for (int i = 0; i < 4; ++i) {
@@ -203,7 +196,9 @@ inline SlipInterval makeSlipInterval(const DecodedEncoders& dec, const WindowTes
     best = std::max(best, logp[i]);
   }
   double sum = 0;
-  iv.wheel_probability.resize(4);
+  iv.wheel_probability.assign(4, 0.0);
+  iv.confidence = 0;
+  iv.wheel = 0;
   for (int i = 0; i < 4; ++i) sum += (iv.wheel_probability[static_cast<size_t>(i)] = std::exp(logp[i] - best));
   for (int i = 0; i < 4; ++i) {
     iv.wheel_probability[static_cast<size_t>(i)] /= sum;
@@ -212,6 +207,24 @@ inline SlipInterval makeSlipInterval(const DecodedEncoders& dec, const WindowTes
       iv.wheel = i;
     }
   }
+}
+
+// A group of flagged windows [k1, k2] (K samples in all) as a slip interval: its ends placed
+// by the rules of slip.h, its peak residual, and the slipping wheel by leave-one-out roughness
+// of the wheel rates over [a - W, b + W].
+inline SlipInterval makeSlipInterval(const DecodedEncoders& dec, const WindowTest& test, Eigen::Index K,
+                                     Eigen::Index k1, Eigen::Index k2) {
+  const Eigen::Index W = test.W;
+  Eigen::Index a, b;  // a <= b
+  trimEnds(test, k1, k2, a, b);
+  if (test.change_point_end) b = changePointEnd(test, k2, b);
+  SlipInterval iv;
+  iv.first = static_cast<size_t>(a);
+  iv.last = static_cast<size_t>(b);
+  iv.t_start_s = dec.t_s[iv.first - 1];
+  iv.t_end_s = dec.t_s[iv.last];
+  for (Eigen::Index j = a; j <= b; ++j) iv.peak_rad = std::max(iv.peak_rad, std::abs(test.residual(j)));
+  identifyWheel(dec, test, std::max<Eigen::Index>(1, a - W), std::min<Eigen::Index>(K - 1, b + W), iv);
   return iv;
 }
 

@@ -110,6 +110,51 @@ TEST(Slip, ThresholdIsTheNormalQuantile) {
   EXPECT_THROW(slipThreshold(0.0, 0.1), std::invalid_argument);
 }
 
+// Interval ends on a hand-made residual (robot at rest, dtheta_k = s_k n, 100 Hz, W = 10):
+// one increment is significant alone above z* sigma = 1.05 mrad (sigma = q / sqrt 6).
+DecodedEncoders residualOnly(const std::vector<std::pair<size_t, double>>& s_rad) {
+  DecodedEncoders d;
+  const size_t K = 300;
+  const Eigen::VectorXd n = nullVector(data::wheelJacobian(test::simPlatform().layout()));
+  d.dtheta = Eigen::MatrixXd::Zero(4, static_cast<Eigen::Index>(K));
+  d.excluded.assign(K, 0);
+  for (size_t k = 0; k < K; ++k) d.t_s.push_back(0.01 * static_cast<double>(k)), d.source_sample.push_back(k);
+  for (const auto& [k, s] : s_rad) d.dtheta.col(static_cast<Eigen::Index>(k)) = s * n;
+  return d;
+}
+
+TEST(Slip, EndIsTheLastWindowsChangePointNotBeforeASignificantIncrement) {
+  const data::Platform p = test::simPlatform();
+  ASSERT_NEAR(slipThreshold(1.0, 0.1) * p.radPerCount() / std::sqrt(6.0), 1.05e-3, 0.01e-3);
+  SlipOptions trim;
+  trim.change_point_end = false;
+  // A slip of 3 mrad per increment on 100-119 decaying to 0.3 mrad (not significant alone) on
+  // 120-139: the windows see the tail up to 145; the change point ends it at 139, the trim at 119.
+  std::vector<std::pair<size_t, double>> tail;
+  for (size_t k = 100; k < 140; ++k) tail.emplace_back(k, k < 120 ? 3e-3 : 0.3e-3);
+  const auto d1 = residualOnly(tail);
+  const auto s1 = detectSlip(d1, p), t1 = detectSlip(d1, p, trim);
+  ASSERT_EQ(s1.size(), 1u);
+  ASSERT_EQ(t1.size(), 1u);
+  EXPECT_EQ(s1[0].first, 100u);
+  EXPECT_EQ(s1[0].last, 139u);
+  EXPECT_EQ(t1[0].last, 119u);
+  // -3 mrad on 100-110, +1.2 mrad (significant alone) at 112, -0.45 mrad at 113 and 114: the
+  // windows end at 119 (later ones sum to at most 0.9 mrad); the last one, [110, 119], sums to
+  // -2.7 mrad. Its change point is 110, before the significant 112; constrained to b >= 112 it is
+  // 114 (gain 2.7^2 / 5 against 2.25^2 / 4 at 113 and 1.8^2 / 3 at 112, in sigma^2).
+  std::vector<std::pair<size_t, double>> flip;
+  for (size_t k = 100; k <= 110; ++k) flip.emplace_back(k, -3e-3);
+  flip.insert(flip.end(), {{112, 1.2e-3}, {113, -0.45e-3}, {114, -0.45e-3}});
+  const auto d2 = residualOnly(flip);
+  const auto s2 = detectSlip(d2, p), t2 = detectSlip(d2, p, trim);
+  ASSERT_EQ(s2.size(), 1u);
+  ASSERT_EQ(t2.size(), 1u);
+  EXPECT_EQ(s2[0].first, 100u);
+  EXPECT_EQ(s2[0].last, 114u);
+  EXPECT_EQ(t2[0].last, 112u);
+}
+
 // Rigid motion of a general layout with radius errors inside the tolerance: no slip found.
 TEST(Slip, NoSlipForRigidMotionOfGeneralLayout) {
   data::Platform p = test::simPlatform();

@@ -12,13 +12,14 @@
 // Test: z^2 = S^2 / var(S) ~ chi-square(1) without slip. The threshold z* makes the false
 // alarm rate `false_alarms_per_hour`: alpha = rate * W dt / 3600 per window,
 // alpha = P(|N(0,1)| > z*). A slip interval is a run of windows above z* (runs closer than
-// one window merged), trimmed at both ends to the first/last increment whose own residual
-// exceeds z* sigma_k (same model with W = 1); so each end is placed within one window.
-// change_point_end: the end is instead the maximum-likelihood change point inside the last
-// flagged window [k2-W+1, k2] (the slip's end lies there) for "residual of one sign up to b,
-// none after": b maximises A_b^2 / V_b, A_b = sign(S_k2) sum s_j, V_b = sum var(s_j),
-// j = k2-W+1..b. A decaying slip's tail then counts while the window still sees it, where the
-// single-increment trim cuts at the last large increment.
+// one window merged), [k1, k2] its first and last flagged window ends. Trim: its start is the
+// first increment of the hull [k1-W+1, k2] whose own residual exceeds z* sigma_j (same model with
+// W = 1), its end the last such one (the hull if none is). The end then moves on to the
+// maximum-likelihood change point b of "residual of one sign up to b, none after" inside the
+// last flagged window (the window test has found slip there), b not before the trimmed end
+// (an increment significant alone is slip): b maximises A_b^2 / V_b, A_b = sign(S_k2) sum s_j,
+// V_b = sum var(s_j), j = k2-W+1..b. A decaying slip's tail then counts while the window still
+// sees it. change_point_end = false keeps the trimmed end (single-increment rule only).
 //
 // Wheel identification (leave-one-out smoothness): a slipping wheel's rate jumps where the
 // body's motion stays smooth. For each wheel i, the rigid motion fitted to the other three
@@ -44,10 +45,10 @@ struct SlipOptions {
   double radius_tolerance = 0.01;     // sigma_r, 1-sigma relative radius uncertainty
   double window_s = 0.1;              // W dt
   double false_alarms_per_hour = 1.0; // sets z*
-  // Ends by the change point above (off: single-increment trim). On the simulator's calibration
-  // slips it places the ends within 0.06 s of truth.json's detectable intervals (trim: up to
-  // 0.15 s early) but lengthens real intervals and with them the 3-wheel fits (docs/odometry-speed.md).
-  bool change_point_end = false;
+  // End by the constrained change point above (off: the single-increment trim). On the
+  // simulator's calibration slips the ends are within 0.06 s of truth.json's detectable
+  // intervals (trim alone: one 0.15 s early); docs/odometry-speed.md.
+  bool change_point_end = true;
 };
 
 struct SlipInterval {
