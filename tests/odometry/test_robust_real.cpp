@@ -64,6 +64,35 @@ TEST_F(RobustReal, SlipExclusionNeverWorseThanPlainLeastSquares) {
   EXPECT_NEAR(worst_ls, 0.238466, 0.0005);
 }
 
+// The default end (slip.h: change point in the last flagged window, not before the trimmed end)
+// against the single-increment trim alone: the same intervals, the same starts, ends never
+// earlier; both never worse than plain least squares. Prints each interval that differs.
+TEST_F(RobustReal, ChangePointEndOnlyMovesEndsLater) {
+  OdometryOptions trim;
+  trim.slip.change_point_end = false;
+  for (int run = 0; run < 4; ++run) {
+    SCOPED_TRACE("run " + std::to_string(run + 1));
+    const data::Dataset d = data::loadDataset(folders_[static_cast<size_t>(run)]);
+    const OdometryResult r = robustOdometry(d.platform, d.encoders), t = robustOdometry(d.platform, d.encoders, trim);
+    const double e_ls = maxError(d, deadReckon(d.platform, d.encoders));
+    std::printf("run %d: max position error LS %.6f m, trim only %.6f m, default %.6f m\n", run + 1, e_ls,
+                maxError(d, t.trajectory), maxError(d, r.trajectory));
+    EXPECT_LE(maxError(d, t.trajectory), e_ls);
+    ASSERT_EQ(r.slips.size(), t.slips.size());
+    size_t later = 0;
+    for (size_t i = 0; i < r.slips.size(); ++i) {
+      EXPECT_EQ(r.slips[i].first, t.slips[i].first);
+      EXPECT_GE(r.slips[i].last, t.slips[i].last);
+      if (r.slips[i].last == t.slips[i].last) continue;
+      ++later;
+      std::printf("  %.2f-%.2f s wheel %d (%.3f) -> end %.2f s wheel %d (%.3f)\n", t.slips[i].t_start_s,
+                  t.slips[i].t_end_s, t.slips[i].wheel + 1, t.slips[i].confidence, r.slips[i].t_end_s,
+                  r.slips[i].wheel + 1, r.slips[i].confidence);
+    }
+    EXPECT_GT(later, 0u);  // the comparison is not empty
+  }
+}
+
 // Report-only decoding without slip exclusion is plain least squares: the foundation's
 // figures, pose by pose (the carried-heading integrator to rounding).
 TEST_F(RobustReal, ReportOnlyEqualsPlainDeadReckoning) {

@@ -43,6 +43,16 @@ TEST(SlipSim, CalibrationScenarioIntervalsWithinATenthOfASecond) {
     right_wheel += best->wheel + 1 == truth.index;
   }
   EXPECT_GE(right_wheel, 3);
+  // For comparison (docs/odometry-speed.md): the single-increment trim alone ends earlier.
+  OdometryOptions trim;
+  trim.slip.change_point_end = false;
+  OdometryResult t;
+  fusedOdometry(c.nominal, r.encoders, trim, t);
+  ASSERT_EQ(t.slips.size(), o.slips.size());
+  for (size_t k = 0; k < t.slips.size(); ++k) {
+    std::printf("trim only     %.3f-%.3f wheel %d\n", t.slips[k].t_start_s, t.slips[k].t_end_s, t.slips[k].wheel + 1);
+    EXPECT_LE(t.slips[k].t_end_s, o.slips[k].t_end_s);
+  }
   // Every plant-level slip event is a detectable one: the detectable intervals start with them.
   ASSERT_EQ(r.slips.size(), 4u);
   for (size_t k = 0; k < 4; ++k) EXPECT_NEAR(r.detectable_slips[k].t_start_s, r.slips[k].t_start_s, 0.1);
