@@ -18,7 +18,7 @@ TEST(SlipSim, CalibrationScenarioIntervalsWithinATenthOfASecond) {
   const sim::ScenarioConfig c = sim::makeScenario("calibration", 1);
   const sim::SimResult r = sim::simulate(c);
   OdometryResult o;
-  fusedOdometry(c.nominal, r.encoders, {}, o);  // omniloc replay without video: wheels from the history
+  fusedOdometry(c.nominal, r.encoders, {}, o);  // replay without video: wheels from the history
   for (const sim::Interval& s : r.slips) std::printf("plant slip    %.3f-%.3f wheel %d\n", s.t_start_s, s.t_end_s, s.index);
   for (const sim::Interval& s : r.detectable_slips)
     std::printf("detectable    %.3f-%.3f wheel %d\n", s.t_start_s, s.t_end_s, s.index);
