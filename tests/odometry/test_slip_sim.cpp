@@ -18,9 +18,7 @@ TEST(SlipSim, CalibrationScenarioIntervalsWithinATenthOfASecond) {
   const sim::ScenarioConfig c = sim::makeScenario("calibration", 1);
   const sim::SimResult r = sim::simulate(c);
   OdometryResult o;
-  OdometryOptions opt;  // omniloc replay without video: wheels from the history
-  opt.slip.change_point_end = true;
-  fusedOdometry(c.nominal, r.encoders, opt, o);
+  fusedOdometry(c.nominal, r.encoders, {}, o);  // replay without video: wheels from the history
   for (const sim::Interval& s : r.slips) std::printf("plant slip    %.3f-%.3f wheel %d\n", s.t_start_s, s.t_end_s, s.index);
   for (const sim::Interval& s : r.detectable_slips)
     std::printf("detectable    %.3f-%.3f wheel %d\n", s.t_start_s, s.t_end_s, s.index);
@@ -45,6 +43,16 @@ TEST(SlipSim, CalibrationScenarioIntervalsWithinATenthOfASecond) {
     right_wheel += best->wheel + 1 == truth.index;
   }
   EXPECT_GE(right_wheel, 3);
+  // For comparison (docs/odometry-speed.md): the single-increment trim alone ends earlier.
+  OdometryOptions trim;
+  trim.slip.change_point_end = false;
+  OdometryResult t;
+  fusedOdometry(c.nominal, r.encoders, trim, t);
+  ASSERT_EQ(t.slips.size(), o.slips.size());
+  for (size_t k = 0; k < t.slips.size(); ++k) {
+    std::printf("trim only     %.3f-%.3f wheel %d\n", t.slips[k].t_start_s, t.slips[k].t_end_s, t.slips[k].wheel + 1);
+    EXPECT_LE(t.slips[k].t_end_s, o.slips[k].t_end_s);
+  }
   // Every plant-level slip event is a detectable one: the detectable intervals start with them.
   ASSERT_EQ(r.slips.size(), 4u);
   for (size_t k = 0; k < 4; ++k) EXPECT_NEAR(r.detectable_slips[k].t_start_s, r.slips[k].t_start_s, 0.1);
