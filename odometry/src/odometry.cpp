@@ -15,8 +15,8 @@
 
 // On x86-64 the fused pass is also compiled for x86-64-v3 (AVX2: 4-wide batched increments)
 // and picked at load time by CPU; no FMA contraction in this library (CMakeLists.txt), so
-// both clones give the same bits.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__SANITIZE_ADDRESS__)
+// both clones give the same bits. -DOMNILOC_NO_TARGET_CLONES builds the baseline only.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__SANITIZE_ADDRESS__) && !defined(OMNILOC_NO_TARGET_CLONES)
 #define OMNILOC_X86_64_V3_CLONE __attribute__((target_clones("arch=x86-64-v3", "default")))
 #else
 #define OMNILOC_X86_64_V3_CLONE
