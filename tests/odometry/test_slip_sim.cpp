@@ -2,6 +2,7 @@
 // four slip events against truth.json's detectable slip intervals (sim/simulator.h,
 // SlipTruthParams), and false intervals on slip-free simulated driving. Encoders only.
 
+#include <omniloc/odometry/integrator.h>
 #include <omniloc/odometry/odometry.h>
 #include <omniloc/sim/simulator.h>
 
@@ -90,6 +91,49 @@ TEST(SlipSim, AtMostOneFalseIntervalPerTenMinutesOfSlipFreeDriving) {
   std::printf("%zu runs, %.1f min: %zu plant slip intervals, %zu detected, %zu false\n", runs, total_s / 60,
               plant_slips, detected, false_intervals);
   EXPECT_LE(static_cast<double>(false_intervals), total_s / 600.0);
+}
+
+// Slip handling on the simulator's physics: the calibration scenario's four slip events,
+// encoders only, nominal parameters, with the plant's geometry set to the nominal one so that
+// the dead-reckoning error is the slip's (a radius error is calibration's job, no slip rule can
+// remove it; printed too). Excluding the slipping wheel at least halves the max position error
+// of plain least squares.
+TEST(SlipSim, ExcludingTheSlippingWheelHalvesTheDeadReckoningError) {
+  auto maxError = [](const sim::ScenarioConfig& c, const sim::SimResult& r, bool handle) {
+    OdometryOptions opt;
+    opt.slip.enabled = handle;
+    OdometryResult o;
+    fusedOdometry(c.nominal, r.encoders, opt, o);
+    const data::Trajectory odo = anchorAt(o.trajectory, o.trajectory.t_s.front(), r.groundtruth.T_world_body.front());
+    EXPECT_EQ(odo.size(), r.groundtruth.size());
+    double e = 0;
+    for (size_t k = 0; k < odo.size() && k < r.groundtruth.size(); ++k)
+      e = std::max(e, std::hypot(odo.T_world_body[k].x - r.groundtruth.T_world_body[k].x,
+                                 odo.T_world_body[k].y - r.groundtruth.T_world_body[k].y));
+    return std::make_pair(e, o.slips.size());
+  };
+  sim::ScenarioConfig c = sim::makeScenario("calibration", 1);
+  const sim::SimResult mismatched = sim::simulate(c);
+  for (sim::WheelParams& w : c.plant.wheels) {
+    w.radius_m = c.nominal.wheel_radius_m;
+    w.toe_rad = 0.0;
+  }
+  c.plant.half_base_m = c.nominal.half_base_m;
+  const sim::SimResult r = sim::simulate(c);
+  const auto [plain, none] = maxError(c, r, false);
+  const auto [handled, intervals] = maxError(c, r, true);
+  const auto [plain_m, none_m] = maxError(c, mismatched, false);
+  const auto [handled_m, intervals_m] = maxError(c, mismatched, true);
+  std::printf("nominal geometry: plain %.3f mm, slip handled %.3f mm (%zu intervals; %zu plant slips, %zu "
+              "detectable); true radii off nominal: plain %.2f mm, handled %.2f mm (%zu intervals)\n",
+              plain * 1e3, handled * 1e3, intervals, r.slips.size(), r.detectable_slips.size(), plain_m * 1e3,
+              handled_m * 1e3, intervals_m);
+  EXPECT_EQ(none + none_m, 0u);
+  EXPECT_EQ(intervals, r.detectable_slips.size());
+  EXPECT_GE(intervals, 1u);
+  EXPECT_GT(plain, 2e-4);  // the slips do move plain least squares off
+  EXPECT_LE(handled, 0.5 * plain);
+  EXPECT_LE(handled_m, plain_m);
 }
 
 }  // namespace
