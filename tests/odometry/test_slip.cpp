@@ -128,17 +128,20 @@ TEST(Slip, EndIsTheLastWindowsChangePointNotBeforeASignificantIncrement) {
   ASSERT_NEAR(slipThreshold(1.0, 0.1) * p.radPerCount() / std::sqrt(6.0), 1.05e-3, 0.01e-3);
   SlipOptions trim;
   trim.change_point_end = false;
+  // One interval with either rule: its first increment, its last (default), its last (trim).
+  auto ends = [&](const std::vector<std::pair<size_t, double>>& s_rad) {
+    const DecodedEncoders d = residualOnly(s_rad);
+    const auto s = detectSlip(d, p), t = detectSlip(d, p, trim);
+    EXPECT_EQ(s.size(), 1u);
+    EXPECT_EQ(t.size(), 1u);
+    return s.size() == 1 && t.size() == 1 ? std::make_tuple(s[0].first, s[0].last, t[0].last)
+                                          : std::make_tuple(size_t{0}, size_t{0}, size_t{0});
+  };
   // A slip of 3 mrad per increment on 100-119 decaying to 0.3 mrad (not significant alone) on
   // 120-139: the windows see the tail up to 145; the change point ends it at 139, the trim at 119.
   std::vector<std::pair<size_t, double>> tail;
   for (size_t k = 100; k < 140; ++k) tail.emplace_back(k, k < 120 ? 3e-3 : 0.3e-3);
-  const auto d1 = residualOnly(tail);
-  const auto s1 = detectSlip(d1, p), t1 = detectSlip(d1, p, trim);
-  ASSERT_EQ(s1.size(), 1u);
-  ASSERT_EQ(t1.size(), 1u);
-  EXPECT_EQ(s1[0].first, 100u);
-  EXPECT_EQ(s1[0].last, 139u);
-  EXPECT_EQ(t1[0].last, 119u);
+  EXPECT_EQ(ends(tail), std::make_tuple(size_t{100}, size_t{139}, size_t{119}));
   // -3 mrad on 100-110, +1.2 mrad (significant alone) at 112, -0.45 mrad at 113 and 114: the
   // windows end at 119 (later ones sum to at most 0.9 mrad); the last one, [110, 119], sums to
   // -2.7 mrad. Its change point is 110, before the significant 112; constrained to b >= 112 it is
@@ -146,13 +149,7 @@ TEST(Slip, EndIsTheLastWindowsChangePointNotBeforeASignificantIncrement) {
   std::vector<std::pair<size_t, double>> flip;
   for (size_t k = 100; k <= 110; ++k) flip.emplace_back(k, -3e-3);
   flip.insert(flip.end(), {{112, 1.2e-3}, {113, -0.45e-3}, {114, -0.45e-3}});
-  const auto d2 = residualOnly(flip);
-  const auto s2 = detectSlip(d2, p), t2 = detectSlip(d2, p, trim);
-  ASSERT_EQ(s2.size(), 1u);
-  ASSERT_EQ(t2.size(), 1u);
-  EXPECT_EQ(s2[0].first, 100u);
-  EXPECT_EQ(s2[0].last, 114u);
-  EXPECT_EQ(t2[0].last, 112u);
+  EXPECT_EQ(ends(flip), std::make_tuple(size_t{100}, size_t{114}, size_t{112}));
 }
 
 // Rigid motion of a general layout with radius errors inside the tolerance: no slip found.
