@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <functional>
 #include <sstream>
 
 #include <gtest/gtest.h>
@@ -248,21 +249,29 @@ struct PaperRun {
   size_t slip_intervals;
   Eigen::Vector4d s_m = Eigen::Vector4d::Zero();  // signed slip integral of u_i per wheel
   double max_redundant_m = 0.0;                   // max over time of |n . s|
+  WheelArray load_min_N{1e9, 1e9, 1e9, 1e9}, load_max_N{};  // normal load range per wheel
 };
 
 // Redundant direction of the paper layout: n^T J = 0 for any L and radii (n spans ker J^T).
 const Eigen::Vector4d kRedundant(0.5, -0.5, 0.5, -0.5);
 
-// Runs a paper scenario and dead-reckons its encoders on the NOMINAL platform.
-PaperRun runPaper(const std::string& name, bool true_targets, bool ideal = false, bool ripple = true) {
+// Runs a paper scenario and dead-reckons its encoders on the NOMINAL platform; `edit` changes
+// the scenario first (servo gains, COM height).
+PaperRun runPaper(const std::string& name, bool true_targets, bool ideal = false, bool ripple = true,
+                  const std::function<void(ScenarioConfig&)>& edit = {}) {
   ScenarioConfig c = makeScenario(name, 1);
   c.servo.true_geometry_targets = true_targets;
   c.servo.ideal = ideal;
   if (!ripple)
     for (WheelParams& w : c.plant.wheels) w.ripple = 0.0;
+  if (edit) edit(c);
   PaperRun p{};
   const SimResult r = simulate(c, [&](double, const Plant& plant) {
-    for (size_t i = 0; i < kWheels; ++i) p.s_m(static_cast<Eigen::Index>(i)) += plant.slipVelocity()[i] * c.dt_s;
+    for (size_t i = 0; i < kWheels; ++i) {
+      p.s_m(static_cast<Eigen::Index>(i)) += plant.slipVelocity()[i] * c.dt_s;
+      p.load_min_N[i] = std::min(p.load_min_N[i], plant.normalLoad()[i]);
+      p.load_max_N[i] = std::max(p.load_max_N[i], plant.normalLoad()[i]);
+    }
     p.max_redundant_m = std::max(p.max_redundant_m, std::abs(kRedundant.dot(p.s_m)));
   });
   const data::Trajectory odo = odometry::deadReckon(c.nominal, r.encoders);
@@ -339,3 +348,83 @@ TEST(Sim, PaperExperimentsShortfallAndOverconstraintSlip) {
 }  // namespace
 }  // namespace omniloc::sim
 
+namespace omniloc::sim {
+namespace {
+
+// Eq. (4) on one wheel that moves a share of the body: a wheel-side inertia J (wheel, rotor
+// through the gear, and the body mass m / 2 at the rolling radius: each translation axis is
+// driven by one opposite pair, wheels 1-3 along y, 2-4 along x) under the PID, reflected to
+// the wheel as K = g^2 eta (kp, kv, ki): J s^3 + g^2 eta (kv s^2 + kp s + ki) = 0. Routh: stable
+// iff kv kp g^2 eta > J ki, so ki_crit = g^2 eta kp kv / J (viscous gear and roller drag add
+// < 1 % to kv and are left out). The nominal radius: what a servo designer knows.
+double criticalIntegralGain(const ScenarioConfig& c) {
+  const MotorParams& m = c.plant.motors[0];
+  const double r = c.nominal.wheel_radius_m;
+  const double J = c.plant.wheels[0].wheel_inertia_kgm2 + m.gear_ratio * m.gear_ratio * m.rotor_inertia_kgm2 +
+                   0.5 * c.plant.totalMass() * r * r;
+  return m.gear_ratio * m.gear_ratio * m.efficiency * c.servo.kp_Nm_per_rad * c.servo.kv_Nms_per_rad / J;
+}
+
+// The servo-tuning sensitivity of docs/simulator.md. Above ki_crit the loaded translation mode
+// is unstable in BOTH experiments: a limit cycle (about 7 Hz) bounded by the torque limit. Its
+// accelerations move load between opposite wheels through the COM height (m h_c a / 2L). In exp1
+// only the y axis oscillates, which moves load between wheels 2 and 4, the free ones:
+// the driven wheels 1 and 3 keep their loads and exp1 is unaffected. In exp2 the x oscillation
+// unloads wheels 1 and 3 while they carry the y oscillation (and vice versa), they slip in turn
+// and odometry is far worse. With the COM on the floor (no load transfer) exp2 is back at exp1's
+// level, and ideal servos (no PID) slip only by the geometric bound (the test above).
+TEST(Sim, PaperExp2FarWorseAboveCriticalIntegralGain) {
+  const ScenarioConfig c = makeScenario("paper-exp2", 1);
+  const double ki_crit = criticalIntegralGain(c);
+  EXPECT_GT(ki_crit, 2.0 * c.servo.ki_Nm_per_rad_s);  // the default tuning is well inside the stable range
+  auto gain = [](double ki) { return [ki](ScenarioConfig& s) { s.servo.ki_Nm_per_rad_s = ki; }; };
+  // Well above and below the threshold (factor 2 and 0.8: away from the onset, not fitted to a result).
+  const double ki_hi = 2.0 * ki_crit, ki_lo = 0.8 * ki_crit;
+  const PaperRun e1 = runPaper("paper-exp1", false), e2 = runPaper("paper-exp2", false);
+  const PaperRun e1h = runPaper("paper-exp1", false, false, true, gain(ki_hi));
+  const PaperRun e2h = runPaper("paper-exp2", false, false, true, gain(ki_hi));
+  const PaperRun e2l = runPaper("paper-exp2", false, false, true, gain(ki_lo));
+  const PaperRun e2flat = runPaper("paper-exp2", false, false, true, [&](ScenarioConfig& s) {
+    s.servo.ki_Nm_per_rad_s = ki_hi;
+    s.plant.chassis.arm_com_height_m = s.plant.chassis.platform_com_height_m = 0.0;
+  });
+
+  // Above: the oscillation swings the free wheels' loads in exp1 (it is there; the start and stop
+  // of the default run move them too, by less), not the driven ones'.
+  auto range = [](const PaperRun& p, size_t i) { return p.load_max_N[i] - p.load_min_N[i]; };
+  EXPECT_GT(range(e1h, 1), 3.0 * range(e1, 1));
+  EXPECT_LT(range(e1h, 0), 2.0);
+  EXPECT_LT(std::abs(e1h.odometry_error_m - e1.odometry_error_m), 0.1 * e1.odometry_error_m);
+  EXPECT_GT(e2h.odometry_error_m, 3.0 * e1h.odometry_error_m);  // "far worse"
+  EXPECT_GT(range(e2h, 0), 3.0 * range(e2, 0));  // driven wheel 1 unloaded in turn
+  // The slip walks the pose: its range part J^+ s exceeds the redundant part the servos bound.
+  auto poseOfSlip = [](const Eigen::Vector4d& s) { return 0.5 * std::hypot(s(1) - s(3), s(0) - s(2)); };
+  EXPECT_GT(poseOfSlip(e2h.s_m), 5.0 * e2h.max_redundant_m);
+  // Without load transfer the same gains leave exp2 at exp1's level.
+  EXPECT_LT(e2flat.odometry_error_m, 1.5 * e1.odometry_error_m);
+  // Below: exp2 stays at exp1's level and its slip within the redundant part (no walk).
+  EXPECT_LT(e2l.odometry_error_m, 1.5 * e1.odometry_error_m);
+  EXPECT_LE(poseOfSlip(e2l.s_m), e2l.max_redundant_m + 1e-9);
+
+  std::printf("[sim] servo sensitivity: ki_crit = g^2 eta kp kv / J = %.1f N m/(rad s) (default ki %.0f)\n", ki_crit,
+              c.servo.ki_Nm_per_rad_s);
+  std::printf("[sim]   ki %5.1f: exp1 error %.2f cm, exp2 error %.2f cm (paper: 2.3 cm, 8.8 cm)\n", c.servo.ki_Nm_per_rad_s,
+              e1.odometry_error_m * 100, e2.odometry_error_m * 100);
+  std::printf("[sim]   ki %5.1f (0.8 ki_crit): exp2 error %.2f cm, slip %.1f mm, |J+ s| %.2f mm, max |n.s| %.2f mm\n", ki_lo,
+              e2l.odometry_error_m * 100, e2l.slip_m * 1e3, poseOfSlip(e2l.s_m) * 1e3, e2l.max_redundant_m * 1e3);
+  std::printf("[sim]   ki %5.1f (2 ki_crit): exp1 error %.2f cm, exp2 error %.2f cm (paper: 2.3 cm, 8.8 cm); exp2 slip %.1f mm in %zu intervals, |J+ s| %.1f mm, max |n.s| %.2f mm\n",
+              ki_hi, e1h.odometry_error_m * 100, e2h.odometry_error_m * 100, e2h.slip_m * 1e3, e2h.slip_intervals,
+              poseOfSlip(e2h.s_m) * 1e3, e2h.max_redundant_m * 1e3);
+  std::printf("[sim]   load range wheel 1 / wheel 2: exp1 %.0f-%.0f / %.0f-%.0f N, exp2 %.0f-%.0f / %.0f-%.0f N; exp2 with COM height 0: %.2f cm\n",
+              e1h.load_min_N[0], e1h.load_max_N[0], e1h.load_min_N[1], e1h.load_max_N[1], e2h.load_min_N[0], e2h.load_max_N[0],
+              e2h.load_min_N[1], e2h.load_max_N[1], e2flat.odometry_error_m * 100);
+  for (double f : {0.5, 0.9, 1.0, 1.1, 1.2, 1.5, 2.0, 3.0}) {
+    const PaperRun a = runPaper("paper-exp1", false, false, true, gain(f * ki_crit));
+    const PaperRun b = runPaper("paper-exp2", false, false, true, gain(f * ki_crit));
+    std::printf("[sim]   sweep ki %5.1f (%.1f ki_crit): exp1 %.2f cm / %zu slip intervals, exp2 %.2f cm / %zu\n", f * ki_crit, f,
+                a.odometry_error_m * 100, a.slip_intervals, b.odometry_error_m * 100, b.slip_intervals);
+  }
+}
+
+}  // namespace
+}  // namespace omniloc::sim
