@@ -51,6 +51,7 @@ const std::map<std::string, Key>& keys() {
       {"servo_kv", {1, 0.0, 1e4, "Eq. (4) k_v [N m s/rad]", [](ScenarioConfig& c, const std::vector<double>& v) { c.servo.kv_Nms_per_rad = v[0]; }}},
       {"servo_ki", {1, 0.0, 1e5, "Eq. (4) k_i [N m/(rad s)]", [](ScenarioConfig& c, const std::vector<double>& v) { c.servo.ki_Nm_per_rad_s = v[0]; }}},
       {"ideal_servos", {1, 0.0, 1.0, "1: wheels follow their targets exactly", [](ScenarioConfig& c, const std::vector<double>& v) { c.servo.ideal = v[0] != 0; }}},
+      {"physics_substeps", {1, 1.0, 100.0, "plant integration steps per 1 ms servo period (diagnostic)", [](ScenarioConfig& c, const std::vector<double>& v) { c.physics_substeps = static_cast<int>(v[0]); }}},
       {"true_geometry_targets", {1, 0.0, 1.0, "1: wheel targets through the TRUE Jacobian (diagnostics)", [](ScenarioConfig& c, const std::vector<double>& v) { c.servo.true_geometry_targets = v[0] != 0; }}},
       {"powered_wheels", {4, 0.0, 1.0, "1/0 per wheel: position-controlled or free-rolling", [](ScenarioConfig& c, const std::vector<double>& v) { for (size_t i = 0; i < kWheels; ++i) c.servo.powered[i] = v[i] != 0; }}},
       {"encoder_rate", {1, 1.0, 1000.0, "encoder logging rate [Hz]", [](ScenarioConfig& c, const std::vector<double>& v) { c.encoders.rate_hz = v[0]; }}},
@@ -117,6 +118,8 @@ void applyConfigFile(ScenarioConfig& config, const std::filesystem::path& path) 
       if (!(values[1] > values[0])) throw data::InputError(file, line_no, name, "t_end must exceed t_start");
       if (values[2] != 1 && values[2] != 2 && values[2] != 3) throw data::InputError(file, line_no, name, "LED must be 1, 2 or 3");
     }
+    if (name == "physics_substeps" && values[0] != std::floor(values[0]))
+      throw data::InputError(file, line_no, name, fmt::format("expected an integer, got {}", values[0]));
     if (name == "encoder_rate" && std::abs(1000.0 / values[0] - std::round(1000.0 / values[0])) > 1e-9)
       throw data::InputError(file, line_no, name, fmt::format("{} Hz does not divide the 1 kHz physics rate", values[0]));
     for (const char* flag : {"ideal_servos", "true_geometry_targets", "random_occlusion", "powered_wheels", "encoder_random_start"})

@@ -128,6 +128,7 @@ SimResult simulate(const ScenarioConfig& c, const StepObserver& observer, const 
   const double dt = c.dt_s;
   const double duration = c.duration_s > 0 ? c.duration_s : c.reference.duration_s() + 1.0;
   const int64_t steps = static_cast<int64_t>(std::llround(duration / dt));
+  if (c.physics_substeps < 1) throw std::invalid_argument("simulate: physics_substeps must be >= 1");
   res.duration_s = static_cast<double>(steps) * dt;
 
   const data::Platform& nom = c.nominal;
@@ -217,11 +218,15 @@ SimResult simulate(const ScenarioConfig& c, const StepObserver& observer, const 
       err_prev[w] = e;
       drive[w].motor_torque_Nm = pids[w].update(e, de, dt);
     }
-    plant.step(dt, drive);
+    // The drive is held over the servo period; the plant may integrate it in sub-steps.
+    const double dt_plant = dt / static_cast<double>(c.physics_substeps);
+    for (int s = 0; s < c.physics_substeps; ++s) {
+      plant.step(dt_plant, drive);
+      for (size_t w = 0; w < kWheels; ++w) res.slip_distance_m[w] += std::abs(plant.slipVelocity()[w]) * dt_plant;
+    }
     for (int i = 0; i < kWheels; ++i) {
       const size_t w = static_cast<size_t>(i);
       target[w] += dt * g * wheel_rate(i);
-      res.slip_distance_m[w] += std::abs(plant.slipVelocity()[w]) * dt;
       load_sum[w] += plant.normalLoad()[w];
     }
     const double t_next = static_cast<double>(k + 1) * dt;

@@ -229,6 +229,9 @@ TEST(Sim, ConfigErrorsNameFileLineAndKey) {
   const auto jitter = dir.write("h.yaml", "encoder_rate: 500\nencoder_jitter: 0.001\n");
   test::expectError<data::InputError>([&] { applyConfigFile(c, jitter); },
                                       jitter.string() + ":2: encoder_jitter: 0.001 s must stay below half the logging period (500 Hz)");
+  const auto substeps = dir.write("i.yaml", "physics_substeps: 2.5\n");
+  test::expectError<data::InputError>([&] { applyConfigFile(c, substeps); },
+                                      substeps.string() + ":1: physics_substeps: expected an integer, got 2.5");
   c = makeScenario("square", 1);
   const auto good = dir.write("f.yaml", "mu_static: 0.3 # low\nmu_kinetic: 0.25\nfloor_heights: 0, 0.01, 0, 0\n");
   applyConfigFile(c, good);
@@ -365,6 +368,33 @@ double criticalIntegralGain(const ScenarioConfig& c) {
   return m.gear_ratio * m.gear_ratio * m.efficiency * c.servo.kp_Nm_per_rad * c.servo.kv_Nms_per_rad / J;
 }
 
+// The same one-inertia loop as the simulator runs it (PID from the state at the period's start,
+// backward-difference rate, semi-implicit Euler at dt): the smallest ki whose response to a
+// 1 mrad offset still exceeds it after 30 s, by bisection.
+double discreteCriticalIntegralGain(const ScenarioConfig& c) {
+  const MotorParams& m = c.plant.motors[0];
+  const double r = c.nominal.wheel_radius_m, g = m.gear_ratio, dt = c.dt_s;
+  const double J = c.plant.wheels[0].wheel_inertia_kgm2 + g * g * m.rotor_inertia_kgm2 + 0.5 * c.plant.totalMass() * r * r;
+  auto grows = [&](double ki) {
+    double theta = 1e-3, omega = 0.0, integral = 0.0, e_prev = 0.0, late = 0.0;
+    const int steps = static_cast<int>(std::lround(40.0 / dt));
+    for (int k = 0; k < steps; ++k) {
+      const double e = -g * theta, de = k == 0 ? 0.0 : (e - e_prev) / dt;
+      e_prev = e;
+      integral += e * dt;
+      const double tau = c.servo.kp_Nm_per_rad * e + c.servo.kv_Nms_per_rad * de + ki * integral;
+      omega += dt * g * m.efficiency * tau / J;
+      theta += dt * omega;
+      if (!(std::abs(theta) < 1.0)) return true;  // diverged (also NaN)
+      if (k * dt > 30.0) late = std::max(late, std::abs(theta));
+    }
+    return late > 1e-3;
+  };
+  double lo = 1.0, hi = 1e4;
+  for (int it = 0; it < 50; ++it) (grows(0.5 * (lo + hi)) ? hi : lo) = 0.5 * (lo + hi);
+  return lo;
+}
+
 // The servo-tuning sensitivity of docs/simulator.md. Above ki_crit the loaded translation mode
 // is unstable in BOTH experiments: a limit cycle (about 7 Hz) bounded by the torque limit. Its
 // accelerations move load between opposite wheels through the COM height (m h_c a / 2L). In exp1
@@ -377,6 +407,9 @@ TEST(Sim, PaperExp2FarWorseAboveCriticalIntegralGain) {
   const ScenarioConfig c = makeScenario("paper-exp2", 1);
   const double ki_crit = criticalIntegralGain(c);
   EXPECT_GT(ki_crit, 2.0 * c.servo.ki_Nm_per_rad_s);  // the default tuning is well inside the stable range
+  // Sampling at 1 kHz moves the threshold little (the mode is near 7 Hz).
+  const double ki_crit_discrete = discreteCriticalIntegralGain(c);
+  EXPECT_NEAR(ki_crit_discrete / ki_crit, 1.0, 0.15);
   auto gain = [](double ki) { return [ki](ScenarioConfig& s) { s.servo.ki_Nm_per_rad_s = ki; }; };
   // Well above and below the threshold (factor 2 and 0.8: away from the onset, not fitted to a result).
   const double ki_hi = 2.0 * ki_crit, ki_lo = 0.8 * ki_crit;
@@ -400,14 +433,21 @@ TEST(Sim, PaperExp2FarWorseAboveCriticalIntegralGain) {
   // The slip walks the pose: its range part J^+ s exceeds the redundant part the servos bound.
   auto poseOfSlip = [](const Eigen::Vector4d& s) { return 0.5 * std::hypot(s(1) - s(3), s(0) - s(2)); };
   EXPECT_GT(poseOfSlip(e2h.s_m), 5.0 * e2h.max_redundant_m);
+  // Not an artefact of the plant's 1 ms integration step: 10 plant sub-steps per servo period.
+  auto fine = [&](ScenarioConfig& s) {
+    s.servo.ki_Nm_per_rad_s = ki_hi;
+    s.physics_substeps = 10;
+  };
+  const PaperRun e1f = runPaper("paper-exp1", false, false, true, fine), e2f = runPaper("paper-exp2", false, false, true, fine);
+  EXPECT_GT(e2f.odometry_error_m, 3.0 * e1f.odometry_error_m);
   // Without load transfer the same gains leave exp2 at exp1's level.
   EXPECT_LT(e2flat.odometry_error_m, 1.5 * e1.odometry_error_m);
   // Below: exp2 stays at exp1's level and its slip within the redundant part (no walk).
   EXPECT_LT(e2l.odometry_error_m, 1.5 * e1.odometry_error_m);
   EXPECT_LE(poseOfSlip(e2l.s_m), e2l.max_redundant_m + 1e-9);
 
-  std::printf("[sim] servo sensitivity: ki_crit = g^2 eta kp kv / J = %.1f N m/(rad s) (default ki %.0f)\n", ki_crit,
-              c.servo.ki_Nm_per_rad_s);
+  std::printf("[sim] servo sensitivity: ki_crit = g^2 eta kp kv / J = %.1f N m/(rad s), discrete 1 kHz loop %.1f (default ki %.0f)\n",
+              ki_crit, ki_crit_discrete, c.servo.ki_Nm_per_rad_s);
   std::printf("[sim]   ki %5.1f: exp1 error %.2f cm, exp2 error %.2f cm (paper: 2.3 cm, 8.8 cm)\n", c.servo.ki_Nm_per_rad_s,
               e1.odometry_error_m * 100, e2.odometry_error_m * 100);
   std::printf("[sim]   ki %5.1f (0.8 ki_crit): exp2 error %.2f cm, slip %.1f mm, |J+ s| %.2f mm, max |n.s| %.2f mm\n", ki_lo,
@@ -418,6 +458,8 @@ TEST(Sim, PaperExp2FarWorseAboveCriticalIntegralGain) {
   std::printf("[sim]   load range wheel 1 / wheel 2: exp1 %.0f-%.0f / %.0f-%.0f N, exp2 %.0f-%.0f / %.0f-%.0f N; exp2 with COM height 0: %.2f cm\n",
               e1h.load_min_N[0], e1h.load_max_N[0], e1h.load_min_N[1], e1h.load_max_N[1], e2h.load_min_N[0], e2h.load_max_N[0],
               e2h.load_min_N[1], e2h.load_max_N[1], e2flat.odometry_error_m * 100);
+  std::printf("[sim]   ki %5.1f, 10 plant sub-steps per 1 ms: exp1 error %.2f cm, exp2 error %.2f cm\n", ki_hi,
+              e1f.odometry_error_m * 100, e2f.odometry_error_m * 100);
   for (double f : {0.5, 0.9, 1.0, 1.1, 1.2, 1.5, 2.0, 3.0}) {
     const PaperRun a = runPaper("paper-exp1", false, false, true, gain(f * ki_crit));
     const PaperRun b = runPaper("paper-exp2", false, false, true, gain(f * ki_crit));

@@ -85,7 +85,11 @@ struct SlipTruthParams {
 struct ScenarioConfig {
   std::string name;
   uint64_t seed = 1;
-  double dt_s = 1e-3;
+  double dt_s = 1e-3;                // servo (and encoder sampling) period
+  // Plant steps per servo period, the drive held (diagnostic: 1 is the default; more checks that
+  // a result does not depend on the plant's integration step). Slip flags and the observer see
+  // the last sub-step of each period.
+  int physics_substeps = 1;
   double duration_s = 0.0;           // 0 = reference duration + 1 s
   PlantParams plant;
   std::vector<ArmMove> arm_moves;    // in time order, not overlapping
