@@ -205,12 +205,13 @@ void decodeEncoders(const data::EncoderLog& log, const data::Platform& platform,
   // kFour: 4 wheels and a wrapping counter (the common case), unrolled with one jump branch
   // per sample; otherwise a loop over the runtime wheel count. Same arithmetic either way.
   // Raw output pointers and the last time in locals: the stores cannot alias them.
+  // countDelta for bits != 0, inline for the hot loops: difference modulo 2^bits, sign-extended.
   auto sext = [shift](int64_t b, int64_t a) {
     return static_cast<int64_t>((static_cast<uint64_t>(b) - static_cast<uint64_t>(a)) << shift) >> shift;
   };
 #if defined(__SSE2__)
   const bool sse2 = bits > 0 && bits <= 52;
-  const FourWheels four(bits > 0 && bits <= 52 ? bits : 16, q);
+  const FourWheels four(sse2 ? bits : 16, q);
 #endif
   auto pass = [&]<bool kFour>() {
     constexpr int kN = kFour ? 4 : 0;
@@ -242,12 +243,11 @@ void decodeEncoders(const data::EncoderLog& log, const data::Platform& platform,
         uint32_t over = 0;
 #if defined(__SSE2__)
         if (sse2) {
-          four.decode(ta, tb, counts_per_s * dt, dj, zero, over);
+          four.decode(ta, tb, max_counts, dj, zero, over);
         } else
 #endif
         {
           for (int i = 0; i < 4; ++i) {
-            // countDelta: difference modulo 2^bits, sign-extended.
             const double dd = static_cast<double>(sext(tb[i], ta[i]));
             dj[i] = q * dd;
             zero |= static_cast<uint32_t>(dd == 0.0) << i;
@@ -262,7 +262,7 @@ void decodeEncoders(const data::EncoderLog& log, const data::Platform& platform,
         for (int i = 0; i < nw; ++i) {
           int64_t d = 0;
           if (bits != 0)
-            d = static_cast<int64_t>((static_cast<uint64_t>(tb[i]) - static_cast<uint64_t>(ta[i])) << shift) >> shift;
+            d = sext(tb[i], ta[i]);
           else if (__builtin_sub_overflow(tb[i], ta[i], &d))
             d = tb[i] > ta[i] ? INT64_MAX : INT64_MIN;  // beyond int64: saturated, a jump at any rate
           const double dd = static_cast<double>(d);

@@ -137,15 +137,16 @@ class Integration {
     double F[12];
     const double* d;
     mrpt::math::TPose2D* poses;
-    [[gnu::always_inline]] void twist(size_t k, double& x0, double& x1, double& x2) const {
-      const double* dk = d + 4 * k;
+    // xi = J^+ dtheta of one sample (F row-major 3 x 4).
+    [[gnu::always_inline]] static void twist(const double* __restrict F, const double* __restrict dk, double& x0, double& x1,
+                                              double& x2) {
       x0 = F[0] * dk[0] + F[1] * dk[1] + F[2] * dk[2] + F[3] * dk[3];
       x1 = F[4] * dk[0] + F[5] * dk[1] + F[6] * dk[2] + F[7] * dk[3];
       x2 = F[8] * dk[0] + F[9] * dk[1] + F[10] * dk[2] + F[11] * dk[3];
     }
     [[gnu::always_inline]] void step(size_t k) {
       double x0, x1, x2;
-      twist(k, x0, x1, x2);
+      twist(F, d + 4 * k, x0, x1, x2);
       arc.step(x0, x1, x2);
       poses[k] = arc.pose();
     }
@@ -153,22 +154,17 @@ class Integration {
     void increments(size_t j0, int m, Increments& v) const { batch(d + 4 * j0, F, m, v); }
     static void batch(const double* __restrict d, const double* __restrict F, int m, Increments& __restrict v) {
       for (int i = 0; i < m; ++i) {
-        const double* dk = d + 4 * i;
-        const double x0 = F[0] * dk[0] + F[1] * dk[1] + F[2] * dk[2] + F[3] * dk[3];
-        const double x1 = F[4] * dk[0] + F[5] * dk[1] + F[6] * dk[2] + F[7] * dk[3];
-        const double x2 = F[8] * dk[0] + F[9] * dk[1] + F[10] * dk[2] + F[11] * dk[3];
-        double s_a, c_a;
+        double x0, x1, x2, s_a, c_a;
+        twist(F, d + 4 * i, x0, x1, x2);
         ArcIntegrator::seriesTerms(x2, s_a, c_a);
         const ArcIntegrator::Increment u = ArcIntegrator::fromTerms(x0, x1, x2, s_a, c_a);
         v.bx[i] = u.bx, v.by[i] = u.by, v.a[i] = u.a, v.ca[i] = u.ca, v.sa[i] = u.sa;
       }
       for (int i = 0; i < m; ++i) {  // beyond the series (rare): exact terms
         if (v.a[i] * v.a[i] < ArcIntegrator::kSeriesMaxA2) [[likely]] continue;
-        const double* dk = d + 4 * i;
-        const double x2 = v.a[i];
-        const ArcIntegrator::Increment u = ArcIntegrator::increment(
-            F[0] * dk[0] + F[1] * dk[1] + F[2] * dk[2] + F[3] * dk[3],
-            F[4] * dk[0] + F[5] * dk[1] + F[6] * dk[2] + F[7] * dk[3], x2);
+        double x0, x1, x2;
+        twist(F, d + 4 * i, x0, x1, x2);
+        const ArcIntegrator::Increment u = ArcIntegrator::increment(x0, x1, x2);
         v.bx[i] = u.bx, v.by[i] = u.by, v.a[i] = u.a, v.ca[i] = u.ca, v.sa[i] = u.sa;
       }
     }
@@ -185,9 +181,7 @@ class Integration {
   // Takes the state back after Quiet steps, the last at sample k_last.
   void resume(const Quiet& q, size_t k_last) {
     arc_ = q.arc;
-    const double* dk = d_ + 4 * k_last;
-    for (int r = 0; r < 3; ++r)
-      xi_last_[r] = F_[4 * r] * dk[0] + F_[4 * r + 1] * dk[1] + F_[4 * r + 2] * dk[2] + F_[4 * r + 3] * dk[3];
+    Quiet::twist(F_, d_ + 4 * k_last, xi_last_[0], xi_last_[1], xi_last_[2]);
     k_last_ = k_last;
   }
   bool fast() const { return fast_; }
