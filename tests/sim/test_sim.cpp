@@ -257,6 +257,8 @@ struct PaperRun {
 
 // Redundant direction of the paper layout: n^T J = 0 for any L and radii (n spans ker J^T).
 const Eigen::Vector4d kRedundant(0.5, -0.5, 0.5, -0.5);
+// Pose effect of a slip integral s, J^+ s of the paper layout (x: (s2 - s4) / 2, y: (s1 - s3) / 2).
+double poseOfSlip(const Eigen::Vector4d& s) { return 0.5 * std::hypot(s(1) - s(3), s(0) - s(2)); }
 
 // Runs a paper scenario and dead-reckons its encoders on the NOMINAL platform; `edit` changes
 // the scenario first (servo gains, COM height).
@@ -331,8 +333,6 @@ TEST(Sim, PaperExperimentsShortfallAndOverconstraintSlip) {
   EXPECT_LT(e2ic.slip_m, 1e-9);
   EXPECT_GT(e2.slip_m, 2.0 * e2i.slip_m);  // the servos' own errors add to the fight
 
-  // Pose effect of the slip, J^+ s of the paper layout (x: (s2 - s4) / 2, y: (s1 - s3) / 2).
-  auto poseOfSlip = [](const Eigen::Vector4d& s) { return 0.5 * std::hypot(s(1) - s(3), s(0) - s(2)); };
   // The finding of docs/simulator.md: one wheel sheds the fight both ways (no alternation
   // between the 1-3 and 2-4 pairs), so the slip moves the pose by no more than its redundant part.
   EXPECT_LE(poseOfSlip(e2.s_m), e2.max_redundant_m + 1e-9);
@@ -360,12 +360,16 @@ namespace {
 // the wheel as K = g^2 eta (kp, kv, ki): J s^3 + g^2 eta (kv s^2 + kp s + ki) = 0. Routh: stable
 // iff kv kp g^2 eta > J ki, so ki_crit = g^2 eta kp kv / J (viscous gear and roller drag add
 // < 1 % to kv and are left out). The nominal radius: what a servo designer knows.
-double criticalIntegralGain(const ScenarioConfig& c) {
+double loadedWheelInertia(const ScenarioConfig& c) {
   const MotorParams& m = c.plant.motors[0];
   const double r = c.nominal.wheel_radius_m;
-  const double J = c.plant.wheels[0].wheel_inertia_kgm2 + m.gear_ratio * m.gear_ratio * m.rotor_inertia_kgm2 +
-                   0.5 * c.plant.totalMass() * r * r;
-  return m.gear_ratio * m.gear_ratio * m.efficiency * c.servo.kp_Nm_per_rad * c.servo.kv_Nms_per_rad / J;
+  return c.plant.wheels[0].wheel_inertia_kgm2 + m.gear_ratio * m.gear_ratio * m.rotor_inertia_kgm2 +
+         0.5 * c.plant.totalMass() * r * r;
+}
+double criticalIntegralGain(const ScenarioConfig& c) {
+  const MotorParams& m = c.plant.motors[0];
+  return m.gear_ratio * m.gear_ratio * m.efficiency * c.servo.kp_Nm_per_rad * c.servo.kv_Nms_per_rad /
+         loadedWheelInertia(c);
 }
 
 // The same one-inertia loop as the simulator runs it (PID from the state at the period's start,
@@ -373,8 +377,7 @@ double criticalIntegralGain(const ScenarioConfig& c) {
 // 1 mrad offset still exceeds it after 30 s, by bisection.
 double discreteCriticalIntegralGain(const ScenarioConfig& c) {
   const MotorParams& m = c.plant.motors[0];
-  const double r = c.nominal.wheel_radius_m, g = m.gear_ratio, dt = c.dt_s;
-  const double J = c.plant.wheels[0].wheel_inertia_kgm2 + g * g * m.rotor_inertia_kgm2 + 0.5 * c.plant.totalMass() * r * r;
+  const double g = m.gear_ratio, dt = c.dt_s, J = loadedWheelInertia(c);
   auto grows = [&](double ki) {
     double theta = 1e-3, omega = 0.0, integral = 0.0, e_prev = 0.0, late = 0.0;
     const int steps = static_cast<int>(std::lround(40.0 / dt));
@@ -431,7 +434,6 @@ TEST(Sim, PaperExp2FarWorseAboveCriticalIntegralGain) {
   EXPECT_GT(e2h.odometry_error_m, 3.0 * e1h.odometry_error_m);  // "far worse"
   EXPECT_GT(range(e2h, 0), 3.0 * range(e2, 0));  // driven wheel 1 unloaded in turn
   // The slip walks the pose: its range part J^+ s exceeds the redundant part the servos bound.
-  auto poseOfSlip = [](const Eigen::Vector4d& s) { return 0.5 * std::hypot(s(1) - s(3), s(0) - s(2)); };
   EXPECT_GT(poseOfSlip(e2h.s_m), 5.0 * e2h.max_redundant_m);
   // Not an artefact of the plant's 1 ms integration step: 10 plant sub-steps per servo period.
   auto fine = [&](ScenarioConfig& s) {
