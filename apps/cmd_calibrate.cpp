@@ -12,6 +12,7 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include "calibration_options.h"
 #include "commands.h"
 
 namespace omniloc::apps {
@@ -32,40 +33,26 @@ Command addCalibrateCommand(CLI::App& app) {
   auto datasets = std::make_shared<std::vector<std::string>>();
   auto out = std::make_shared<std::string>();
   auto source = std::make_shared<std::string>("camera");
-  auto opts = std::make_shared<fusion::CalibrationOptions>();
-  auto no_half_base = std::make_shared<bool>(false);
+  auto flags = std::make_shared<CalibrationFlags>();
   auto gt_offset = std::make_shared<bool>(false);
-  auto objective = std::make_shared<std::string>("segments");
   cmd->add_option("DATASET", *datasets, "Dataset folders (calibrated jointly: one set of radii and half base)")
       ->required()->check(CLI::ExistingDirectory);
   cmd->add_option("--out", *out, "Output calib.yaml")->required();
   cmd->add_option("--pose-source", *source, "camera | groundtruth")->capture_default_str()
       ->check(CLI::IsMember({"camera", "groundtruth"}));
-  cmd->add_option("--objective", *objective,
-                  "segments: relative motion over --segment seconds (robust to slip, honest sigmas);\n"
-                  "trajectory: dead-reckoning error from each recording's first pose, poses --segment apart")
-      ->capture_default_str()->check(CLI::IsMember({"segments", "trajectory"}));
-  cmd->add_option("--segment", opts->segment_s, "Length of one relative-motion residual [s]")
-      ->capture_default_str()->check(CLI::PositiveNumber);
-  cmd->add_option("--stride", opts->stride_s, "Start of one segment to the next [s]; 0 = --segment (no overlap)")
-      ->capture_default_str()->check(CLI::NonNegativeNumber);
-  cmd->add_option("--robust-scale", opts->robust_scale, "Cauchy loss scale in noise sigmas (0 = plain least squares)")
-      ->capture_default_str()->check(CLI::NonNegativeNumber);
-  cmd->add_option("--max-time-offset", opts->max_time_offset_s, "Search range of the camera clock offset [s]")
+  addCalibrationFlags(cmd, flags);
+  cmd->add_option("--max-time-offset", flags->options.max_time_offset_s, "Search range of the camera clock offset [s]")
       ->capture_default_str()->check(CLI::PositiveNumber);
   cmd->add_flag("--estimate-groundtruth-offset", *gt_offset,
                "Also estimate a clock offset of groundtruth.tum (normally on the encoder clock)");
-  cmd->add_flag("--fix-half-base", *no_half_base, "Keep the half base at its nominal value");
-  auto fix_roller = std::make_shared<bool>(false);
-  cmd->add_flag("--fix-roller-angle", *fix_roller,
-                "Mecanum layouts: keep the roller angles nominal (else their tangent is scaled by a fitted factor)");
   auto slip_handling = std::make_shared<std::string>("auto");
   cmd->add_option("--slip", *slip_handling,
                   "exclude: segments overlapping a detected slip interval (slip.h, widened by\n"
                   "--slip-margin) are left out, and the Cauchy loss bounds undetected slip;\n"
                   "keep: only the Cauchy loss (--robust-scale 0 as well: no slip handling at all);\n"
                   "auto: exclude, unless that leaves out more than half of the segments (long\n"
-                  "segments on a recording with frequent detections): then keep, with a warning")
+                  "segments on a recording with frequent detections): then keep, with a warning.\n"
+                  "--objective trajectory integrates through slip: nothing is excluded")
       ->capture_default_str()->check(CLI::IsMember({"auto", "exclude", "keep"}));
   auto slip_margin = std::make_shared<double>(0.1);
   cmd->add_option("--slip-margin", *slip_margin, "Widening of each detected slip interval, each side [s]")
@@ -73,7 +60,6 @@ Command addCalibrateCommand(CLI::App& app) {
   auto tracks_out = std::make_shared<std::string>();
   cmd->add_option("--tracks-out", *tracks_out,
                   "Also write each camera track used (camera clock) to DIR/<dataset folder name>.tum");
-  cmd->add_flag("--verbose-solver", opts->verbose, "Print Ceres iterations");
   return {cmd, [=]() {
     std::vector<data::Dataset> sets;
     for (const std::string& d : *datasets) sets.push_back(data::loadDataset(d));
@@ -112,7 +98,7 @@ Command addCalibrateCommand(CLI::App& app) {
         }
         r.estimate_time_offset = true;
       }
-      if (*slip_handling != "keep" && d.platform.wheelCount() == 4) {
+      if (*slip_handling != "keep" && d.platform.wheelCount() == 4 && flags->objective == "segments") {
         const odometry::DecodedEncoders decoded = odometry::decodeEncoders(d.encoders, d.platform, {});
         for (const odometry::SlipInterval& s : odometry::detectSlip(decoded, d.platform))
           r.excluded.push_back({s.t_start_s - *slip_margin, s.t_end_s + *slip_margin});
@@ -121,9 +107,7 @@ Command addCalibrateCommand(CLI::App& app) {
       }
       recs.push_back(std::move(r));
     }
-    opts->estimate_half_base = !*no_half_base;
-    opts->estimate_roller_angle = !*fix_roller;
-    opts->objective = *objective == "trajectory" ? fusion::Objective::kTrajectory : fusion::Objective::kSegments;
+    const auto opts = std::make_shared<fusion::CalibrationOptions>(flags->resolved());
     fusion::CalibrationResult res;
     bool kept = false;
     try {

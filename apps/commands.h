@@ -27,6 +27,7 @@ Command addSimCommand(CLI::App& app);
 Command addControlCommand(CLI::App& app);
 Command addCameraCalibCommand(CLI::App& app);
 Command addLiveCommand(CLI::App& app);
+Command addCrossvalCommand(CLI::App& app);
 
 // Installs a SIGINT/SIGTERM handler that sets the returned flag (cleared here), so that a long
 // command can finish the current item and close its files; with second_kills a second signal

@@ -55,6 +55,7 @@ int main(int argc, char** argv) {
       omniloc::apps::addControlCommand(app),
       omniloc::apps::addCameraCalibCommand(app),
       omniloc::apps::addLiveCommand(app),
+      omniloc::apps::addCrossvalCommand(app),
   };
 
   try {

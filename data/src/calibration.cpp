@@ -36,6 +36,46 @@ Calibration readCalibration(const std::filesystem::path& path) {
   if (yaml.has("roller_angle_scale_sigma")) c.roller_angle_scale_sigma = sigma("roller_angle_scale_sigma");
   if (yaml.has("camera_time_offset")) c.camera_time_offset_s = yaml.number("camera_time_offset");
   if (yaml.has("camera_time_offset_sigma")) c.camera_time_offset_sigma_s = sigma("camera_time_offset_sigma");
+  auto perWheel = [&](const char* key, bool positive) {
+    std::vector<double> v = yaml.numbers(key);
+    if (v.size() != c.wheel_radii_m.size()) yaml.fail(key, "must have one entry per wheel radius");
+    for (size_t i = 0; i < v.size(); ++i)
+      if (positive ? !(v[i] > 0) : v[i] < 0)
+        yaml.fail(fmt::format("{}[{}]", key, i), positive ? "must be positive" : "must not be negative");
+    return v;
+  };
+  if (yaml.has("wheel_radii_reverse")) c.wheel_radii_reverse_m = perWheel("wheel_radii_reverse", true);
+  if (yaml.has("wheel_radii_reverse_sigma")) c.wheel_radii_reverse_sigma_m = perWheel("wheel_radii_reverse_sigma", false);
+  auto vec = [&](const char* key, size_t n, bool nonnegative) {
+    const std::vector<double> v = yaml.numbers(key);
+    if (v.size() != n) yaml.fail(key, fmt::format("needs {} numbers, got {}", n, v.size()));
+    for (size_t i = 0; i < n; ++i)
+      if (nonnegative && v[i] < 0) yaml.fail(fmt::format("{}[{}]", key, i), "must not be negative");
+    return v;
+  };
+  if (yaml.has("reference_offset")) {
+    const auto v = vec("reference_offset", 2, false);
+    c.reference_offset_m = Eigen::Vector2d(v[0], v[1]);
+  }
+  if (yaml.has("reference_offset_sigma")) {
+    const auto v = vec("reference_offset_sigma", 2, true);
+    c.reference_offset_sigma_m = Eigen::Vector2d(v[0], v[1]);
+  }
+  if (yaml.has("motion_terms")) {
+    const auto v = vec("motion_terms", 3, false);
+    MotionTerms m;
+    m.translation_while_rotating = v[0];
+    m.rotation_while_translating = v[1];
+    m.rotation_anisotropy = v[2];
+    m.omega0_rad_s = yaml.positive("motion_omega0");
+    m.speed0_m_s = yaml.positive("motion_speed0");
+    m.tau_s = yaml.positive("motion_time_constant");
+    c.motion = m;
+  }
+  if (yaml.has("motion_terms_sigma")) {
+    const auto v = vec("motion_terms_sigma", 3, true);
+    c.motion_sigma = Eigen::Vector3d(v[0], v[1], v[2]);
+  }
   return c;
 }
 
@@ -50,6 +90,19 @@ void writeCalibration(const Calibration& c, const std::filesystem::path& path) {
   if (c.roller_angle_scale_sigma) fs << "roller_angle_scale_sigma" << *c.roller_angle_scale_sigma;
   if (c.camera_time_offset_s) fs << "camera_time_offset" << *c.camera_time_offset_s;
   if (c.camera_time_offset_sigma_s) fs << "camera_time_offset_sigma" << *c.camera_time_offset_sigma_s;
+  if (!c.wheel_radii_reverse_m.empty()) fs << "wheel_radii_reverse" << c.wheel_radii_reverse_m;
+  if (!c.wheel_radii_reverse_sigma_m.empty()) fs << "wheel_radii_reverse_sigma" << c.wheel_radii_reverse_sigma_m;
+  auto vec = [](const auto& v) { return std::vector<double>(v.data(), v.data() + v.size()); };
+  if (c.reference_offset_m) fs << "reference_offset" << vec(*c.reference_offset_m);
+  if (c.reference_offset_sigma_m) fs << "reference_offset_sigma" << vec(*c.reference_offset_sigma_m);
+  if (c.motion) {
+    fs << "motion_terms"
+       << std::vector<double>{c.motion->translation_while_rotating, c.motion->rotation_while_translating,
+                              c.motion->rotation_anisotropy};
+    fs << "motion_omega0" << c.motion->omega0_rad_s << "motion_speed0" << c.motion->speed0_m_s
+       << "motion_time_constant" << c.motion->tau_s;
+  }
+  if (c.motion_sigma) fs << "motion_terms_sigma" << vec(*c.motion_sigma);
 }
 
 Platform applyCalibration(const Platform& platform, const Calibration& calib,
@@ -59,16 +112,23 @@ Platform applyCalibration(const Platform& platform, const Calibration& calib,
     throw InputError(calib_file, 0, "wheel_radii",
                      fmt::format("has {} radii but the platform has {} wheels",
                                  calib.wheel_radii_m.size(), wheels.size()));
+  if (!calib.wheel_radii_reverse_m.empty() && calib.wheel_radii_reverse_m.size() != wheels.size())
+    throw InputError(calib_file, 0, "wheel_radii_reverse",
+                     fmt::format("has {} radii but the platform has {} wheels", calib.wheel_radii_reverse_m.size(),
+                                 wheels.size()));
   const double scale = calib.half_base_m / platform.half_base_m;
+  const Eigen::Vector2d offset = calib.reference_offset_m.value_or(Eigen::Vector2d::Zero());
   for (size_t i = 0; i < wheels.size(); ++i) {
     wheels[i].radius_m = calib.wheel_radii_m[i];
-    wheels[i].p_body_m *= scale;
+    wheels[i].radius_reverse_m = calib.wheel_radii_reverse_m.empty() ? 0.0 : calib.wheel_radii_reverse_m[i];
+    wheels[i].p_body_m = wheels[i].p_body_m * scale - offset;
     if (calib.roller_angle_scale)
       wheels[i].roller_angle_rad = std::atan(*calib.roller_angle_scale * std::tan(wheels[i].roller_angle_rad));
   }
   Platform out = platform;
   out.wheels = wheels;
   out.half_base_m = calib.half_base_m;
+  if (calib.motion) out.motion = *calib.motion;
   std::string field;
   const std::string problem = detail::kinematicsProblem(out, field, false);
   if (!problem.empty())

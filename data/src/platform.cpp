@@ -35,6 +35,13 @@ double Platform::radPerCount() const {
   return 2.0 * std::numbers::pi / (encoder_counts_per_rev * gear_ratio);
 }
 
+bool Platform::hasTravelModel() const {
+  if (motion.active()) return true;
+  for (const WheelGeometry& w : wheels)
+    if (w.radius_reverse_m > 0 && w.radius_reverse_m != w.radius_m) return true;
+  return false;
+}
+
 Eigen::MatrixX3d wheelJacobian(const std::vector<WheelGeometry>& wheels) {
   Eigen::MatrixX3d J_wheels_twist(static_cast<Eigen::Index>(wheels.size()), 3);
   for (size_t i = 0; i < wheels.size(); ++i) {

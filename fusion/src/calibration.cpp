@@ -1,6 +1,7 @@
 #include <omniloc/fusion/calibration.h>
 
 #include <omniloc/odometry/encoder_decoder.h>
+#include <omniloc/odometry/travel_model.h>
 
 #include <algorithm>
 #include <cmath>
@@ -28,7 +29,29 @@ struct RecordingData {
   Eigen::MatrixXd dtheta;
   const std::vector<double>* t_enc;
   double offset;           // parameter value (estimated or fixed)
+  Eigen::Matrix3Xd features;  // motion-term features per encoder sample (empty: terms off)
+  Eigen::Matrix3Xd xi;        // body increment per sample at the estimate the features come from
 };
+
+// Motion-term features (h_w, h_v, c2) of every sample from the odometry at the current
+// estimate (reverse radii applied, motion terms not): the causal filter of travel_model.h.
+void computeFeatures(const detail::WheelModel& model, const double* radii, const double* geometry,
+                     const double* terms, bool reverse, const data::MotionTerms& shape, RecordingData& rec) {
+  const Eigen::Matrix<double, 3, Eigen::Dynamic> J = detail::leastSquaresMap(model, radii, geometry, terms);
+  const detail::TravelTerms plain{nullptr, reverse};
+  const Eigen::Index K = rec.dtheta.cols();
+  rec.features.setZero(3, K);
+  rec.xi.setZero(3, K);
+  odometry::MotionFeatureFilter filter(shape);
+  const std::vector<double>& t = *rec.t_enc;
+  for (Eigen::Index k = 1; k < K; ++k) {
+    const double dt = t[static_cast<size_t>(k)] - t[static_cast<size_t>(k - 1)];
+    rec.xi.col(k) = detail::sampleMotion(J, rec.dtheta, k, terms, plain);
+    if (!(dt > 0)) continue;
+    const odometry::MotionFeatures f = filter.update(dt, rec.xi.col(k));
+    rec.features.col(k) << f.h_w, f.h_v, f.c2;
+  }
+}
 
 double robustSigma(std::vector<double> v) {
   if (v.empty()) return 1.0;
@@ -58,6 +81,10 @@ CalibrationResult calibrate(const data::Platform& platform,
   }
   double geometry[2] = {1.0, 1.0};  // wheel-position scale s, roller-angle scale rho
   double& scale = geometry[0];
+  // Travel terms: [b_x, b_y, e_1..e_N, t, r, a] (segment_cost.h).
+  const int n_terms = n + 5;
+  std::vector<double> terms(static_cast<size_t>(n_terms), 0.0);
+  const int i_motion = n + 2;
 
   CalibrationResult result;
   std::vector<RecordingData> rec(recordings.size());
@@ -94,9 +121,11 @@ CalibrationResult calibrate(const data::Platform& platform,
       if (b >= ref.size() || ref.t_s[b] + rec[r].offset >= t_hi) break;
       next_start = ref.t_s[a] + stride;
       const double ea = ref.t_s[a] + rec[r].offset, eb = ref.t_s[b] + rec[r].offset;
-      const bool slip = std::any_of(in.excluded.begin(), in.excluded.end(), [&](const TimeInterval& iv) {
-        return iv.t_start_s < eb && iv.t_end_s > ea;
-      });
+      // The trajectory objective chains every segment of a recording: nothing is excluded.
+      const bool slip = options.objective == Objective::kSegments &&
+                        std::any_of(in.excluded.begin(), in.excluded.end(), [&](const TimeInterval& iv) {
+                          return iv.t_start_s < eb && iv.t_end_s > ea;
+                        });
       if (slip) {
         ++excluded;
         continue;
@@ -136,7 +165,82 @@ CalibrationResult calibrate(const data::Platform& platform,
           wheel_travel[static_cast<size_t>(i)]));
     }
   }
+  // Travel terms: held (at zero) unless asked for and excited by the recordings.
+  const bool motion_terms = options.estimate_motion_terms;
+  if (motion_terms)
+    for (size_t r = 0; r < rec.size(); ++r)
+      computeFeatures(model, radii.data(), geometry, terms.data(), false, options.motion_shape, rec[r]);
+  std::vector<int> held_terms;
+  auto holdTerm = [&](int i) {
+    if (std::find(held_terms.begin(), held_terms.end(), i) == held_terms.end()) held_terms.push_back(i);
+  };
+  if (!options.estimate_reference_offset) {
+    holdTerm(0);
+    holdTerm(1);
+  } else if (total_rotation < 1.0) {
+    holdTerm(0);
+    holdTerm(1);
+    result.warnings.push_back(fmt::format(
+        "reference offset not observable: the reference turns only {:.2f} rad in all (need > 1 rad); held at 0",
+        total_rotation));
+  }
+  for (int i = 0; i < n; ++i) {
+    if (!options.estimate_reverse_radii) {
+      holdTerm(2 + i);
+      continue;
+    }
+    double forward = 0, backward = 0;
+    for (const RecordingData& d : rec)
+      for (Eigen::Index k = 0; k < d.dtheta.cols(); ++k)
+        (d.dtheta(i, k) > 0 ? forward : backward) += std::abs(d.dtheta(i, k)) * radii[static_cast<size_t>(i)];
+    if (std::min(forward, backward) < 0.5) {
+      holdTerm(2 + i);
+      result.warnings.push_back(fmt::format(
+          "reverse radius of wheel {} not observable: it rolls {:.2f} m forwards and {:.2f} m backwards (need > 0.5 m "
+          "each); held equal to the forward radius",
+          i + 1, forward, backward));
+    }
+  }
+  if (!motion_terms) {
+    for (int i = i_motion; i < n_terms; ++i) holdTerm(i);
+  } else {
+    // Each coefficient scales motion of one kind apart from the rest: both must be present.
+    double tr_rot = 0, tr_pure = 0, rot_tr = 0, rot_pure = 0, rot_x = 0, rot_y = 0;
+    for (const RecordingData& d : rec)
+      for (Eigen::Index k = 1; k < d.xi.cols(); ++k) {
+        const double v = std::hypot(d.xi(0, k), d.xi(1, k)), w = std::abs(d.xi(2, k));
+        const double h_w = d.features(0, k), h_v = d.features(1, k), c2 = d.features(2, k);
+        tr_rot += v * h_w;
+        tr_pure += v * (1 - h_w);
+        rot_tr += w * h_v;
+        rot_pure += w * (1 - h_v);
+        rot_x += w * h_v * std::max(c2, 0.0);
+        rot_y += w * h_v * std::max(-c2, 0.0);
+      }
+    if (std::min(tr_rot, tr_pure) < 0.5) {
+      holdTerm(i_motion);
+      result.warnings.push_back(fmt::format(
+          "translation-while-rotating term not observable: {:.2f} m of translation while turning, {:.2f} m without "
+          "(need > 0.5 m each); held at 0",
+          tr_rot, tr_pure));
+    }
+    if (std::min(rot_tr, rot_pure) < 0.5) {
+      holdTerm(i_motion + 1);
+      result.warnings.push_back(fmt::format(
+          "rotation-while-translating term not observable: {:.2f} rad of rotation while translating, {:.2f} rad "
+          "without (need > 0.5 rad each); held at 0",
+          rot_tr, rot_pure));
+    }
+    if (std::min(rot_x, rot_y) < 0.5) {
+      holdTerm(i_motion + 2);
+      result.warnings.push_back(fmt::format(
+          "rotation anisotropy not observable: {:.2f} rad of rotation while translating along body x, {:.2f} rad "
+          "along y (need > 0.5 rad each); held at 0",
+          rot_x, rot_y));
+    }
+  }
   const int free_params = (n - static_cast<int>(held_radii.size())) + (hold_scale ? 0 : 1) + (hold_rho ? 0 : 1) +
+                          (n_terms - static_cast<int>(held_terms.size())) +
                           static_cast<int>(std::count_if(recordings.begin(), recordings.end(),
                                                          [](const auto& r) { return r.estimate_time_offset; }));
   if (result.segments < 3 * free_params)
@@ -148,6 +252,10 @@ CalibrationResult calibrate(const data::Platform& platform,
   for (size_t r = 0; r < recordings.size(); ++r) offsets[r] = rec[r].offset;
   double sigma_xy = options.sigma_xy_m, sigma_phi = options.sigma_phi_rad;
 
+  const bool reverse_terms = options.estimate_reverse_radii;
+  auto travel = [&](size_t r) {
+    return detail::TravelTerms{motion_terms ? &rec[r].features : nullptr, reverse_terms};
+  };
   auto solve = [&](bool robust, int max_iterations, ceres::Solver::Summary& summary,
                    std::vector<double>* residuals, std::unique_ptr<ceres::Problem>* keep) {
     auto problem = std::make_unique<ceres::Problem>();
@@ -157,7 +265,8 @@ CalibrationResult calibrate(const data::Platform& platform,
       auto* cost = new ceres::DynamicAutoDiffCostFunction<Functor, 8>(functor);
       cost->AddParameterBlock(n);
       cost->AddParameterBlock(2);
-      std::vector<double*> blocks = {radii.data(), geometry};
+      cost->AddParameterBlock(n_terms);
+      std::vector<double*> blocks = {radii.data(), geometry, terms.data()};
       if (recordings[r].estimate_time_offset) {
         cost->AddParameterBlock(1);
         blocks.push_back(&offsets[r]);
@@ -169,7 +278,8 @@ CalibrationResult calibrate(const data::Platform& platform,
     };
     if (options.objective == Objective::kSegments) {
       for (const Segment& s : segments)
-        add(new detail::SegmentCost(&model, &rec[s.recording].dtheta, rec[s.recording].t_enc, s.t_a, s.t_b, s.z,
+        add(new detail::SegmentCost(&model, &rec[s.recording].dtheta, rec[s.recording].t_enc, travel(s.recording),
+                                    s.t_a, s.t_b, s.z,
                                     sigma_xy, sigma_phi, recordings[s.recording].estimate_time_offset,
                                     offsets[s.recording]),
             3, s.recording, robust);
@@ -189,7 +299,8 @@ CalibrationResult calibrate(const data::Platform& platform,
           z.push_back(pose);
         }
         if (z.empty()) continue;
-        auto* f = new detail::TrajectoryCost(&model, &rec[r].dtheta, rec[r].t_enc, t_ref, z, sigma_xy, sigma_phi,
+        auto* f = new detail::TrajectoryCost(&model, &rec[r].dtheta, rec[r].t_enc, travel(r), t_ref, z, sigma_xy,
+                                             sigma_phi,
                                              recordings[r].estimate_time_offset, offsets[r]);
         add(f, f->numResiduals(), r, false);
       }
@@ -204,6 +315,11 @@ CalibrationResult calibrate(const data::Platform& platform,
       problem->AddResidualBlock(new ceres::NormalPrior(A, b), nullptr, radii.data());
       Eigen::Matrix2d Ag = Eigen::Vector2d(1.0 / options.prior_half_base, 1.0 / options.prior_roller_angle).asDiagonal();
       problem->AddResidualBlock(new ceres::NormalPrior(Ag, Eigen::Vector2d(1.0, 1.0)), nullptr, geometry);
+      Eigen::VectorXd at(n_terms);
+      at << 1.0 / options.prior_reference_offset_m, 1.0 / options.prior_reference_offset_m,
+          Eigen::VectorXd::Constant(n, 1.0 / options.prior_reverse), Eigen::Vector3d::Constant(1.0 / options.prior_motion);
+      problem->AddResidualBlock(new ceres::NormalPrior(at.asDiagonal(), Eigen::VectorXd::Zero(n_terms)), nullptr,
+                                terms.data());
     }
     for (int i = 0; i < n; ++i) {
       problem->SetParameterLowerBound(radii.data(), i, 0.5 * wheels[static_cast<size_t>(i)].radius_m);
@@ -220,6 +336,11 @@ CalibrationResult calibrate(const data::Platform& platform,
       if (hold_rho) held.push_back(1);
       if (held.size() == 2) problem->SetParameterBlockConstant(geometry);
       else if (held.size() == 1) problem->SetManifold(geometry, new ceres::SubsetManifold(2, held));
+    }
+    if (static_cast<int>(held_terms.size()) == n_terms) {
+      problem->SetParameterBlockConstant(terms.data());
+    } else if (!held_terms.empty()) {
+      problem->SetManifold(terms.data(), new ceres::SubsetManifold(n_terms, held_terms));
     }
     for (size_t r = 0; r < recordings.size(); ++r) {
       if (!recordings[r].estimate_time_offset || !problem->HasParameterBlock(&offsets[r])) continue;
@@ -258,10 +379,45 @@ CalibrationResult calibrate(const data::Platform& platform,
   }
   sigma_xy *= std::max(robustSigma(rxy), 1e-6);
   sigma_phi *= std::max(robustSigma(rphi), 1e-6);
+  auto refreshFeatures = [&] {
+    if (motion_terms)
+      for (size_t r = 0; r < rec.size(); ++r)
+        computeFeatures(model, radii.data(), geometry, terms.data(), reverse_terms, options.motion_shape, rec[r]);
+  };
+  refreshFeatures();
   // Stage 2, then covariance; a parameter whose posterior sigma exceeds half its prior sigma is
   // determined mostly by the prior, not the data: it is held at nominal (with a warning) and
   // stage 2 runs again.
   data::Calibration& c = result.calibration;
+  auto writeTerms = [&](const std::vector<double>& term_sigma) {
+    auto termHeld = [&](int i) { return std::find(held_terms.begin(), held_terms.end(), i) != held_terms.end(); };
+    c.reference_offset_m.reset();
+    c.reference_offset_sigma_m.reset();
+    if (options.estimate_reference_offset) {
+      c.reference_offset_m = Eigen::Vector2d(terms[0], terms[1]);
+      c.reference_offset_sigma_m = Eigen::Vector2d(term_sigma[0], term_sigma[1]);
+    }
+    c.wheel_radii_reverse_m.clear();
+    c.wheel_radii_reverse_sigma_m.clear();
+    if (reverse_terms)
+      for (int i = 0; i < n; ++i) {
+        const size_t u = static_cast<size_t>(i);
+        c.wheel_radii_reverse_m.push_back(radii[u] * (1 + terms[u + 2]));
+        c.wheel_radii_reverse_sigma_m.push_back(termHeld(2 + i) ? 0.0 : radii[u] * term_sigma[u + 2]);
+      }
+    c.motion.reset();
+    c.motion_sigma.reset();
+    if (motion_terms) {
+      data::MotionTerms m = options.motion_shape;
+      m.translation_while_rotating = terms[static_cast<size_t>(i_motion)];
+      m.rotation_while_translating = terms[static_cast<size_t>(i_motion + 1)];
+      m.rotation_anisotropy = terms[static_cast<size_t>(i_motion + 2)];
+      c.motion = m;
+      c.motion_sigma = Eigen::Vector3d(term_sigma[static_cast<size_t>(i_motion)],
+                                       term_sigma[static_cast<size_t>(i_motion + 1)],
+                                       term_sigma[static_cast<size_t>(i_motion + 2)]);
+    }
+  };
   for (int pass = 0; pass < 2; ++pass) {
     std::unique_ptr<ceres::Problem> problem;
     solve(true, options.max_iterations, s2, &res, &problem);
@@ -283,6 +439,7 @@ CalibrationResult calibrate(const data::Platform& platform,
     }
     c.wheel_radii_sigma_m.assign(static_cast<size_t>(n), 0.0);
     c.half_base_sigma_m = 0.0;
+    writeTerms(std::vector<double>(static_cast<size_t>(n_terms), 0.0));
     result.time_offsets_s = offsets;
     result.time_offset_sigmas_s.assign(recordings.size(), 0.0);
     ceres::Covariance::Options co;
@@ -293,6 +450,7 @@ CalibrationResult calibrate(const data::Platform& platform,
     std::vector<const double*> blocks;
     if (!problem->IsParameterBlockConstant(radii.data())) blocks.push_back(radii.data());
     if (!problem->IsParameterBlockConstant(geometry)) blocks.push_back(geometry);
+    if (!problem->IsParameterBlockConstant(terms.data())) blocks.push_back(terms.data());
     for (size_t r = 0; r < recordings.size(); ++r)
       if (recordings[r].estimate_time_offset) blocks.push_back(&offsets[r]);
     std::vector<std::pair<const double*, const double*>> pairs;
@@ -342,6 +500,28 @@ CalibrationResult calibrate(const data::Platform& platform,
         }
       }
     }
+    std::vector<double> term_sigma(static_cast<size_t>(n_terms), 0.0);
+    if (!problem->IsParameterBlockConstant(terms.data())) {
+      std::vector<double> m(static_cast<size_t>(n_terms * n_terms));
+      cov.GetCovarianceBlock(terms.data(), terms.data(), m.data());
+      for (int i = 0; i < n_terms; ++i) {
+        if (std::find(held_terms.begin(), held_terms.end(), i) != held_terms.end()) continue;
+        term_sigma[static_cast<size_t>(i)] = std::sqrt(f * m[static_cast<size_t>(i * n_terms + i)]);
+        const double prior = i < 2 ? options.prior_reference_offset_m : i < 2 + n ? options.prior_reverse : options.prior_motion;
+        if (term_sigma[static_cast<size_t>(i)] > 0.5 * prior) {
+          static const char* kMotion[3] = {"translation-while-rotating term", "rotation-while-translating term",
+                                           "rotation anisotropy"};
+          const std::string name = i < 2 ? fmt::format("reference offset {}", i == 0 ? "x" : "y")
+                                   : i < 2 + n ? fmt::format("reverse radius of wheel {}", i - 1)
+                                               : std::string(kMotion[i - 2 - n]);
+          result.warnings.push_back(fmt::format("{} poorly determined ({:.3g} +- {:.3g}, mostly prior); held at 0",
+                                                name, terms[static_cast<size_t>(i)], term_sigma[static_cast<size_t>(i)]));
+          holdTerm(i);
+          held_more = true;
+        }
+      }
+    }
+    writeTerms(term_sigma);
     for (size_t r = 0; r < recordings.size(); ++r) {
       if (!recordings[r].estimate_time_offset) continue;
       double v = 0;
@@ -349,6 +529,8 @@ CalibrationResult calibrate(const data::Platform& platform,
       result.time_offset_sigmas_s[r] = std::sqrt(f * v);
     }
     if (!held_more) break;
+    for (int i : held_terms) terms[static_cast<size_t>(i)] = 0.0;
+    refreshFeatures();
     for (int i : held_radii) radii[static_cast<size_t>(i)] = wheels[static_cast<size_t>(i)].radius_m;
     if (hold_scale) geometry[0] = 1.0;
     if (hold_rho) geometry[1] = 1.0;
@@ -377,6 +559,22 @@ std::string formatSummary(const data::Platform& platform, const CalibrationResul
     out += fmt::format("{:<22} {:>12.6f} {:>12.6f} {:>12.2e} {:>8.3f}%\n", "roller tan scale", 1.0,
                        *r.calibration.roller_angle_scale, r.calibration.roller_angle_scale_sigma.value_or(0),
                        100 * (*r.calibration.roller_angle_scale - 1));
+  const data::Calibration& c = r.calibration;
+  for (size_t i = 0; i < c.wheel_radii_reverse_m.size(); ++i)
+    out += fmt::format("{:<22} {:>12.6f} {:>12.6f} {:>12.2e} {:>8.3f}%\n", fmt::format("wheel {} reverse [m]", i + 1),
+                       c.wheel_radii_m[i], c.wheel_radii_reverse_m[i], c.wheel_radii_reverse_sigma_m[i],
+                       100 * (c.wheel_radii_reverse_m[i] / c.wheel_radii_m[i] - 1));
+  if (c.reference_offset_m)
+    for (int k = 0; k < 2; ++k)
+      out += fmt::format("{:<22} {:>12.6f} {:>12.6f} {:>12.2e}\n", fmt::format("reference {} [m]", k == 0 ? "x" : "y"),
+                         0.0, (*c.reference_offset_m)(k), (*c.reference_offset_sigma_m)(k));
+  if (c.motion) {
+    const double v[3] = {c.motion->translation_while_rotating, c.motion->rotation_while_translating,
+                         c.motion->rotation_anisotropy};
+    const char* names[3] = {"transl. while turning", "rotation while transl.", "rotation anisotropy"};
+    for (int k = 0; k < 3; ++k)
+      out += fmt::format("{:<22} {:>12.6f} {:>12.6f} {:>12.2e}\n", names[k], 0.0, v[k], (*c.motion_sigma)(k));
+  }
   for (size_t k = 0; k < r.time_offsets_s.size(); ++k)
     if (r.time_offset_sigmas_s[k] > 0)
       out += fmt::format("{:<22} {:>12} {:>12.6f} {:>12.2e}\n", fmt::format("time offset {} [s]", k + 1), "",

@@ -51,9 +51,12 @@ void composeArc(T& x, T& y, T& phi, const T& dx, const T& dy, const T& dphi) {
   compose(x, y, phi, s_over_a * dx - one_minus_c_over_a * dy, one_minus_c_over_a * dx + s_over_a * dy, dphi);
 }
 
-// J_twist_wheels = J^+ for the parametrised wheel rows [a_x, a_y, s * moment] / (r_i cos gamma_i).
+// J_twist_wheels = J^+ for the parametrised wheel rows
+// [a_x, a_y, (s p_i - b) x a] / (r_i cos gamma_i), b = terms[0..1] the reference point in the
+// wheel frame.
 template <typename T>
-Eigen::Matrix<T, 3, Eigen::Dynamic> leastSquaresMap(const WheelModel& model, const T* radii, const T* geometry) {
+Eigen::Matrix<T, 3, Eigen::Dynamic> leastSquaresMap(const WheelModel& model, const T* radii, const T* geometry,
+                                                    const T* terms) {
   const int n = static_cast<int>(model.dx.size());
   Eigen::Matrix<T, Eigen::Dynamic, 3> J(n, 3);
   const T& scale = geometry[0];
@@ -65,10 +68,41 @@ Eigen::Matrix<T, 3, Eigen::Dynamic> leastSquaresMap(const WheelModel& model, con
     const T ax = model.dx[u] - t * model.dy[u], ay = model.dy[u] + t * model.dx[u];
     J(i, 0) = ax * inv;
     J(i, 1) = ay * inv;
-    J(i, 2) = scale * (model.px[u] * ay - model.py[u] * ax) * inv;
+    J(i, 2) = (scale * (model.px[u] * ay - model.py[u] * ax) - (terms[0] * ay - terms[1] * ax)) * inv;
   }
   const Eigen::Matrix<T, 3, 3> JtJ = J.transpose() * J;
   return JtJ.inverse() * J.transpose();
+}
+
+// The wheel-travel terms of one recording (data::MotionTerms, odometry/travel_model.h):
+// terms = [b_x, b_y, e_1..e_N, t, r, a]: reverse radius r_i (1 + e_i), motion coefficients;
+// features: per encoder sample (h_w, h_v, c2), computed before the solve (empty: no motion terms).
+struct TravelTerms {
+  const Eigen::Matrix3Xd* features = nullptr;
+  bool reverse = false;
+};
+
+// Body motion of encoder sample k under the travel terms.
+template <typename T>
+Eigen::Matrix<T, 3, 1> sampleMotion(const Eigen::Matrix<T, 3, Eigen::Dynamic>& J_twist_wheels,
+                                    const Eigen::MatrixXd& dtheta, Eigen::Index k, const T* terms,
+                                    const TravelTerms& travel) {
+  const Eigen::Index n = dtheta.rows();
+  Eigen::Matrix<T, Eigen::Dynamic, 1> d(n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double v = dtheta(i, k);
+    d(i) = travel.reverse && v < 0 ? T(v) * (T(1.0) + terms[2 + i]) : T(v);
+  }
+  Eigen::Matrix<T, 3, 1> xi = J_twist_wheels * d;
+  if (travel.features) {
+    const Eigen::Index m = 2 + n;
+    const double h_w = (*travel.features)(0, k), h_v = (*travel.features)(1, k), c2 = (*travel.features)(2, k);
+    const T ft = T(1.0) + terms[m] * h_w;
+    xi(0) *= ft;
+    xi(1) *= ft;
+    xi(2) *= T(1.0) + (terms[m + 1] + terms[m + 2] * c2) * h_v;
+  }
+  return xi;
 }
 
 // Odometry motion (x, y, phi) from encoder time ta to tb (ta < tb, both inside the log):
@@ -76,13 +110,14 @@ Eigen::Matrix<T, 3, Eigen::Dynamic> leastSquaresMap(const WheelModel& model, con
 // Returns false when [ta, tb] leaves the log.
 template <typename T>
 bool odometryMotion(const Eigen::Matrix<T, 3, Eigen::Dynamic>& J_twist_wheels, const Eigen::MatrixXd& dtheta,
-                    const std::vector<double>& t, const T& ta, const T& tb, T& x, T& y, T& phi) {
+                    const std::vector<double>& t, const T* terms, const TravelTerms& travel, const T& ta,
+                    const T& tb, T& x, T& y, T& phi) {
   const double ta_d = scalarOf(ta), tb_d = scalarOf(tb);
   if (!(ta_d > t.front() && tb_d <= t.back() && ta_d < tb_d)) return false;
   const size_t j = static_cast<size_t>(std::upper_bound(t.begin(), t.end(), ta_d) - t.begin());
   x = T(0.0), y = T(0.0), phi = T(0.0);
   auto step = [&](size_t k, const T& u) {
-    Eigen::Matrix<T, 3, 1> xi = J_twist_wheels * dtheta.col(static_cast<Eigen::Index>(k)).template cast<T>();
+    Eigen::Matrix<T, 3, 1> xi = sampleMotion(J_twist_wheels, dtheta, static_cast<Eigen::Index>(k), terms, travel);
     xi *= u;
     composeArc(x, y, phi, xi(0), xi(1), xi(2));
   };
@@ -97,22 +132,24 @@ bool odometryMotion(const Eigen::Matrix<T, 3, Eigen::Dynamic>& J_twist_wheels, c
   return true;
 }
 
-// Parameter blocks: [0] radii (N), [1] wheel-position scale (1), [2] time offset (1, optional).
+// Parameter blocks: [0] radii (N), [1] wheel-position scale and roller-angle scale (2),
+// [2] travel terms (N + 5, TravelTerms), [3] time offset (1, optional).
 class SegmentCost {
  public:
   SegmentCost(const WheelModel* model, const Eigen::MatrixXd* dtheta, const std::vector<double>* t_enc,
-              double t_a, double t_b, const Eigen::Vector3d& z, double sigma_xy, double sigma_phi,
-              bool has_offset, double fixed_offset)
-      : model_(model), dtheta_(dtheta), t_enc_(t_enc), t_a_(t_a), t_b_(t_b), z_(z),
+              TravelTerms travel, double t_a, double t_b, const Eigen::Vector3d& z, double sigma_xy,
+              double sigma_phi, bool has_offset, double fixed_offset)
+      : model_(model), dtheta_(dtheta), t_enc_(t_enc), travel_(travel), t_a_(t_a), t_b_(t_b), z_(z),
         inv_sigma_xy_(1.0 / sigma_xy), inv_sigma_phi_(1.0 / sigma_phi), has_offset_(has_offset),
         fixed_offset_(fixed_offset) {}
 
   template <typename T>
   bool operator()(T const* const* p, T* residual) const {
-    const Eigen::Matrix<T, 3, Eigen::Dynamic> J_twist_wheels = leastSquaresMap(*model_, p[0], p[1]);
-    const T offset = has_offset_ ? p[2][0] : T(fixed_offset_);
+    const Eigen::Matrix<T, 3, Eigen::Dynamic> J_twist_wheels = leastSquaresMap(*model_, p[0], p[1], p[2]);
+    const T offset = has_offset_ ? p[3][0] : T(fixed_offset_);
     T x, y, phi;
-    if (!odometryMotion(J_twist_wheels, *dtheta_, *t_enc_, T(t_a_) + offset, T(t_b_) + offset, x, y, phi))
+    if (!odometryMotion(J_twist_wheels, *dtheta_, *t_enc_, p[2], travel_, T(t_a_) + offset, T(t_b_) + offset, x,
+                        y, phi))
       return false;
     residual[0] = (x - z_(0)) * inv_sigma_xy_;
     residual[1] = (y - z_(1)) * inv_sigma_xy_;
@@ -124,6 +161,7 @@ class SegmentCost {
   const WheelModel* model_;
   const Eigen::MatrixXd* dtheta_;
   const std::vector<double>* t_enc_;
+  TravelTerms travel_;
   double t_a_, t_b_;
   Eigen::Vector3d z_;  // reference motion a -> b in frame a
   double inv_sigma_xy_, inv_sigma_phi_;
@@ -141,9 +179,9 @@ namespace omniloc::fusion::detail {
 class TrajectoryCost {
  public:
   TrajectoryCost(const WheelModel* model, const Eigen::MatrixXd* dtheta, const std::vector<double>* t_enc,
-                 std::vector<double> t_ref, std::vector<Eigen::Vector3d> z, double sigma_xy, double sigma_phi,
-                 bool has_offset, double fixed_offset)
-      : model_(model), dtheta_(dtheta), t_enc_(t_enc), t_ref_(std::move(t_ref)), z_(std::move(z)),
+                 TravelTerms travel, std::vector<double> t_ref, std::vector<Eigen::Vector3d> z, double sigma_xy,
+                 double sigma_phi, bool has_offset, double fixed_offset)
+      : model_(model), dtheta_(dtheta), t_enc_(t_enc), travel_(travel), t_ref_(std::move(t_ref)), z_(std::move(z)),
         inv_sigma_xy_(1.0 / sigma_xy), inv_sigma_phi_(1.0 / sigma_phi), has_offset_(has_offset),
         fixed_offset_(fixed_offset) {}
 
@@ -151,13 +189,13 @@ class TrajectoryCost {
 
   template <typename T>
   bool operator()(T const* const* p, T* residual) const {
-    const Eigen::Matrix<T, 3, Eigen::Dynamic> J_twist_wheels = leastSquaresMap(*model_, p[0], p[1]);
-    const T offset = has_offset_ ? p[2][0] : T(fixed_offset_);
+    const Eigen::Matrix<T, 3, Eigen::Dynamic> J_twist_wheels = leastSquaresMap(*model_, p[0], p[1], p[2]);
+    const T offset = has_offset_ ? p[3][0] : T(fixed_offset_);
     T x(0.0), y(0.0), phi(0.0);
     for (size_t k = 0; k < z_.size(); ++k) {
       T dx, dy, dphi;
-      if (!odometryMotion(J_twist_wheels, *dtheta_, *t_enc_, T(t_ref_[k]) + offset, T(t_ref_[k + 1]) + offset, dx,
-                          dy, dphi))
+      if (!odometryMotion(J_twist_wheels, *dtheta_, *t_enc_, p[2], travel_, T(t_ref_[k]) + offset,
+                          T(t_ref_[k + 1]) + offset, dx, dy, dphi))
         return false;
       compose(x, y, phi, dx, dy, dphi);
       residual[3 * k] = (x - z_[k](0)) * inv_sigma_xy_;
@@ -171,6 +209,7 @@ class TrajectoryCost {
   const WheelModel* model_;
   const Eigen::MatrixXd* dtheta_;
   const std::vector<double>* t_enc_;
+  TravelTerms travel_;
   std::vector<double> t_ref_;            // reference times, t_ref_[0] the anchor
   std::vector<Eigen::Vector3d> z_;       // z_[k]: pose k + 1 in the anchor frame
   double inv_sigma_xy_, inv_sigma_phi_;

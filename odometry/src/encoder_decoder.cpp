@@ -1,5 +1,7 @@
 #include <omniloc/odometry/encoder_decoder.h>
 
+#include <omniloc/odometry/travel_model.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -292,6 +294,10 @@ void decodeEncoders(const data::EncoderLog& log, const data::Platform& platform,
   }
   std::stable_sort(out.glitches.begin(), out.glitches.end(),
                    [](const Glitch& a, const Glitch& b) { return a.sample < b.sample; });
+  if (platform.hasTravelModel()) {
+    TravelModel model(platform);
+    model.applyAll(out.t_s, out.dtheta);
+  }
 }
 
 }  // namespace omniloc::odometry

@@ -1,5 +1,7 @@
 #include <omniloc/odometry/integrator.h>
 
+#include <omniloc/odometry/travel_model.h>
+
 #include <omniloc/odometry/encoder_decoder.h>
 #include <omniloc/odometry/kinematics.h>
 
@@ -63,7 +65,8 @@ ArcIntegrator::ArcIntegrator(const TPose2D& start)
 
 data::Trajectory deadReckon(const data::Platform& platform, const data::EncoderLog& log) {
   const LeastSquaresKinematics kin(platform.layout());
-  const Eigen::MatrixXd dtheta = wheelIncrements(log, platform);
+  Eigen::MatrixXd dtheta = wheelIncrements(log, platform);
+  TravelModel(platform).applyAll(log.t_encoder_s, dtheta);
   data::Trajectory traj;
   traj.t_s = log.t_encoder_s;
   traj.T_world_body.resize(log.size());

@@ -1,9 +1,14 @@
 #pragma once
 // `calib.yaml` (OpenCV FileStorage): calibrated wheel radii [m] (one per wheel), half base
-// [m], camera time offset [s] (t_encoder = t_camera + offset), each with its 1-sigma.
+// [m], camera time offset [s] (t_encoder = t_camera + offset), each with its 1-sigma; and, when
+// the calibration estimated them, the wheel-travel terms: per-wheel reverse radii [m], the
+// position of the pose reference (mocap body, LED pattern) in the wheel frame [m], and the
+// motion terms of platform.h.
 // Applied to a platform, the radii replace the per-wheel radii, every wheel position is
-// scaled by half_base / platform.half_base (for the paper's layout that is L itself) and,
-// for mecanum wheels, the roller angles become atan(roller_angle_scale * tan(gamma_i)).
+// scaled by half_base / platform.half_base (for the paper's layout that is L itself) and
+// shifted by -reference_offset (so that the body frame is the reference's), for mecanum
+// wheels the roller angles become atan(roller_angle_scale * tan(gamma_i)), and the reverse
+// radii and motion terms are copied.
 
 #include <omniloc/data/platform.h>
 
@@ -22,6 +27,12 @@ struct Calibration {
   std::optional<double> roller_angle_scale_sigma;
   std::optional<double> camera_time_offset_s;
   std::optional<double> camera_time_offset_sigma_s;
+  std::vector<double> wheel_radii_reverse_m;        // empty: as wheel_radii
+  std::vector<double> wheel_radii_reverse_sigma_m;
+  std::optional<Eigen::Vector2d> reference_offset_m;  // reference point in the wheel frame
+  std::optional<Eigen::Vector2d> reference_offset_sigma_m;
+  std::optional<MotionTerms> motion;
+  std::optional<Eigen::Vector3d> motion_sigma;      // of its three coefficients
 };
 
 Calibration readCalibration(const std::filesystem::path& path);

@@ -24,6 +24,28 @@ struct WheelGeometry {
   double drive_angle_rad = 0.0;   // direction the wheel rolls when it turns positive
   double roller_angle_rad = 0.0;  // 0 for omni wheels, +-pi/4 for mecanum wheels
   double radius_m = 0.0;
+  double radius_reverse_m = 0.0;  // effective radius while the wheel turns negative; 0 = radius_m
+};
+
+// Effective wheel travel beyond the rigid model (calibrated, calib.yaml; docs/fusion.md).
+// With m = (vx, vy, w) the causal moving average (time constant tau_s) of the body twist,
+// h_w = tanh(|w| / omega0), h_v = tanh(|(vx, vy)| / speed0), c2 = (vx^2 - vy^2) / (vx^2 + vy^2),
+// each least-squares body increment becomes
+//   (dx, dy) *= 1 + translation_while_rotating * h_w,
+//   dphi     *= 1 + (rotation_while_translating + rotation_anisotropy * c2) * h_v:
+// translation that happens while the platform turns (and rotation while it translates) is
+// scaled apart from pure translation and pure rotation; the anisotropy separates motion along
+// body x from motion along body y. All zero: the rigid model.
+struct MotionTerms {
+  double translation_while_rotating = 0.0;
+  double rotation_while_translating = 0.0;
+  double rotation_anisotropy = 0.0;
+  double omega0_rad_s = 0.03;  // rotation rate at which h_w reaches tanh(1)
+  double speed0_m_s = 0.01;    // speed at which h_v reaches tanh(1)
+  double tau_s = 0.5;          // time constant of the moving average m
+  bool active() const {
+    return translation_while_rotating != 0.0 || rotation_while_translating != 0.0 || rotation_anisotropy != 0.0;
+  }
 };
 
 struct Platform {
@@ -35,12 +57,16 @@ struct Platform {
   std::optional<Eigen::Matrix<double, 3, 2>> led_positions_body_m;  // rows: LED 1..3 (x, y)
   double led_height_m = 0.0;         // LED plane height above the floor
   std::vector<WheelGeometry> wheels; // explicit layout; empty = the paper's four wheels
+  MotionTerms motion;                // from a calibration; not part of platform.yaml
 
   // The wheel layout in effect: `wheels`, or the paper's layout from L and r.
   std::vector<WheelGeometry> layout() const;
   int wheelCount() const { return wheels.empty() ? 4 : static_cast<int>(wheels.size()); }
   // Wheel angle [rad] per encoder count.
   double radPerCount() const;
+  // True when wheel travel is not the rigid model's: a reverse radius or motion terms
+  // (odometry/travel_model.h applies them).
+  bool hasTravelModel() const;
 };
 
 // The paper's four-wheel layout with equal radii.

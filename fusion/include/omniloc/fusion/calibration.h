@@ -17,6 +17,12 @@
 // with the odometry motion pre-integrated over the encoder samples between t_a + dt and
 // t_b + dt. Segments that overlap an excluded (slip) interval are left out; a robust loss
 // bounds the influence of slip that was not detected.
+// Optional wheel-travel terms (platform.h, odometry/travel_model.h), each switched on by an
+// option and held at zero, with a warning, where the recordings do not excite it: the
+// reference point b in the wheel frame (lever arms (s p_i - b) x a_i), a reverse radius per
+// wheel, and the motion terms (translation while rotating, rotation while translating, its x/y
+// anisotropy), whose smoothed-motion features are computed from the odometry before each
+// stage and held fixed within it.
 
 #include <omniloc/data/calibration.h>
 #include <omniloc/data/encoders.h>
@@ -38,7 +44,7 @@ struct CalibrationRecording {
   data::Trajectory reference;          // reference clock (encoder clock when dt is not estimated)
   bool estimate_time_offset = false;
   double initial_time_offset_s = 0.0;
-  std::vector<TimeInterval> excluded;  // e.g. detected slip intervals
+  std::vector<TimeInterval> excluded;  // e.g. detected slip intervals (kSegments only)
 };
 
 enum class Objective {
@@ -58,9 +64,14 @@ struct CalibrationOptions {
   bool estimate_radii = true;
   bool estimate_half_base = true;
   bool estimate_roller_angle = true; // only where some roller angle is not 0
+  bool estimate_reference_offset = false;  // b: the reference point in the wheel frame
+  bool estimate_reverse_radii = false;     // one radius per wheel for negative rotation
+  bool estimate_motion_terms = false;      // data::MotionTerms coefficients
+  data::MotionTerms motion_shape;          // omega0, speed0, tau of the motion terms
   // Gaussian priors around nominal, relative 1-sigma: they only matter where the recordings
   // hardly determine a parameter combination (e.g. radii vs roller angle on one kind of path).
   double prior_radius = 0.25, prior_half_base = 0.25, prior_roller_angle = 0.05;
+  double prior_reference_offset_m = 0.05, prior_reverse = 0.05, prior_motion = 0.1;
   int max_iterations = 100;
   bool verbose = false;
 };

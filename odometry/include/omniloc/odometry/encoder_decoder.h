@@ -20,7 +20,8 @@ namespace omniloc::odometry {
 int64_t countDelta(int64_t a, int64_t b, int bits);
 
 // N x K matrix: column k holds the wheel angle increments [rad] from sample k-1 to k
-// (column 0 is zero).
+// (column 0 is zero). Raw counts times the angle per count: the travel model of the platform
+// (travel_model.h) is not applied here (decodeEncoders and deadReckon apply it).
 Eigen::MatrixXd wheelIncrements(const data::EncoderLog& log, const data::Platform& platform);
 
 // Glitch rules of decodeEncoders (each glitch is reported with its sample index):
@@ -64,7 +65,8 @@ struct DecodedEncoders {
 // wheel 1-based, 0 for time glitches).
 void writeGlitchesCsv(const std::vector<Glitch>& glitches, const std::filesystem::path& path);
 
-// Decodes with the rules above. At most 32 wheels.
+// Decodes with the rules above, then applies the platform's travel model (travel_model.h) to
+// the increments. At most 32 wheels.
 DecodedEncoders decodeEncoders(const data::EncoderLog& log, const data::Platform& platform,
                                const DecodeOptions& options = {});
 // The same into `out`, reusing its storage.
