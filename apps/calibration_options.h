@@ -11,13 +11,19 @@
 
 namespace omniloc::apps {
 
+// Defaults chosen by cross-validation over the OptiOdom sessions of both robots
+// (docs/calibration-cv.md): against motion capture, the trajectory objective with poses 0.1 s
+// apart and all wheel-travel terms; against camera tracks (gaps, slip exclusion, clock offset)
+// the segment objective over 1 s without terms (validated on the simulator only).
 struct CalibrationFlags {
   fusion::CalibrationOptions options;
-  std::string objective = "segments";
-  std::vector<std::string> terms = {"none"};
-  bool fix_half_base = false, fix_roller = false;
-  // The options with the flags applied.
-  fusion::CalibrationOptions resolved() const;
+  std::string objective = "auto";
+  double segment_s = 0;  // 0: by objective
+  std::vector<std::string> terms = {"auto"};
+  bool fix_half_base = false, fix_roller = false, no_heading = false;
+  CalibrationFlags();  // motion-term shape of fusion::groundTruthOptions()
+  // The options with the flags applied, for a ground-truth or a camera reference.
+  fusion::CalibrationOptions resolved(bool groundtruth) const;
 };
 
 // Registers --objective, --segment, --stride, --robust-scale, --terms, --fix-half-base,

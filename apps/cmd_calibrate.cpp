@@ -3,6 +3,7 @@
 #include <omniloc/data/error.h>
 #include <omniloc/data/metrics.h>
 #include <omniloc/fusion/calibration.h>
+#include <omniloc/fusion/validation.h>
 #include <omniloc/odometry/integrator.h>
 #include <omniloc/odometry/slip.h>
 #include <omniloc/vision/track_video.h>
@@ -51,12 +52,18 @@ Command addCalibrateCommand(CLI::App& app) {
                   "--slip-margin) are left out, and the Cauchy loss bounds undetected slip;\n"
                   "keep: only the Cauchy loss (--robust-scale 0 as well: no slip handling at all);\n"
                   "auto: exclude, unless that leaves out more than half of the segments (long\n"
-                  "segments on a recording with frequent detections): then keep, with a warning.\n"
-                  "--objective trajectory integrates through slip: nothing is excluded")
+                  "segments on a recording with frequent detections): then keep, with a warning; with\n"
+                  "the trajectory objective auto keeps slip in (docs/calibration-cv.md). With --objective\n"
+                  "trajectory each excluded interval restarts the dead reckoning at the next reference pose")
       ->capture_default_str()->check(CLI::IsMember({"auto", "exclude", "keep"}));
   auto slip_margin = std::make_shared<double>(0.1);
   cmd->add_option("--slip-margin", *slip_margin, "Widening of each detected slip interval, each side [s]")
       ->capture_default_str()->check(CLI::NonNegativeNumber);
+  auto validate = std::make_shared<std::vector<std::string>>();
+  cmd->add_option("--validate", *validate,
+                  "Dataset folders with groundtruth.tum not used for calibrating: their dead-reckoning error\n"
+                  "under the nominal and the calibrated parameters is printed as held-out figures")
+      ->check(CLI::ExistingDirectory);
   auto tracks_out = std::make_shared<std::string>();
   cmd->add_option("--tracks-out", *tracks_out,
                   "Also write each camera track used (camera clock) to DIR/<dataset folder name>.tum");
@@ -98,7 +105,15 @@ Command addCalibrateCommand(CLI::App& app) {
         }
         r.estimate_time_offset = true;
       }
-      if (*slip_handling != "keep" && d.platform.wheelCount() == 4 && flags->objective == "segments") {
+      // --slip auto with the trajectory objective keeps slip in: on the real OptiOdom sessions the
+      // detector's false alarms (issue 20) fragment the chains and double the held-out error
+      // (docs/calibration-cv.md); --slip exclude restarts the dead reckoning after each interval.
+      const bool trajectory = flags->resolved(*source == "groundtruth").objective == fusion::Objective::kTrajectory;
+      if (*slip_handling == "exclude" || (*slip_handling == "auto" && !trajectory && d.platform.wheelCount() == 4)) {
+        if (d.platform.wheelCount() != 4)
+          throw data::InputError((d.folder / "platform.yaml").string(), 0, "",
+                                 fmt::format("--slip exclude: slip detection needs 4 wheels, the platform has {}",
+                                             d.platform.wheelCount()));
         const odometry::DecodedEncoders decoded = odometry::decodeEncoders(d.encoders, d.platform, {});
         for (const odometry::SlipInterval& s : odometry::detectSlip(decoded, d.platform))
           r.excluded.push_back({s.t_start_s - *slip_margin, s.t_end_s + *slip_margin});
@@ -107,7 +122,7 @@ Command addCalibrateCommand(CLI::App& app) {
       }
       recs.push_back(std::move(r));
     }
-    const auto opts = std::make_shared<fusion::CalibrationOptions>(flags->resolved());
+    const auto opts = std::make_shared<fusion::CalibrationOptions>(flags->resolved(*source == "groundtruth"));
     fusion::CalibrationResult res;
     bool kept = false;
     try {
@@ -129,22 +144,36 @@ Command addCalibrateCommand(CLI::App& app) {
       res = fusion::calibrate(sets[0].platform, recs, *opts);
     }
     fmt::print("{}", fusion::formatSummary(sets[0].platform, res));
-    // Dead reckoning from the first ground-truth pose, before and after, where there is ground truth.
+    // Dead reckoning from the first ground-truth pose, before and after, where there is ground
+    // truth: the calibration recordings (in-sample), then the --validate ones (held out).
     const data::Platform calibrated = data::applyCalibration(sets[0].platform, res.calibration);
-    bool header = false;
-    for (const data::Dataset& d : sets) {
-      if (!d.groundtruth) continue;
-      if (!header) fmt::print("\ndead reckoning vs ground truth   max position [m]  max heading [deg]\n");
-      header = true;
-      auto score = [&](const data::Platform& p) {
-        const data::Trajectory odo = odometry::anchorAt(odometry::deadReckon(p, d.encoders), d.groundtruth->t_s.front(),
-                                                        d.groundtruth->T_world_body.front());
-        return data::evaluate(*d.groundtruth, odo, {data::Alignment::kNone, 0.02, 1.0});
-      };
-      const data::EvaluationResult before = score(sets[0].platform), after = score(calibrated);
-      fmt::print("  {:<30} {:>8.4f} -> {:.4f}  {:>8.3f} -> {:.3f}\n", d.folder.filename().string(), before.ate_m.max,
-                 after.ate_m.max, before.heading_deg.max, after.heading_deg.max);
+    std::vector<data::Dataset> held;
+    for (const std::string& v : *validate) {
+      held.push_back(data::loadDataset(v));
+      const data::Dataset& d = held.back();
+      if (!d.groundtruth) throw data::InputError((d.folder / "groundtruth.tum").string(), 0, "", "missing (--validate scores against it)");
+      if (d.platform.wheelCount() != sets[0].platform.wheelCount())
+        throw data::InputError((d.folder / "platform.yaml").string(), 0, "", "differs from the calibrated platform's wheel count");
     }
+    auto table = [&](const std::vector<data::Dataset>& list, const char* title) {
+      bool header = false;
+      double worst_before = 0, worst_after = 0;
+      for (const data::Dataset& d : list) {
+        if (!d.groundtruth) continue;
+        if (!header) fmt::print("\n{:<32} max position [m]    max heading [deg]\n", title);
+        header = true;
+        const data::EvaluationResult before = fusion::scoreDeadReckoning(sets[0].platform, d);
+        const data::EvaluationResult after = fusion::scoreDeadReckoning(calibrated, d);
+        worst_before = std::max(worst_before, before.ate_m.max);
+        worst_after = std::max(worst_after, after.ate_m.max);
+        const std::string name = d.folder.has_filename() ? d.folder.filename().string() : d.folder.parent_path().filename().string();
+        fmt::print("  {:<30} {:>8.4f} -> {:.4f}  {:>8.3f} -> {:.3f}\n", name, before.ate_m.max, after.ate_m.max,
+                   before.heading_deg.max, after.heading_deg.max);
+      }
+      if (header) fmt::print("  {:<30} {:>8.4f} -> {:.4f}\n", "max", worst_before, worst_after);
+    };
+    table(sets, "dead reckoning (calibrated on)");
+    table(held, "dead reckoning, held out (--validate)");
     for (const std::string& w : res.warnings) spdlog::warn("{}", w);
     const std::filesystem::path path(*out);
     if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path());

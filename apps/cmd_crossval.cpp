@@ -14,34 +14,12 @@
 namespace omniloc::apps {
 namespace {
 
-namespace fs = std::filesystem;
 
-// [LABEL=]DIR: DIR is a dataset folder, or holds dataset folders (one session, e.g. what
-// `omniloc import optiodom` wrote).
+// [LABEL=]DIR
 fusion::Session loadSession(const std::string& arg) {
-  fusion::Session s;
-  std::string dir = arg;
-  if (const size_t eq = arg.find('='); eq != std::string::npos) {
-    s.label = arg.substr(0, eq);
-    dir = arg.substr(eq + 1);
-  }
-  const fs::path path(dir);
-  if (!fs::is_directory(path)) throw data::InputError(dir, 0, "", "not a directory");
-  s.name = path.filename().empty() ? path.parent_path().filename().string() : path.filename().string();
-  if (s.label.empty()) s.label = s.name;
-  if (fs::exists(path / "encoders.csv")) {
-    s.runs.push_back(data::loadDataset(path));
-  } else {
-    std::vector<fs::path> runs;
-    for (const auto& e : fs::directory_iterator(path))
-      if (e.is_directory() && fs::exists(e.path() / "encoders.csv")) runs.push_back(e.path());
-    std::sort(runs.begin(), runs.end());
-    if (runs.empty()) throw data::InputError(dir, 0, "", "holds no dataset folder (no */encoders.csv)");
-    for (const fs::path& r : runs) s.runs.push_back(data::loadDataset(r));
-  }
-  for (const data::Dataset& d : s.runs)
-    if (!d.groundtruth) throw data::InputError((d.folder / "groundtruth.tum").string(), 0, "", "missing: cross-validation scores against ground truth");
-  return s;
+  const size_t eq = arg.find('=');
+  if (eq == std::string::npos) return fusion::loadSession(arg);
+  return fusion::loadSession(arg.substr(eq + 1), arg.substr(0, eq));
 }
 
 nlohmann::json toJson(const fusion::SessionScore& s) {
@@ -79,7 +57,7 @@ Command addCrossvalCommand(CLI::App& app) {
           throw data::InputError((d.folder / "platform.yaml").string(), 0, "",
                                  "differs from " + (sessions.front().runs.front().folder / "platform.yaml").string() +
                                      ": cross-validation needs one platform");
-    const fusion::CalibrationOptions options = flags->resolved();
+    const fusion::CalibrationOptions options = flags->resolved(true);
     const auto folds = fusion::crossValidate(platform, sessions, options, *by == "label", [](size_t f, size_t n) {
       spdlog::info("fold {}/{}: calibrating ...", f + 1, n);
     });

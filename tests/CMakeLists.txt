@@ -17,11 +17,12 @@ omniloc_test(test_data
   LIBS omniloc::data mrpt::poses)
 omniloc_test(test_odometry
   SOURCES odometry/test_kinematics.cpp odometry/test_integrator.cpp odometry/test_optiodom_figures.cpp
+          odometry/test_travel_model.cpp
   LIBS omniloc::odometry mrpt::poses nlohmann_json::nlohmann_json)
 add_dependencies(test_odometry omniloc)
 
 # Every command answers --help.
-foreach(cmd "" import "import optiodom" evaluate replay track camera-calib calibrate)
+foreach(cmd "" import "import optiodom" evaluate replay track camera-calib calibrate crossval)
   string(REPLACE " " "_" tname "help_${cmd}")
   separate_arguments(args UNIX_COMMAND "${cmd}")
   add_test(NAME cli.${tname} COMMAND omniloc ${args} --help)
@@ -61,6 +62,18 @@ add_test(NAME cli.help_sim COMMAND omniloc sim --help)
 omniloc_test(test_fusion
   SOURCES fusion/test_calibration.cpp
   LIBS omniloc::fusion mrpt::poses)
+# Held-out calibration on the real OptiOdom sessions (issue 15): the bundled sessions imported
+# once (fixture optiodom_sessions), read by test_real_cv.
+set(OMNILOC_OPTIODOM_DIR ${CMAKE_CURRENT_BINARY_DIR}/optiodom)
+add_test(NAME optiodom.import
+  COMMAND ${PROJECT_SOURCE_DIR}/scripts/import-optiodom.sh $<TARGET_FILE:omniloc> ${OMNILOC_OPTIODOM_DIR})
+set_tests_properties(optiodom.import PROPERTIES FIXTURES_SETUP optiodom_sessions)
+add_executable(test_real_cv fusion/test_real_cv.cpp)
+target_link_libraries(test_real_cv PRIVATE omniloc::fusion nlohmann_json::nlohmann_json omniloc_test_support GTest::gtest_main)
+target_compile_definitions(test_real_cv PRIVATE OMNILOC_OPTIODOM_DIR="${OMNILOC_OPTIODOM_DIR}")
+omniloc_warnings(test_real_cv)
+add_dependencies(test_real_cv omniloc)
+gtest_discover_tests(test_real_cv DISCOVERY_TIMEOUT 60 PROPERTIES FIXTURES_REQUIRED optiodom_sessions TIMEOUT 1200)
 omniloc_test(test_sim_video
   SOURCES sim/test_sim_video.cpp
   LIBS omniloc::data omniloc::render opencv_videoio opencv_imgproc mrpt::poses nlohmann_json::nlohmann_json)

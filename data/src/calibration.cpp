@@ -128,7 +128,10 @@ Platform applyCalibration(const Platform& platform, const Calibration& calib,
   Platform out = platform;
   out.wheels = wheels;
   out.half_base_m = calib.half_base_m;
-  if (calib.motion) out.motion = *calib.motion;
+  if (calib.motion) {
+    out.motion = *calib.motion;
+    out.motion.wheel_centre_body_m = -offset;
+  }
   std::string field;
   const std::string problem = detail::kinematicsProblem(out, field, false);
   if (!problem.empty())

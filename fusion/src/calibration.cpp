@@ -37,7 +37,10 @@ struct RecordingData {
 // estimate (reverse radii applied, motion terms not): the causal filter of travel_model.h.
 void computeFeatures(const detail::WheelModel& model, const double* radii, const double* geometry,
                      const double* terms, bool reverse, const data::MotionTerms& shape, RecordingData& rec) {
-  const Eigen::Matrix<double, 3, Eigen::Dynamic> J = detail::leastSquaresMap(model, radii, geometry, terms);
+  // The wheel-centre twist: lever arms without the reference offset.
+  std::vector<double> centre(terms, terms + 2 + model.dx.size());
+  centre[0] = centre[1] = 0.0;
+  const Eigen::Matrix<double, 3, Eigen::Dynamic> J = detail::leastSquaresMap(model, radii, geometry, centre.data());
   const detail::TravelTerms plain{nullptr, reverse};
   const Eigen::Index K = rec.dtheta.cols();
   rec.features.setZero(3, K);
@@ -46,7 +49,7 @@ void computeFeatures(const detail::WheelModel& model, const double* radii, const
   const std::vector<double>& t = *rec.t_enc;
   for (Eigen::Index k = 1; k < K; ++k) {
     const double dt = t[static_cast<size_t>(k)] - t[static_cast<size_t>(k - 1)];
-    rec.xi.col(k) = detail::sampleMotion(J, rec.dtheta, k, terms, plain);
+    rec.xi.col(k) = detail::sampleMotion(J, rec.dtheta, k, centre.data(), plain);
     if (!(dt > 0)) continue;
     const odometry::MotionFeatures f = filter.update(dt, rec.xi.col(k));
     rec.features.col(k) << f.h_w, f.h_v, f.c2;
@@ -121,11 +124,9 @@ CalibrationResult calibrate(const data::Platform& platform,
       if (b >= ref.size() || ref.t_s[b] + rec[r].offset >= t_hi) break;
       next_start = ref.t_s[a] + stride;
       const double ea = ref.t_s[a] + rec[r].offset, eb = ref.t_s[b] + rec[r].offset;
-      // The trajectory objective chains every segment of a recording: nothing is excluded.
-      const bool slip = options.objective == Objective::kSegments &&
-                        std::any_of(in.excluded.begin(), in.excluded.end(), [&](const TimeInterval& iv) {
-                          return iv.t_start_s < eb && iv.t_end_s > ea;
-                        });
+      const bool slip = std::any_of(in.excluded.begin(), in.excluded.end(), [&](const TimeInterval& iv) {
+        return iv.t_start_s < eb && iv.t_end_s > ea;
+      });
       if (slip) {
         ++excluded;
         continue;
@@ -166,7 +167,7 @@ CalibrationResult calibrate(const data::Platform& platform,
     }
   }
   // Travel terms: held (at zero) unless asked for and excited by the recordings.
-  const bool motion_terms = options.estimate_motion_terms;
+  const bool motion_terms = options.estimate_motion_terms || options.estimate_motion_anisotropy;
   if (motion_terms)
     for (size_t r = 0; r < rec.size(); ++r)
       computeFeatures(model, radii.data(), geometry, terms.data(), false, options.motion_shape, rec[r]);
@@ -201,42 +202,68 @@ CalibrationResult calibrate(const data::Platform& platform,
           i + 1, forward, backward));
     }
   }
-  if (!motion_terms) {
-    for (int i = i_motion; i < n_terms; ++i) holdTerm(i);
-  } else {
+  if (!options.estimate_motion_terms) {
+    holdTerm(i_motion);
+    holdTerm(i_motion + 1);
+  }
+  if (!options.estimate_motion_anisotropy) {
+    holdTerm(i_motion + 2);
+  } else if (std::all_of(wheels.begin(), wheels.end(),
+                         [](const data::WheelGeometry& w) { return std::abs(w.roller_angle_rad) < 1e-9; })) {
+    // Body x and y differ physically only for mecanum rollers (drive along x, rollers at an angle).
+    holdTerm(i_motion + 2);
+    result.warnings.push_back("rotation anisotropy: no roller angle in the layout (omni wheels have no distinct body "
+                              "axes); held at 0");
+  }
+  if (motion_terms) {
     // Each coefficient scales motion of one kind apart from the rest: both must be present.
+    // Kinds from the smoothed wheel-centre twist: turning above 0.05 rad/s, straight below
+    // 0.02 rad/s; translating above 0.02 m/s, in place below 0.01 m/s.
     double tr_rot = 0, tr_pure = 0, rot_tr = 0, rot_pure = 0, rot_x = 0, rot_y = 0;
-    for (const RecordingData& d : rec)
+    for (const RecordingData& d : rec) {
+      Eigen::Vector3d m = Eigen::Vector3d::Zero();
       for (Eigen::Index k = 1; k < d.xi.cols(); ++k) {
+        const double dt = (*d.t_enc)[static_cast<size_t>(k)] - (*d.t_enc)[static_cast<size_t>(k - 1)];
+        if (!(dt > 0)) continue;
+        m += (1.0 - std::exp(-dt / options.motion_shape.tau_s)) * (d.xi.col(k) / dt - m);
         const double v = std::hypot(d.xi(0, k), d.xi(1, k)), w = std::abs(d.xi(2, k));
-        const double h_w = d.features(0, k), h_v = d.features(1, k), c2 = d.features(2, k);
-        tr_rot += v * h_w;
-        tr_pure += v * (1 - h_w);
-        rot_tr += w * h_v;
-        rot_pure += w * (1 - h_v);
-        rot_x += w * h_v * std::max(c2, 0.0);
-        rot_y += w * h_v * std::max(-c2, 0.0);
+        const double sv = std::hypot(m.x(), m.y()), sw = std::abs(m.z());
+        const bool turning = sw > 0.05, straight = sw < 0.02, moving = sv > 0.02, in_place = sv < 0.01;
+        if (moving && turning) tr_rot += v;
+        if (moving && straight) tr_pure += v;
+        if (turning && moving) {
+          rot_tr += w;
+          (std::abs(m.x()) > std::abs(m.y()) ? rot_x : rot_y) += w;
+        }
+        if (turning && in_place) rot_pure += w;
       }
-    if (std::min(tr_rot, tr_pure) < 0.5) {
+    }
+    // A term needs both kinds of motion in some bulk: at least 5 % of the translation (rotation)
+    // with and without turning (translating), and 0.5 m (rad) of each.
+    auto excited = [](double with, double without, double floor) {
+      const double all = with + without;
+      return std::min(with, without) >= std::max(floor, 0.05 * all);
+    };
+    if (options.estimate_motion_terms && !excited(tr_rot, tr_pure, 0.5)) {
       holdTerm(i_motion);
       result.warnings.push_back(fmt::format(
           "translation-while-rotating term not observable: {:.2f} m of translation while turning, {:.2f} m without "
-          "(need > 0.5 m each); held at 0",
+          "(need > 0.5 m and 5 % each); held at 0",
           tr_rot, tr_pure));
     }
-    if (std::min(rot_tr, rot_pure) < 0.5) {
+    if (options.estimate_motion_terms && !excited(rot_tr, rot_pure, 0.5)) {
       holdTerm(i_motion + 1);
       result.warnings.push_back(fmt::format(
           "rotation-while-translating term not observable: {:.2f} rad of rotation while translating, {:.2f} rad "
-          "without (need > 0.5 rad each); held at 0",
+          "without (need > 0.5 rad and 5 % each); held at 0",
           rot_tr, rot_pure));
     }
-    if (std::min(rot_x, rot_y) < 0.5) {
+    if (options.estimate_motion_anisotropy && (!excited(rot_x, rot_y, 0.5) || !excited(rot_tr, rot_pure, 0.5))) {
       holdTerm(i_motion + 2);
       result.warnings.push_back(fmt::format(
           "rotation anisotropy not observable: {:.2f} rad of rotation while translating along body x, {:.2f} rad "
-          "along y (need > 0.5 rad each); held at 0",
-          rot_x, rot_y));
+          "along y, {:.2f} rad without translating (need > 0.5 rad and 5 % each); held at 0",
+          rot_x, rot_y, rot_pure));
     }
   }
   const int free_params = (n - static_cast<int>(held_radii.size())) + (hold_scale ? 0 : 1) + (hold_rho ? 0 : 1) +
@@ -250,7 +277,8 @@ CalibrationResult calibrate(const data::Platform& platform,
 
   std::vector<double> offsets(recordings.size());
   for (size_t r = 0; r < recordings.size(); ++r) offsets[r] = rec[r].offset;
-  double sigma_xy = options.sigma_xy_m, sigma_phi = options.sigma_phi_rad;
+  double sigma_xy = options.sigma_xy_m,
+         sigma_phi = options.heading_residuals ? options.sigma_phi_rad : std::numeric_limits<double>::infinity();
 
   const bool reverse_terms = options.estimate_reverse_radii;
   auto travel = [&](size_t r) {
@@ -284,25 +312,32 @@ CalibrationResult calibrate(const data::Platform& platform,
                                     offsets[s.recording]),
             3, s.recording, robust);
     } else {
-      // Chain consecutive segments of each recording from its first one.
+      // Chain consecutive segments of each recording from its first one; a gap (an excluded
+      // slip interval, a hole in the reference) starts a new chain at the next reference pose.
       for (size_t r = 0; r < recordings.size(); ++r) {
         std::vector<double> t_ref;
         std::vector<Eigen::Vector3d> z;
         Eigen::Vector3d pose = Eigen::Vector3d::Zero();
+        auto flush = [&] {
+          if (!z.empty()) {
+            auto* f = new detail::TrajectoryCost(&model, &rec[r].dtheta, rec[r].t_enc, travel(r), t_ref, z, sigma_xy,
+                                                 sigma_phi, recordings[r].estimate_time_offset, offsets[r]);
+            add(f, f->numResiduals(), r, false);
+          }
+          t_ref.clear();
+          z.clear();
+          pose.setZero();
+        };
         for (const Segment& s : segments) {
           if (s.recording != r) continue;
+          if (!t_ref.empty() && std::abs(s.t_a - t_ref.back()) > 1e-9) flush();
           if (t_ref.empty()) t_ref.push_back(s.t_a);
-          if (std::abs(s.t_a - t_ref.back()) > 1e-9) break;  // a gap ends the chain
           const double c = std::cos(pose.z()), sn = std::sin(pose.z());
           pose += Eigen::Vector3d(c * s.z.x() - sn * s.z.y(), sn * s.z.x() + c * s.z.y(), s.z.z());
           t_ref.push_back(s.t_b);
           z.push_back(pose);
         }
-        if (z.empty()) continue;
-        auto* f = new detail::TrajectoryCost(&model, &rec[r].dtheta, rec[r].t_enc, travel(r), t_ref, z, sigma_xy,
-                                             sigma_phi,
-                                             recordings[r].estimate_time_offset, offsets[r]);
-        add(f, f->numResiduals(), r, false);
+        flush();
       }
     }
     {
@@ -385,6 +420,12 @@ CalibrationResult calibrate(const data::Platform& platform,
         computeFeatures(model, radii.data(), geometry, terms.data(), reverse_terms, options.motion_shape, rec[r]);
   };
   refreshFeatures();
+  // The features depend on the estimate: stage 2 and a refresh until they settle.
+  if (motion_terms)
+    for (int k = 0; k < 3; ++k) {
+      solve(true, options.max_iterations, s2, nullptr, nullptr);
+      refreshFeatures();
+    }
   // Stage 2, then covariance; a parameter whose posterior sigma exceeds half its prior sigma is
   // determined mostly by the prior, not the data: it is held at nominal (with a warning) and
   // stage 2 runs again.

@@ -11,6 +11,37 @@
 
 namespace omniloc::fusion {
 
+CalibrationOptions groundTruthOptions() {
+  CalibrationOptions o;
+  o.objective = Objective::kTrajectory;
+  o.segment_s = 0.1;
+  o.estimate_reference_offset = o.estimate_reverse_radii = o.estimate_motion_terms = o.estimate_motion_anisotropy = true;
+  o.motion_shape.omega0_rad_s = 0.01;
+  return o;
+}
+
+Session loadSession(const std::filesystem::path& dir, const std::string& label) {
+  namespace fs = std::filesystem;
+  Session s;
+  if (!fs::is_directory(dir)) throw data::InputError(dir.string(), 0, "", "not a directory");
+  s.name = dir.has_filename() ? dir.filename().string() : dir.parent_path().filename().string();
+  s.label = label.empty() ? s.name : label;
+  if (fs::exists(dir / "encoders.csv")) {
+    s.runs.push_back(data::loadDataset(dir));
+  } else {
+    std::vector<fs::path> runs;
+    for (const auto& e : fs::directory_iterator(dir))
+      if (e.is_directory() && fs::exists(e.path() / "encoders.csv")) runs.push_back(e.path());
+    std::sort(runs.begin(), runs.end());
+    if (runs.empty()) throw data::InputError(dir.string(), 0, "", "holds no dataset folder (no */encoders.csv)");
+    for (const fs::path& r : runs) s.runs.push_back(data::loadDataset(r));
+  }
+  for (const data::Dataset& d : s.runs)
+    if (!d.groundtruth)
+      throw data::InputError((d.folder / "groundtruth.tum").string(), 0, "", "missing: held-out scores need ground truth");
+  return s;
+}
+
 data::EvaluationResult scoreDeadReckoning(const data::Platform& platform, const data::Dataset& d) {
   if (!d.groundtruth) throw data::InputError((d.folder / "groundtruth.tum").string(), 0, "", "missing: nothing to score against");
   const data::Trajectory odo = odometry::anchorAt(odometry::deadReckon(platform, d.encoders),

@@ -25,7 +25,8 @@ LiveTracker::LiveTracker(const data::Platform& platform, const data::CameraModel
       options_(options),
       tracker_(camera, platform, options.tracker),
       estimator_(options.online),
-      kinematics_(platform.layout()) {
+      kinematics_(platform.layout()),
+      travel_(platform) {
   if (platform.wheelCount() == 4) null_ = odometry::nullVector(kinematics_.J_wheels_twist());
   slip_.residual_rad.assign(static_cast<size_t>(platform.wheelCount()), 0.0);
   slip_.level.assign(static_cast<size_t>(platform.wheelCount()), 0.0);
@@ -45,6 +46,7 @@ void LiveTracker::addEncoder(const EncoderSample& s) {
   for (int i = 0; i < n; ++i)
     dtheta(i) = static_cast<double>(odometry::countDelta(last_->ticks[static_cast<size_t>(i)],
                                                          s.ticks[static_cast<size_t>(i)], platform_.encoder_bits)) * q;
+  travel_.apply(s.t_encoder_s - last_->t_encoder_s, dtheta.data());
   last_ = s;
   const Eigen::Matrix3Xd& Jp = kinematics_.J_twist_wheels();
   const Eigen::Vector3d xi = kinematics_.bodyIncrement(dtheta);

@@ -5,8 +5,11 @@
 
 namespace omniloc::odometry {
 
-MotionFeatures MotionFeatureFilter::update(double dt_s, const Eigen::Vector3d& xi) {
+MotionFeatures MotionFeatureFilter::update(double dt_s, const Eigen::Vector3d& xi_body) {
   const double alpha = 1.0 - std::exp(-dt_s / terms_.tau_s);
+  // Twist of the wheel centre c: v_c = v + w x c.
+  const Eigen::Vector2d& c = terms_.wheel_centre_body_m;
+  const Eigen::Vector3d xi(xi_body.x() - xi_body.z() * c.y(), xi_body.y() + xi_body.z() * c.x(), xi_body.z());
   m_ += alpha * (xi / dt_s - m_);
   MotionFeatures f;
   const double v2 = m_.x() * m_.x() + m_.y() * m_.y();

@@ -234,6 +234,73 @@ TEST(Calibration, WrittenFilesPassTheGrammar) {
   EXPECT_EQ(r.half_base_m, 0.3);
 }
 
+// The wheel-travel terms round-trip through calib.yaml and are applied to the platform.
+TEST(Calibration, TravelTermsRoundTripAndApply) {
+  test::TempDir dir;
+  Calibration c;
+  c.wheel_radii_m = {0.05, 0.051, 0.049};
+  c.half_base_m = 0.2;
+  c.wheel_radii_reverse_m = {0.052, 0.05, 0.048};
+  c.wheel_radii_reverse_sigma_m = {1e-5, 2e-5, 3e-5};
+  c.reference_offset_m = Eigen::Vector2d(0.01, -0.02);
+  c.reference_offset_sigma_m = Eigen::Vector2d(1e-4, 2e-4);
+  MotionTerms m;
+  m.translation_while_rotating = -0.05;
+  m.rotation_while_translating = 0.02;
+  m.omega0_rad_s = 0.02;
+  c.motion = m;
+  c.motion_sigma = Eigen::Vector3d(1e-3, 2e-3, 0);
+  writeCalibration(c, dir.path() / "calib.yaml");
+  const Calibration r = readCalibration(dir.path() / "calib.yaml");
+  EXPECT_EQ(r.wheel_radii_reverse_m, c.wheel_radii_reverse_m);
+  EXPECT_EQ(r.wheel_radii_reverse_sigma_m, c.wheel_radii_reverse_sigma_m);
+  ASSERT_TRUE(r.reference_offset_m && r.motion && r.motion_sigma);
+  EXPECT_EQ(*r.reference_offset_m, *c.reference_offset_m);
+  EXPECT_EQ(r.motion->translation_while_rotating, -0.05);
+  EXPECT_EQ(r.motion->rotation_while_translating, 0.02);
+  EXPECT_EQ(r.motion->omega0_rad_s, 0.02);
+  const Platform p = optiOdomPlatform({"omni3", {0.195}, {0.102, 0.102, 0.102}, 12, 1024});
+  const Platform q = applyCalibration(p, r);
+  EXPECT_TRUE(q.hasTravelModel());
+  EXPECT_DOUBLE_EQ(q.wheels[0].radius_reverse_m, 0.052);
+  // Positions scaled by half_base / L, then moved by -offset (body frame = the reference's).
+  EXPECT_NEAR(q.wheels[2].p_body_m.x(), -0.2 - 0.01, 1e-12);
+  EXPECT_NEAR(q.wheels[2].p_body_m.y(), 0.02, 1e-12);
+  EXPECT_EQ(q.motion.wheel_centre_body_m, -*r.reference_offset_m);
+
+  auto bad = dir.write("bad.yaml", "%YAML:1.0\n---\nwheel_radii: [0.1, 0.11, 0.12]\nhalf_base: 0.5\n"
+                                   "wheel_radii_reverse: [0.1, 0.11]\n");
+  test::expectError<InputError>([&] { readCalibration(bad); },
+                                bad.string() + ": wheel_radii_reverse: must have one entry per wheel radius");
+  auto bad2 = dir.write("bad2.yaml", "%YAML:1.0\n---\nwheel_radii: [0.1, 0.11, 0.12]\nhalf_base: 0.5\n"
+                                     "motion_terms: [0, 0, 0]\nmotion_omega0: 0.01\nmotion_speed0: 0.01\n");
+  test::expectError<InputError>([&] { readCalibration(bad2); }, bad2.string() + ": motion_time_constant: missing");
+}
+
+// omni3 metadata and ticks: ngear * encRes ticks per wheel revolution, integer ticks.
+TEST(OptiOdom, ReadsOmni3MetadataAndTicks) {
+  test::TempDir dir;
+  auto meta = dir.write("m.csv", "type,omni3,,\nngear,12,,\nencRes,1024,,\nLi,0.195,,\nDi,0.102,0.102,0.102\nN,1,,\n");
+  const OptiOdomMetadata m = readOptiOdomMetadata(meta);
+  EXPECT_EQ(m.wheelCount(), 3);
+  EXPECT_EQ(m.countsPerUnit(), 1.0);
+  const Platform p = optiOdomPlatform(m);
+  EXPECT_NEAR(p.radPerCount(), 2 * M_PI / (12 * 1024), 1e-15);
+  // The authors' rows: d1 = -(sqrt(3)/2) dx - dy/2 - L dtheta, d2 = (sqrt(3)/2) dx - dy/2 - L dtheta, d3 = dy - L dtheta.
+  const Eigen::MatrixX3d J = wheelJacobian(p.layout()) * 0.051;
+  const double s3 = std::sqrt(3.0) / 2;
+  Eigen::Matrix3d expected;
+  expected << -s3, -0.5, -0.195, s3, -0.5, -0.195, 0, 1, -0.195;
+  EXPECT_LT((J - expected).norm(), 1e-12);
+  auto run = dir.write("r.csv", "0,0,0,0,-0,-0,-0\n0.04,0,0,0,-4,10,1\n");
+  const OptiOdomRun r = readOptiOdomRun(run, 3, m.countsPerUnit());
+  EXPECT_EQ(r.encoders.at(1, 1), 10);
+  auto frac = dir.write("f.csv", "0,0,0,0,-0,-0,-0\n0.04,0,0,0,-4,10.5,1\n");
+  test::expectError<InputError>([&] { readOptiOdomRun(frac, 3, 1.0); }, frac.string() + ":2: w2: 10.5 ticks is not a whole number");
+  auto wrong = dir.write("w.csv", "type,omni3,,\nngear,12,,\nencRes,1024,,\nLi,0.195,,\nDi,0.102,0.102,0.102,0.102\n");
+  test::expectError<InputError>([&] { readOptiOdomMetadata(wrong); }, wrong.string() + ":5: Di: needs 3 values for type omni3, got 4");
+}
+
 TEST(Dataset, ChecksWheelCount) {
   test::TempDir dir;
   dir.write("platform.yaml",

@@ -9,6 +9,7 @@
 #include <omniloc/odometry/integrator.h>
 
 #include <algorithm>
+#include <iostream>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -118,6 +119,106 @@ TEST(Calibration, WarnsAndHoldsHalfBaseWithoutRotation) {
   EXPECT_EQ(*res.calibration.half_base_sigma_m, 0.0);
   for (size_t i = 0; i < 4; ++i)
     EXPECT_LT(std::abs(res.calibration.wheel_radii_m[i] / r.sim.radius_m[i] - 1), 0.0005);
+}
+
+// Wheel-travel terms against known truth. Raw counts of a piecewise path at 100 Hz (straight
+// along x and along y both ways, turns in place both ways, arcs both ways along x and y; the
+// wheels reverse); the reference is the dead reckoning of the same counts under a platform
+// with known radii, half base, reverse radii, reference offset and motion terms (the model's
+// own forward map, odometry/travel_model.h). calibrate() from the nominal platform must
+// recover them.
+struct TravelTruth {
+  data::Platform nominal;
+  data::Calibration truth;
+  data::EncoderLog log;
+  data::Trajectory reference;
+};
+
+TravelTruth makeTravelTruth() {
+  TravelTruth r;
+  r.nominal = data::optiOdomPlatform({"omni4", {0.2, 0.2}, {0.06, 0.06, 0.06, 0.06}});
+  r.nominal.encoder_counts_per_rev = 1e6;  // fine counts: the test is of the model, not of quantisation
+  data::Calibration& c = r.truth;
+  c.wheel_radii_m = {0.0321, 0.0318, 0.0324, 0.0316};
+  c.half_base_m = 0.207;
+  c.roller_angle_scale = 1.03;
+  c.wheel_radii_reverse_m = {0.0327, 0.0309, 0.0324, 0.0320};
+  c.reference_offset_m = Eigen::Vector2d(0.012, -0.008);
+  data::MotionTerms m;
+  m.omega0_rad_s = 0.01;
+  m.translation_while_rotating = -0.06;
+  m.rotation_while_translating = -0.03;
+  m.rotation_anisotropy = 0.012;
+  c.motion = m;
+  // Body twist (vx, vy, w) per 4 s leg, 1 s smooth ramps between legs.
+  const std::vector<Eigen::Vector3d> legs = {
+      {0.2, 0, 0},   {0, 0, 0.8},    {0, 0.2, 0},    {0, 0, -0.8},   {0.15, 0, 0.4}, {0.15, 0, -0.4},
+      {0, 0.15, 0.4}, {0, 0.15, -0.4}, {-0.2, 0, 0}, {0, -0.2, 0}, {-0.15, 0, 0.4}, {0, -0.15, -0.4}};
+  const Eigen::MatrixX3d J = data::wheelJacobian(r.nominal.layout());
+  const double dt = 0.01, q = r.nominal.radPerCount();
+  r.log.wheel_count = 4;
+  Eigen::Vector4d angle = Eigen::Vector4d::Zero();
+  Eigen::Vector3d prev = Eigen::Vector3d::Zero();
+  double t = 0;
+  auto emit = [&](const Eigen::Vector3d& v) {
+    angle += J * (v * dt);
+    r.log.t_encoder_s.push_back(t);
+    for (int i = 0; i < 4; ++i) r.log.ticks.push_back(static_cast<int64_t>(std::floor(angle(i) / q)));
+    t += dt;
+  };
+  emit(prev);
+  for (const Eigen::Vector3d& leg : legs) {
+    for (int k = 0; k < 100; ++k) {
+      const double u = (k + 1) / 100.0, s = u * u * (3 - 2 * u);
+      emit(prev + s * (leg - prev));
+    }
+    for (int k = 0; k < 400; ++k) emit(leg);
+    prev = leg;
+  }
+  r.reference = odometry::deadReckon(data::applyCalibration(r.nominal, c), r.log);
+  return r;
+}
+
+TEST(Calibration, RecoversWheelTravelTermsFromKnownTruth) {
+  const TravelTruth r = makeTravelTruth();
+  CalibrationRecording rec;
+  rec.name = "travel";
+  rec.encoders = &r.log;
+  rec.reference = r.reference;
+  CalibrationOptions o;
+  o.objective = Objective::kTrajectory;
+  o.segment_s = 0.1;
+  o.estimate_reference_offset = o.estimate_reverse_radii = o.estimate_motion_terms = o.estimate_motion_anisotropy = true;
+  o.motion_shape.omega0_rad_s = 0.01;
+  const CalibrationResult res = calibrate(r.nominal, {rec}, o);
+  EXPECT_TRUE(res.warnings.empty()) << res.warnings.front();
+  const data::Calibration& c = res.calibration;
+  std::cout << formatSummary(r.nominal, res);
+  for (size_t i = 0; i < 4; ++i) {
+    SCOPED_TRACE("wheel " + std::to_string(i + 1));
+    EXPECT_NEAR(c.wheel_radii_m[i], r.truth.wheel_radii_m[i], 3e-6);  // 0.01 %; measured <= 1.2e-6
+    ASSERT_EQ(c.wheel_radii_reverse_m.size(), 4u);
+    EXPECT_NEAR(c.wheel_radii_reverse_m[i], r.truth.wheel_radii_reverse_m[i], 3e-6);
+  }
+  EXPECT_NEAR(c.half_base_m, r.truth.half_base_m, 1e-5);
+  ASSERT_TRUE(c.roller_angle_scale && c.reference_offset_m && c.motion);
+  EXPECT_NEAR(*c.roller_angle_scale, *r.truth.roller_angle_scale, 1e-4);
+  EXPECT_NEAR(c.reference_offset_m->x(), r.truth.reference_offset_m->x(), 1e-5);
+  EXPECT_NEAR(c.reference_offset_m->y(), r.truth.reference_offset_m->y(), 1e-5);
+  EXPECT_NEAR(c.motion->translation_while_rotating, r.truth.motion->translation_while_rotating, 1e-4);
+  EXPECT_NEAR(c.motion->rotation_while_translating, r.truth.motion->rotation_while_translating, 1e-4);
+  EXPECT_NEAR(c.motion->rotation_anisotropy, r.truth.motion->rotation_anisotropy, 1e-4);
+  // Without the terms the same recording leaves a large dead-reckoning error.
+  const data::Platform fitted = data::applyCalibration(r.nominal, c);
+  auto maxError = [&](const data::Platform& p) {
+    return data::evaluate(r.reference, odometry::deadReckon(p, r.log), {data::Alignment::kNone, 0.02, 1.0}).ate_m.max;
+  };
+  o.estimate_reference_offset = o.estimate_reverse_radii = o.estimate_motion_terms = o.estimate_motion_anisotropy = false;
+  const double rigid = maxError(data::applyCalibration(r.nominal, calibrate(r.nominal, {rec}, o).calibration));
+  std::cout << "[ figure ] known-truth travel terms: max error fitted " << maxError(fitted) << " m, rigid model "
+            << rigid << " m\n";
+  EXPECT_LT(maxError(fitted), 3e-5);  // measured 1.2e-5 m
+  EXPECT_GT(rigid, 0.02);             // measured 0.023 m
 }
 
 // Real robot: calibrated on runs 1-4 with motion capture, dead reckoning from the first

@@ -112,13 +112,16 @@ TEST(CalibrationSim, FusedAteAtOrBelowCamera) {
 }
 
 // Slip handling is what keeps the radii within tolerance: with the detected intervals excluded
-// and the Cauchy loss (default) every radius is within 0.05 %; with slip kept in and plain
-// least squares some radius is not. Motion-capture reference (no tracking needed).
+// every radius is within 0.05 %; with slip kept in and plain least squares some radius is not.
+// Motion-capture reference (no tracking needed), the default trajectory objective, radii and half
+// base only (the wheel-travel terms absorb part of the slip the detector leaves: the reverse
+// radii come out up to 0.18 % apart on this recording, docs/calibration-cv.md).
 TEST(CalibrationSim, SlipHandlingIsNeeded) {
   const Truth t = readTruth();
   test::TempDir tmp;
-  const std::string base = "calibrate " + (kDir / "recording").string() + " --pose-source groundtruth --out ";
-  ASSERT_EQ(runCli(base + (tmp.path() / "handled.yaml").string()), 0);
+  const std::string base =
+      "calibrate " + (kDir / "recording").string() + " --pose-source groundtruth --terms none --out ";
+  ASSERT_EQ(runCli(base + (tmp.path() / "handled.yaml").string() + " --slip exclude"), 0);
   ASSERT_EQ(runCli(base + (tmp.path() / "none.yaml").string() + " --slip keep --robust-scale 0"), 0);
   const data::Calibration handled = data::readCalibration(tmp.path() / "handled.yaml");
   const data::Calibration none = data::readCalibration(tmp.path() / "none.yaml");

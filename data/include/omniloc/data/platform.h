@@ -28,7 +28,8 @@ struct WheelGeometry {
 };
 
 // Effective wheel travel beyond the rigid model (calibrated, calib.yaml; docs/fusion.md).
-// With m = (vx, vy, w) the causal moving average (time constant tau_s) of the body twist,
+// With m = (vx, vy, w) the causal moving average (time constant tau_s) of the twist of the
+// wheel centre (body origin + wheel_centre_body_m),
 // h_w = tanh(|w| / omega0), h_v = tanh(|(vx, vy)| / speed0), c2 = (vx^2 - vy^2) / (vx^2 + vy^2),
 // each least-squares body increment becomes
 //   (dx, dy) *= 1 + translation_while_rotating * h_w,
@@ -43,6 +44,7 @@ struct MotionTerms {
   double omega0_rad_s = 0.03;  // rotation rate at which h_w reaches tanh(1)
   double speed0_m_s = 0.01;    // speed at which h_v reaches tanh(1)
   double tau_s = 0.5;          // time constant of the moving average m
+  Eigen::Vector2d wheel_centre_body_m = Eigen::Vector2d::Zero();  // -reference offset (calibration)
   bool active() const {
     return translation_while_rotating != 0.0 || rotation_while_translating != 0.0 || rotation_anisotropy != 0.0;
   }

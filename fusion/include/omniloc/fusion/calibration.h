@@ -44,12 +44,13 @@ struct CalibrationRecording {
   data::Trajectory reference;          // reference clock (encoder clock when dt is not estimated)
   bool estimate_time_offset = false;
   double initial_time_offset_s = 0.0;
-  std::vector<TimeInterval> excluded;  // e.g. detected slip intervals (kSegments only)
+  std::vector<TimeInterval> excluded;  // e.g. detected slip intervals
 };
 
 enum class Objective {
   kSegments,    // relative motion over segments (robust to slip, honest covariance)
-  kTrajectory,  // dead-reckoning error of each recording from its first reference pose
+  kTrajectory,  // dead-reckoning error of each recording from its first reference pose (and
+                // from the first pose after each gap: excluded interval, hole in the reference)
 };
 
 struct CalibrationOptions {
@@ -59,6 +60,7 @@ struct CalibrationOptions {
                                      // kTrajectory compares poses segment_s apart
   double sigma_xy_m = 1e-3;          // prior noise of one segment (before the a-posteriori factor)
   double sigma_phi_rad = 2e-3;
+  bool heading_residuals = true;     // false: positions only (OptiOdom's objective)
   double robust_scale = 3.0;         // Cauchy loss scale in sigmas; 0 = plain least squares
   double max_time_offset_s = 0.5;    // search range of dt
   bool estimate_radii = true;
@@ -66,7 +68,8 @@ struct CalibrationOptions {
   bool estimate_roller_angle = true; // only where some roller angle is not 0
   bool estimate_reference_offset = false;  // b: the reference point in the wheel frame
   bool estimate_reverse_radii = false;     // one radius per wheel for negative rotation
-  bool estimate_motion_terms = false;      // data::MotionTerms coefficients
+  bool estimate_motion_terms = false;      // data::MotionTerms: translation while rotating, rotation while translating
+  bool estimate_motion_anisotropy = false; // data::MotionTerms: x/y anisotropy of the latter
   data::MotionTerms motion_shape;          // omega0, speed0, tau of the motion terms
   // Gaussian priors around nominal, relative 1-sigma: they only matter where the recordings
   // hardly determine a parameter combination (e.g. radii vs roller angle on one kind of path).

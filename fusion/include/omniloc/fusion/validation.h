@@ -9,6 +9,7 @@
 #include <omniloc/data/metrics.h>
 #include <omniloc/fusion/calibration.h>
 
+#include <filesystem>
 #include <functional>
 #include <string>
 #include <vector>
@@ -21,6 +22,15 @@ struct Session {
   std::string label;   // the name when no label is given
   std::vector<data::Dataset> runs;
 };
+
+// The calibration options chosen by cross-validation over the OptiOdom sessions of both robots
+// (docs/calibration-cv.md) for a motion-capture reference: the trajectory objective with poses
+// 0.1 s apart and every wheel-travel term (omega0 0.01 rad/s).
+CalibrationOptions groundTruthOptions();
+
+// A session folder: DIR is a dataset folder, or holds dataset folders (what `omniloc import
+// optiodom` writes); every run needs groundtruth.tum. Throws data::InputError naming the folder.
+Session loadSession(const std::filesystem::path& dir, const std::string& label = "");
 
 // Dead reckoning of `d` under `platform` anchored at its first ground-truth pose, scored
 // against the ground truth without alignment. Throws data::InputError without groundtruth.tum.

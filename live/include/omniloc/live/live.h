@@ -16,6 +16,7 @@
 #include <omniloc/fusion/online_estimator.h>
 #include <omniloc/live/sources.h>
 #include <omniloc/odometry/kinematics.h>
+#include <omniloc/odometry/travel_model.h>
 #include <omniloc/vision/tracker.h>
 
 #include <atomic>
@@ -76,6 +77,7 @@ class LiveTracker {
   vision::LedTracker tracker_;
   fusion::OnlineEstimator estimator_;
   odometry::LeastSquaresKinematics kinematics_;
+  odometry::TravelModel travel_;  // calib.yaml's wheel-travel terms, as decodeEncoders applies them
   Eigen::VectorXd null_;
   std::optional<EncoderSample> last_;
   struct Step {

@@ -24,8 +24,8 @@ struct MotionFeatures {
 class MotionFeatureFilter {
  public:
   explicit MotionFeatureFilter(const data::MotionTerms& terms) : terms_(terms) {}
-  // xi: body increment [m, m, rad] over dt_s > 0 seconds.
-  MotionFeatures update(double dt_s, const Eigen::Vector3d& xi);
+  // xi_body: body increment [m, m, rad] over dt_s > 0 seconds (moved to the wheel centre here).
+  MotionFeatures update(double dt_s, const Eigen::Vector3d& xi_body);
   void reset() { m_.setZero(); }
 
  private:
