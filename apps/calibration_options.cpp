@@ -25,7 +25,9 @@ fusion::CalibrationOptions CalibrationFlags::resolved(bool groundtruth) const {
   o.estimate_motion_anisotropy = has("motion") || has("anisotropy");
   o.estimate_half_base = !fix_half_base;
   o.estimate_roller_angle = !fix_roller;
-  o.heading_residuals = !no_heading;
+  if (trajectory && groundtruth) o.heading_weight = fusion::groundTruthOptions().heading_weight;
+  if (heading_weight >= 0) o.heading_weight = heading_weight;
+  if (no_heading) o.heading_weight = 0;
   return o;
 }
 
@@ -63,6 +65,10 @@ void addCalibrationFlags(CLI::App* cmd, const std::shared_ptr<CalibrationFlags>&
   cmd->add_flag("--fix-half-base", f->fix_half_base, "Keep the half base at its nominal value");
   cmd->add_flag("--fix-roller-angle", f->fix_roller,
                 "Mecanum layouts: keep the roller angles nominal (else their tangent is scaled by a fitted factor)");
+  cmd->add_option("--heading-weight", f->heading_weight,
+                  "Weight of the heading residuals against their noise (1: as measured; 0: positions only);\n"
+                  "default 0.7 with the trajectory objective against ground truth, else 1")
+      ->check(CLI::NonNegativeNumber);
   cmd->add_flag("--positions-only", f->no_heading,
                 "Residuals of positions only, no heading (the objective OptiOdom minimises)");
   cmd->add_flag("--verbose-solver", o.verbose, "Print Ceres iterations");

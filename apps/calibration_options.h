@@ -21,6 +21,7 @@ struct CalibrationFlags {
   double segment_s = 0;  // 0: by objective
   std::vector<std::string> terms = {"auto"};
   bool fix_half_base = false, fix_roller = false, no_heading = false;
+  double heading_weight = -1;  // < 0: the default of fusion::groundTruthOptions() / CalibrationOptions
   CalibrationFlags();  // motion-term shape of fusion::groundTruthOptions()
   // The options with the flags applied, for a ground-truth or a camera reference.
   fusion::CalibrationOptions resolved(bool groundtruth) const;

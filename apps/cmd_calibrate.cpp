@@ -106,7 +106,7 @@ Command addCalibrateCommand(CLI::App& app) {
         r.estimate_time_offset = true;
       }
       // --slip auto with the trajectory objective keeps slip in: on the real OptiOdom sessions the
-      // detector's false alarms (issue 20) fragment the chains and double the held-out error
+      // detector's false alarms (issue 20) fragment the chains and raise the held-out error
       // (docs/calibration-cv.md); --slip exclude restarts the dead reckoning after each interval.
       const bool trajectory = flags->resolved(*source == "groundtruth").objective == fusion::Objective::kTrajectory;
       if (*slip_handling == "exclude" || (*slip_handling == "auto" && !trajectory && d.platform.wheelCount() == 4)) {

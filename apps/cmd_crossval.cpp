@@ -61,8 +61,8 @@ Command addCrossvalCommand(CLI::App& app) {
     const auto folds = fusion::crossValidate(platform, sessions, options, *by == "label", [](size_t f, size_t n) {
       spdlog::info("fold {}/{}: calibrating ...", f + 1, n);
     });
-    fmt::print("{:<28} {:>12} {:>12} {:>12}  {}\n", "session", "held out [m]", "all [m]", "train max [m]",
-               "held-out fold trained on");
+    fmt::print("{:<28} {:>12} {:>12} {:>12} {:>12}  {}\n", "session", "held out [m]", "all [m]", "nominal [m]",
+               "train max [m]", "held-out fold trained on");
     double sum = 0, sum_all = 0;
     size_t count = 0;
     nlohmann::json jf = nlohmann::json::array();
@@ -74,8 +74,11 @@ Command addCrossvalCommand(CLI::App& app) {
         double in_all = 0;
         for (const auto& a : all.train_scores)
           if (a.name == s.name) in_all = a.max_position_m;
-        fmt::print("{:<28} {:>12.4f} {:>12.4f} {:>12.4f}  {}\n", s.name, s.max_position_m, in_all, train_max,
-                   fmt::join(f.train, ","));
+        double nominal = 0;
+        for (const fusion::Session& session : sessions)
+          if (session.name == s.name) nominal = fusion::scoreSession(session.runs.front().platform, session).max_position_m;
+        fmt::print("{:<28} {:>12.4f} {:>12.4f} {:>12.4f} {:>12.4f}  {}\n", s.name, s.max_position_m, in_all, nominal,
+                   train_max, fmt::join(f.train, ","));
         sum += s.max_position_m;
         sum_all += in_all;
         ++count;

@@ -278,7 +278,8 @@ CalibrationResult calibrate(const data::Platform& platform,
   std::vector<double> offsets(recordings.size());
   for (size_t r = 0; r < recordings.size(); ++r) offsets[r] = rec[r].offset;
   double sigma_xy = options.sigma_xy_m,
-         sigma_phi = options.heading_residuals ? options.sigma_phi_rad : std::numeric_limits<double>::infinity();
+         sigma_phi = options.heading_weight > 0 ? options.sigma_phi_rad / options.heading_weight
+                                                : std::numeric_limits<double>::infinity();
 
   const bool reverse_terms = options.estimate_reverse_radii;
   auto travel = [&](size_t r) {
@@ -414,6 +415,7 @@ CalibrationResult calibrate(const data::Platform& platform,
   }
   sigma_xy *= std::max(robustSigma(rxy), 1e-6);
   sigma_phi *= std::max(robustSigma(rphi), 1e-6);
+  if (options.heading_weight > 0) sigma_phi /= options.heading_weight;  // the spread weighted again
   auto refreshFeatures = [&] {
     if (motion_terms)
       for (size_t r = 0; r < rec.size(); ++r)

@@ -17,6 +17,8 @@ CalibrationOptions groundTruthOptions() {
   o.segment_s = 0.1;
   o.estimate_reference_offset = o.estimate_reverse_radii = o.estimate_motion_terms = o.estimate_motion_anisotropy = true;
   o.motion_shape.omega0_rad_s = 0.01;
+  o.motion_shape.tau_s = 0.1;
+  o.heading_weight = 0.7;
   return o;
 }
 

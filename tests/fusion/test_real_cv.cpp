@@ -42,7 +42,7 @@ CalibrationOptions peerOptions() {
   o.objective = Objective::kTrajectory;
   o.segment_s = 0.1;
   o.estimate_roller_angle = false;
-  o.heading_residuals = false;
+  o.heading_weight = 0;
   return o;
 }
 
@@ -76,21 +76,18 @@ TEST(RealCrossValidation, Omni4LeaveOneSessionOutAndJoint) {
   const std::vector<Session> sessions = load(kOmni4);
   const Scores s = run(sessions, groundTruthOptions());
   print("omni4 omniloc", sessions, s);
-  const double held_out[4] = {0.0472, 0.0549, 0.0494, 0.0464}, joint[4] = {0.0440, 0.0494, 0.0308, 0.0351};
+  const double held_out[4] = {0.0455, 0.0606, 0.0496, 0.0450}, joint[4] = {0.0441, 0.0554, 0.0286, 0.0339};
   for (size_t i = 0; i < 4; ++i) {
     SCOPED_TRACE(kOmni4[i]);
     EXPECT_LT(s.held_out[i], 1.1 * held_out[i]);
-    // Below OptiOdom on every split but the fast circles of 1547 (0.0464 against 0.0452 m;
-    // docs/calibration-cv.md): asserted where it holds.
-    if (i < 3) {
-      EXPECT_LT(s.held_out[i], kOptiOdomHeldOut[i]);
-    }
+    // Below OptiOdom on every split; on 1547, the fast circles, by 0.2 mm (0.0450 against 0.0452).
+    EXPECT_LT(s.held_out[i], kOptiOdomHeldOut[i]);
     EXPECT_LT(s.joint[i], 1.1 * joint[i]);
     EXPECT_LE(s.joint[i], 0.8 * kOptiOdomJoint[i]);
   }
   const double ratio = mean(s.held_out) / (std::accumulate(kOptiOdomHeldOut, kOptiOdomHeldOut + 4, 0.0) / 4);
   std::cout << "[ figure ] omni4 held-out mean " << mean(s.held_out) << " m, " << ratio << " x OptiOdom's\n";
-  EXPECT_LT(ratio, 0.6);  // measured 0.544; acceptance 0.8
+  EXPECT_LT(ratio, 0.6);  // measured 0.552; acceptance 0.8
 }
 
 // The peer's objective, run here, lands within 3 % of OptiOdom's own held-out figures (Rprop on
@@ -114,17 +111,17 @@ TEST(RealCrossValidationOmni3, TrainOnOneSessionTestOnTheOther) {
   const Scores ours = run(sessions, groundTruthOptions());
   print("omni3 peer", sessions, peer);
   print("omni3 omniloc", sessions, ours);
-  const double measured[2] = {0.1958, 0.1853}, measured_peer[2] = {0.2819, 0.2136};
+  const double measured[2] = {0.1941, 0.1850}, measured_peer[2] = {0.2819, 0.2136};
   for (size_t i = 0; i < 2; ++i) {
     SCOPED_TRACE(sessions[i].name);
     EXPECT_NEAR(peer.held_out[i], measured_peer[i], 0.01);
     EXPECT_LT(ours.held_out[i], 1.1 * measured[i]);
     EXPECT_LT(ours.held_out[i], peer.held_out[i]);
   }
-  EXPECT_LT(mean(ours.held_out), 0.8 * mean(peer.held_out));  // measured 0.769
-  // Trained on both: 0.1257 and 0.0570 m (peer 0.2122 and 0.1296).
-  EXPECT_LT(ours.joint[0], 1.1 * 0.1257);
-  EXPECT_LT(ours.joint[1], 1.1 * 0.0570);
+  EXPECT_LT(mean(ours.held_out), 0.8 * mean(peer.held_out));  // measured 0.765
+  // Trained on both: 0.1039 and 0.0584 m (peer 0.2122 and 0.1296).
+  EXPECT_LT(ours.joint[0], 1.1 * 0.1039);
+  EXPECT_LT(ours.joint[1], 1.1 * 0.0584);
 }
 
 // omni3 through the command line: `import optiodom` (the fixture), `calibrate` on the square
@@ -152,7 +149,7 @@ TEST(RealCrossValidationOmni3, CalibrateAndReplayEndToEnd) {
   std::cout << "[ figure ] omni3 calibrated on the square session, circular run 1 replayed: max position error " << replayed
             << " m (nominal 0.2936 m)\n";
   EXPECT_NEAR(replayed, library, 1e-9);
-  EXPECT_LT(replayed, 1.1 * 0.0545);
+  EXPECT_LT(replayed, 1.1 * 0.0470);
 }
 
 }  // namespace

@@ -60,7 +60,8 @@ struct CalibrationOptions {
                                      // kTrajectory compares poses segment_s apart
   double sigma_xy_m = 1e-3;          // prior noise of one segment (before the a-posteriori factor)
   double sigma_phi_rad = 2e-3;
-  bool heading_residuals = true;     // false: positions only (OptiOdom's objective)
+  double heading_weight = 1.0;       // heading residuals relative to their noise; 0: positions only
+                                     // (OptiOdom's objective)
   double robust_scale = 3.0;         // Cauchy loss scale in sigmas; 0 = plain least squares
   double max_time_offset_s = 0.5;    // search range of dt
   bool estimate_radii = true;

@@ -25,7 +25,8 @@ struct Session {
 
 // The calibration options chosen by cross-validation over the OptiOdom sessions of both robots
 // (docs/calibration-cv.md) for a motion-capture reference: the trajectory objective with poses
-// 0.1 s apart and every wheel-travel term (omega0 0.01 rad/s).
+// 0.1 s apart, heading residuals at weight 0.7, and every wheel-travel term (omega0 0.01 rad/s,
+// average over 0.1 s).
 CalibrationOptions groundTruthOptions();
 
 // A session folder: DIR is a dataset folder, or holds dataset folders (what `omniloc import
