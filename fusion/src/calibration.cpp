@@ -56,6 +56,38 @@ void computeFeatures(const detail::WheelModel& model, const double* radii, const
   }
 }
 
+// How much of each kind of motion the recordings hold, from the smoothed wheel-centre twist
+// (time constant tau_s): turning above 0.05 rad/s, straight below 0.02 rad/s; translating above
+// 0.02 m/s, in place below 0.01 m/s. Translation [m] and rotation [rad] summed per kind.
+struct Excitation {
+  double translation_turning = 0, translation_straight = 0;
+  double rotation_translating = 0, rotation_in_place = 0;
+  double rotation_x = 0, rotation_y = 0;  // rotation while translating mostly along body x / y
+};
+
+Excitation motionExcitation(const std::vector<RecordingData>& rec, double tau_s) {
+  Excitation e;
+  for (const RecordingData& d : rec) {
+    Eigen::Vector3d m = Eigen::Vector3d::Zero();
+    for (Eigen::Index k = 1; k < d.xi.cols(); ++k) {
+      const double dt = (*d.t_enc)[static_cast<size_t>(k)] - (*d.t_enc)[static_cast<size_t>(k - 1)];
+      if (!(dt > 0)) continue;
+      m += (1.0 - std::exp(-dt / tau_s)) * (d.xi.col(k) / dt - m);
+      const double v = std::hypot(d.xi(0, k), d.xi(1, k)), w = std::abs(d.xi(2, k));
+      const double sv = std::hypot(m.x(), m.y()), sw = std::abs(m.z());
+      const bool turning = sw > 0.05, straight = sw < 0.02, moving = sv > 0.02, in_place = sv < 0.01;
+      if (moving && turning) {
+        e.translation_turning += v;
+        e.rotation_translating += w;
+        (std::abs(m.x()) > std::abs(m.y()) ? e.rotation_x : e.rotation_y) += w;
+      }
+      if (moving && straight) e.translation_straight += v;
+      if (turning && in_place) e.rotation_in_place += w;
+    }
+  }
+  return e;
+}
+
 double robustSigma(std::vector<double> v) {
   if (v.empty()) return 1.0;
   for (double& x : v) x = std::abs(x);
@@ -216,28 +248,10 @@ CalibrationResult calibrate(const data::Platform& platform,
                               "axes); held at 0");
   }
   if (motion_terms) {
-    // Each coefficient scales motion of one kind apart from the rest: both must be present.
-    // Kinds from the smoothed wheel-centre twist: turning above 0.05 rad/s, straight below
-    // 0.02 rad/s; translating above 0.02 m/s, in place below 0.01 m/s.
-    double tr_rot = 0, tr_pure = 0, rot_tr = 0, rot_pure = 0, rot_x = 0, rot_y = 0;
-    for (const RecordingData& d : rec) {
-      Eigen::Vector3d m = Eigen::Vector3d::Zero();
-      for (Eigen::Index k = 1; k < d.xi.cols(); ++k) {
-        const double dt = (*d.t_enc)[static_cast<size_t>(k)] - (*d.t_enc)[static_cast<size_t>(k - 1)];
-        if (!(dt > 0)) continue;
-        m += (1.0 - std::exp(-dt / options.motion_shape.tau_s)) * (d.xi.col(k) / dt - m);
-        const double v = std::hypot(d.xi(0, k), d.xi(1, k)), w = std::abs(d.xi(2, k));
-        const double sv = std::hypot(m.x(), m.y()), sw = std::abs(m.z());
-        const bool turning = sw > 0.05, straight = sw < 0.02, moving = sv > 0.02, in_place = sv < 0.01;
-        if (moving && turning) tr_rot += v;
-        if (moving && straight) tr_pure += v;
-        if (turning && moving) {
-          rot_tr += w;
-          (std::abs(m.x()) > std::abs(m.y()) ? rot_x : rot_y) += w;
-        }
-        if (turning && in_place) rot_pure += w;
-      }
-    }
+    const Excitation e = motionExcitation(rec, options.motion_shape.tau_s);
+    const double tr_rot = e.translation_turning, tr_pure = e.translation_straight;
+    const double rot_tr = e.rotation_translating, rot_pure = e.rotation_in_place, rot_x = e.rotation_x,
+                 rot_y = e.rotation_y;
     // A term needs both kinds of motion in some bulk: at least 5 % of the translation (rotation)
     // with and without turning (translating), and 0.5 m (rad) of each.
     auto excited = [](double with, double without, double floor) {
@@ -258,7 +272,8 @@ CalibrationResult calibrate(const data::Platform& platform,
           "without (need > 0.5 rad and 5 % each); held at 0",
           rot_tr, rot_pure));
     }
-    if (options.estimate_motion_anisotropy && (!excited(rot_x, rot_y, 0.5) || !excited(rot_tr, rot_pure, 0.5))) {
+    const bool anisotropy_held = std::find(held_terms.begin(), held_terms.end(), i_motion + 2) != held_terms.end();
+    if (!anisotropy_held && (!excited(rot_x, rot_y, 0.5) || !excited(rot_tr, rot_pure, 0.5))) {
       holdTerm(i_motion + 2);
       result.warnings.push_back(fmt::format(
           "rotation anisotropy not observable: {:.2f} rad of rotation while translating along body x, {:.2f} rad "
