@@ -44,8 +44,10 @@ Command addReplayCommand(CLI::App& app) {
       "    given, else at the first camera pose, else at the first ground-truth pose, else at the origin.\n"
       "  slip.csv t_start,t_end,wheel,peak,confidence (4-wheel platforms): intervals where the\n"
       "    redundant wheel residual e = dtheta - J J^+ dtheta fails a chi-square test over --slip-window\n"
-      "    (noise: encoder quantisation q^2/6 plus --radius-tolerance; threshold set by\n"
-      "    --false-alarms-per-hour); peak is the largest |e| [rad]. wheel (1-based) and confidence:\n"
+      "    (noise: --slip-noise nominal, quantisation q^2/6 plus --radius-tolerance; or learned,\n"
+      "    fitted on the recording: a bias per wheel and direction and the noise as a function of\n"
+      "    speed, robust to the slips, over quantisation; the model used is in the report; threshold\n"
+      "    set by --false-alarms-per-hour); peak is the largest |e| [rad]. wheel (1-based) and confidence:\n"
       "    with a video, the wheel whose turn over the interval (+-0.1 s) disagrees with J times the\n"
       "    camera's body motion, confidence = its probability P(h | camera) among the 4 hypotheses\n"
       "    'only wheel h slipped' (Gaussian camera noise --camera-sigma at both ends, quantisation,\n"
@@ -109,13 +111,7 @@ Command addReplayCommand(CLI::App& app) {
   cmd->add_flag("--robust", *robust, "Apply the glitch rules and exclude slipping wheels (see above)");
   cmd->add_flag("--lenient-time", *lenient,
                 "Accept encoders.csv rows whose t does not increase (reported in glitches.csv, dropped)");
-  cmd->add_option("--radius-tolerance", opt->slip.radius_tolerance, "1-sigma relative wheel radius uncertainty")
-      ->capture_default_str()->check(CLI::NonNegativeNumber);
-  cmd->add_option("--slip-window", opt->slip.window_s, "Chi-square test window [s]")
-      ->capture_default_str()->check(CLI::PositiveNumber);
-  cmd->add_option("--false-alarms-per-hour", opt->slip.false_alarms_per_hour,
-                  "Slip-free false alarm rate that sets the test threshold")
-      ->capture_default_str()->check(CLI::PositiveNumber);
+  addSlipFlags(cmd, opt->slip);
   cmd->add_option("--max-wheel-rate", opt->decode.max_wheel_rate_rad_s, "Faster wheel increments are jumps [rad/s]")
       ->capture_default_str()->check(CLI::PositiveNumber);
   cmd->add_option("--stuck-counts", opt->decode.stuck_min_counts,

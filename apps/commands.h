@@ -3,6 +3,7 @@
 // it; main() runs the chosen one and turns exceptions into one message and a non-zero exit.
 
 #include <omniloc/data/dataset.h>
+#include <omniloc/odometry/slip.h>
 
 #include <atomic>
 #include <functional>
@@ -28,6 +29,10 @@ Command addControlCommand(CLI::App& app);
 Command addCameraCalibCommand(CLI::App& app);
 Command addLiveCommand(CLI::App& app);
 Command addCrossvalCommand(CLI::App& app);
+Command addSlipcheckCommand(CLI::App& app);
+
+// --slip-noise, --radius-tolerance, --slip-window, --false-alarms-per-hour (replay, slipcheck).
+void addSlipFlags(CLI::App* cmd, odometry::SlipOptions& slip);
 
 // Installs a SIGINT/SIGTERM handler that sets the returned flag (cleared here), so that a long
 // command can finish the current item and close its files; with second_kills a second signal

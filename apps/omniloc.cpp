@@ -56,6 +56,7 @@ int main(int argc, char** argv) {
       omniloc::apps::addCameraCalibCommand(app),
       omniloc::apps::addLiveCommand(app),
       omniloc::apps::addCrossvalCommand(app),
+      omniloc::apps::addSlipcheckCommand(app),
   };
 
   try {

@@ -22,7 +22,7 @@ omniloc_test(test_odometry
 add_dependencies(test_odometry omniloc)
 
 # Every command answers --help.
-foreach(cmd "" import "import optiodom" evaluate replay track camera-calib calibrate crossval)
+foreach(cmd "" import "import optiodom" evaluate replay track camera-calib calibrate crossval slipcheck)
   string(REPLACE " " "_" tname "help_${cmd}")
   separate_arguments(args UNIX_COMMAND "${cmd}")
   add_test(NAME cli.${tname} COMMAND omniloc ${args} --help)
@@ -48,6 +48,7 @@ omniloc_test(test_track_command
 add_dependencies(test_track_command omniloc)
 omniloc_test(test_odometry_robust
   SOURCES odometry/test_slip.cpp odometry/test_robust_real.cpp odometry/test_covariance.cpp odometry/test_fused_pass.cpp
+    odometry/test_slip_noise.cpp
   LIBS omniloc::odometry mrpt::poses fmt::fmt)
 add_dependencies(test_odometry_robust omniloc)
 # slip intervals on simulated recordings against the simulator's truth (issue 3)
@@ -68,7 +69,7 @@ set(OMNILOC_OPTIODOM_DIR ${CMAKE_CURRENT_BINARY_DIR}/optiodom)
 add_test(NAME optiodom.import
   COMMAND ${PROJECT_SOURCE_DIR}/scripts/import-optiodom.sh $<TARGET_FILE:omniloc> ${OMNILOC_OPTIODOM_DIR})
 set_tests_properties(optiodom.import PROPERTIES FIXTURES_SETUP optiodom_sessions)
-add_executable(test_real_cv fusion/test_real_cv.cpp)
+add_executable(test_real_cv fusion/test_real_cv.cpp odometry/test_slip_real.cpp)
 target_link_libraries(test_real_cv PRIVATE omniloc::fusion nlohmann_json::nlohmann_json omniloc_test_support GTest::gtest_main)
 target_compile_definitions(test_real_cv PRIVATE OMNILOC_OPTIODOM_DIR="${OMNILOC_OPTIODOM_DIR}")
 omniloc_warnings(test_real_cv)

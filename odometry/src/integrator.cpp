@@ -9,11 +9,22 @@
 #include <stdexcept>
 
 #include <fmt/format.h>
+#include <mrpt/math/wrap2pi.h>
 #include <mrpt/poses/CPose2D.h>
 
 namespace omniloc::odometry {
 
 using mrpt::math::TPose2D;
+
+Eigen::Vector3d logRelative(const TPose2D& a, const TPose2D& b) {
+  const double c = std::cos(a.phi), s = std::sin(a.phi);
+  const double dx = c * (b.x - a.x) + s * (b.y - a.y), dy = -s * (b.x - a.x) + c * (b.y - a.y);
+  const double th = mrpt::math::wrapToPi(b.phi - a.phi);
+  double sa = 1, ca = 0.5 * th;  // sin(th)/th, (1 - cos(th))/th
+  if (std::abs(th) > 1e-6) sa = std::sin(th) / th, ca = (1 - std::cos(th)) / th;
+  const double k = 1.0 / (sa * sa + ca * ca);  // V(th)^-1 = V^T / det V
+  return {k * (sa * dx + ca * dy), k * (-ca * dx + sa * dy), th};
+}
 
 TPose2D composeArc(const TPose2D& T_world_body, const Eigen::Vector3d& xi_body) {
   const double a = xi_body.z();

@@ -151,8 +151,8 @@ class Integration {
       poses[k] = arc.pose();
     }
     // ArcIntegrator::increment of samples j0 .. j0 + m - 1 (m <= kBlock) into v.
-    void increments(size_t j0, int m, Increments& v) const { batch(d + 4 * j0, F, m, v); }
-    static void batch(const double* __restrict d, const double* __restrict F, int m, Increments& __restrict v) {
+    [[gnu::always_inline]] void increments(size_t j0, int m, Increments& v) const { batch(d + 4 * j0, F, m, v); }
+    [[gnu::always_inline]] static void batch(const double* __restrict d, const double* __restrict F, int m, Increments& __restrict v) {
       for (int i = 0; i < m; ++i) {
         double x0, x1, x2, s_a, c_a;
         twist(F, d + 4 * i, x0, x1, x2);
@@ -275,7 +275,8 @@ void robustOdometry(const data::Platform& platform, const data::EncoderLog& log,
   const DecodedEncoders& dec = res.decoded;
   res.slips.clear();
   res.held_samples = 0;
-  if (opt.slip.enabled && log.wheel_count == 4) res.slips = detectSlip(dec, platform, opt.slip);
+  res.slip_noise = SlipNoiseModel{};
+  if (opt.slip.enabled && log.wheel_count == 4) res.slips = detectSlip(dec, platform, opt.slip, &res.slip_noise);
   if (opt.identify_slip_wheels && !res.slips.empty()) opt.identify_slip_wheels(dec, res.slips);
   Integration integ(platform, dec, opt, res);
   // Slip intervals are sorted and disjoint.
@@ -306,12 +307,14 @@ OMNILOC_X86_64_V3_CLONE void fusedOdometry(const data::Platform& platform, const
   Integration integ(platform, dec, opt, res);
   if (K == 0) return;
   if (K < 3) {  // detectSlip: no test
+    res.slip_noise = SlipNoiseModel{};
     integ.run(1, K, nullptr);
     return;
   }
 
   // Slip test of detectSlip; integration one window behind it.
-  detail::WindowTest test(dec, nv, platform.radPerCount(), opt.slip);
+  res.slip_noise = slipNoiseModel(dec, platform, opt.slip);
+  detail::WindowTest test(dec, nv, res.slip_noise, opt.slip);
   detail::RunGrouper groups(test.W);
   const Eigen::Index W = test.W, Ki = static_cast<Eigen::Index>(K);
   const bool fast = integ.fast();

@@ -35,14 +35,16 @@ double slipThreshold(double false_alarms_per_hour, double window_duration_s) {
 }
 
 std::vector<SlipInterval> detectSlip(const DecodedEncoders& dec, const data::Platform& platform,
-                                     const SlipOptions& opt) {
+                                     const SlipOptions& opt, SlipNoiseModel* model) {
   std::vector<SlipInterval> out;
   const Eigen::MatrixX3d J = data::wheelJacobian(platform.layout());
   const Eigen::VectorXd nv = nullVector(J);
   const Eigen::Index K = static_cast<Eigen::Index>(dec.size());
   if (!opt.enabled || K < 3) return out;
   if (dec.dtheta.rows() != 4) throw std::invalid_argument("detectSlip: decoded increments are not for 4 wheels");
-  detail::WindowTest test(dec, nv, platform.radPerCount(), opt);
+  const SlipNoiseModel noise = slipNoiseModel(dec, platform, opt);
+  if (model) *model = noise;
+  detail::WindowTest test(dec, nv, noise, opt);
   detail::RunGrouper groups(test.W);
   for (Eigen::Index k = 1; k < K; ++k)
     if (groups.push(k, test.push(k), k == K - 1))

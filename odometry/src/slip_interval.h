@@ -15,39 +15,73 @@ namespace omniloc::odometry::detail {
 // var(S) = q^2/6 + sigma_r^2 sum_i n_i^2 Theta_i^2, flagged when S^2 > z*^2 var(S).
 class WindowTest {
  public:
-  // nv: unit null vector (nullVector); K >= 2 decoded samples.
-  WindowTest(const DecodedEncoders& dec, const Eigen::VectorXd& nv, double rad_per_count, const SlipOptions& opt)
+  // nv: unit null vector (nullVector); K >= 2 decoded samples; model: slipNoiseModel's.
+  WindowTest(const DecodedEncoders& dec, const Eigen::VectorXd& nv, const SlipNoiseModel& model,
+             const SlipOptions& opt)
       : d_(dec.dtheta.data()), ex_(dec.excluded.data()) {
     for (int i = 0; i < 4; ++i) {
       n[i] = nv(i);
       n2_[i] = n[i] * n[i];
+      bf_[i] = model.bias_forward[i];
+      bb_[i] = model.bias_backward[i];
+      bias_ = bias_ || bf_[i] != 0 || bb_[i] != 0;
     }
-    var_q_ = rad_per_count * rad_per_count / 6.0;
-    sr2_ = opt.radius_tolerance * opt.radius_tolerance;
-    // Median sample period, from at most ~4096 evenly spread increments.
+    var_q_ = model.quantisation_var;
+    sr2_ = model.speed_var;
+    nk_ = static_cast<int>(std::min<size_t>(model.knot_q.size(), kMaxKnots));
+    for (int j = 0; j < nk_; ++j) kq_[j] = model.knot_q[static_cast<size_t>(j)], kv_[j] = model.knot_var[static_cast<size_t>(j)];
+    double dt_med = 0;
+    W = windowSamples(dec, opt.window_s, dt_med);
+    const double z = slipThreshold(opt.false_alarms_per_hour, static_cast<double>(W) * dt_med);
+    z2_ = z * z;
+    change_point_end = opt.change_point_end;
+  }
+
+  // Increments per window of window_s, from the median sample period (of at most ~4096 evenly
+  // spread increments; K >= 2), returned in dt_med.
+  static Eigen::Index windowSamples(const DecodedEncoders& dec, double window_s, double& dt_med) {
     const auto K = static_cast<Eigen::Index>(dec.size());
     std::vector<double> dts;
     const Eigen::Index stride = std::max<Eigen::Index>(1, (K - 1) / 4096);
     for (Eigen::Index k = 1; k < K; k += stride)
       dts.push_back(dec.t_s[static_cast<size_t>(k)] - dec.t_s[static_cast<size_t>(k - 1)]);
     std::nth_element(dts.begin(), dts.begin() + static_cast<long>(dts.size() / 2), dts.end());
-    const double dt_med = dts[dts.size() / 2];
-    W = std::max<Eigen::Index>(1, std::lround(opt.window_s / dt_med));
-    const double z = slipThreshold(opt.false_alarms_per_hour, static_cast<double>(W) * dt_med);
-    z2_ = z * z;
-    change_point_end = opt.change_point_end;
+    dt_med = dts[dts.size() / 2];
+    return std::max<Eigen::Index>(1, std::lround(window_s / dt_med));
   }
 
-  // n . dtheta_k; 0 for a sample with an excluded wheel.
+  // n . dtheta_k less the learned bias (slip.h); 0 for a sample with an excluded wheel.
   double residual(Eigen::Index k) const {
     const double* dk = d_ + 4 * k;
-    return ex_[k] ? 0.0 : n[0] * dk[0] + n[1] * dk[1] + n[2] * dk[2] + n[3] * dk[3];
+    if (ex_[k]) return 0.0;
+    const double s = n[0] * dk[0] + n[1] * dk[1] + n[2] * dk[2] + n[3] * dk[3];
+    return bias_ ? s - bias(dk, s) : s;
+  }
+  // The learned bias of increment dk (out of line: the nominal hot loops stay small).
+  [[gnu::noinline]] double bias(const double* dk, double s) const {
+    double b = 0;
+    for (int i = 0; i < 4; ++i) {
+      const double r = dk[i] - n[i] * s;  // rigid part (I - n n^T) dtheta
+      b += (r > 0 ? bf_[i] : bb_[i]) * r;
+    }
+    return b;
+  }
+  // var(S) at Q = sum_i n_i^2 Theta_i^2 (slip.h: nominal or learned).
+  [[gnu::always_inline]] double noiseVariance(double Q) const {
+    return nk_ == 0 ? var_q_ + sr2_ * Q : learnedVariance(Q);
+  }
+  [[gnu::noinline]] double learnedVariance(double Q) const {
+    if (Q <= kq_[0]) return var_q_ + kv_[0] * (Q / kq_[0]);  // g(0) = 0 (knots at Q > 0)
+    int j = 1;
+    while (j < nk_ && kq_[j] < Q) ++j;
+    if (j == nk_) return var_q_ + kv_[nk_ - 1];
+    return var_q_ + kv_[j - 1] + (Q - kq_[j - 1]) / (kq_[j] - kq_[j - 1]) * (kv_[j] - kv_[j - 1]);
   }
   // Variance of the single increment j's residual (the model with W = 1).
   double variance(Eigen::Index j) const {
     const double* dj = d_ + 4 * j;
-    return var_q_ + sr2_ * (n2_[0] * dj[0] * dj[0] + n2_[1] * dj[1] * dj[1] + n2_[2] * dj[2] * dj[2] +
-                            n2_[3] * dj[3] * dj[3]);
+    return noiseVariance(n2_[0] * dj[0] * dj[0] + n2_[1] * dj[1] * dj[1] + n2_[2] * dj[2] * dj[2] +
+                         n2_[3] * dj[3] * dj[3]);
   }
   // The test on the single increment j.
   bool significant(Eigen::Index j) const {
@@ -71,8 +105,8 @@ class WindowTest {
       const double* dw = d_ + 4 * (k - W);
       for (int i = 0; i < 4; ++i) s.Th[i] -= dw[i];
     }
-    const double var = var_q_ + sr2_ * (n2_[0] * s.Th[0] * s.Th[0] + n2_[1] * s.Th[1] * s.Th[1] +
-                                        n2_[2] * s.Th[2] * s.Th[2] + n2_[3] * s.Th[3] * s.Th[3]);
+    const double var = noiseVariance(n2_[0] * s.Th[0] * s.Th[0] + n2_[1] * s.Th[1] * s.Th[1] +
+                                     n2_[2] * s.Th[2] * s.Th[2] + n2_[3] * s.Th[3] * s.Th[3]);
     return s.S * s.S > z2_ * var;
   }
   bool push(Eigen::Index k) { return push(sums, k); }
@@ -85,7 +119,11 @@ class WindowTest {
  private:
   const double* d_;
   const uint32_t* ex_;
-  double n2_[4], var_q_, sr2_, z2_;
+  static constexpr size_t kMaxKnots = 8;
+  double n2_[4], bf_[4], bb_[4], var_q_, sr2_, z2_;
+  double kq_[kMaxKnots], kv_[kMaxKnots];  // learned g(Q)
+  int nk_ = 0;
+  bool bias_ = false;
 };
 
 // Runs of flagged windows merged into groups when a run starts at most W after the previous

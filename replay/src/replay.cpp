@@ -415,6 +415,7 @@ ReplayResult runReplay(const ReplayOptions& opt) {
                     r.written);
     note(r, fmt::format("{} slip intervals{}", r.odometry.slips.size(),
                         opt.robust ? ", slipping wheels excluded" : ", reported only (no --robust)"));
+    note(r, "slip test noise model: " + odometry::describe(r.odometry.slip_noise));
   }
   if (r.odometry.held_samples)
     spdlog::warn("{} samples without enough wheels for a fit: previous twist held", r.odometry.held_samples);

@@ -1,5 +1,7 @@
 #include <omniloc/replay/slip_camera.h>
 
+#include <omniloc/odometry/integrator.h>
+
 #include <algorithm>
 #include <cmath>
 
@@ -10,17 +12,6 @@
 
 namespace omniloc::replay {
 namespace {
-
-// Body increment xi with T_a * exp(xi) = T_b (exact SE(2) log, integrator.h's exp inverted).
-Eigen::Vector3d logRelative(const mrpt::math::TPose2D& a, const mrpt::math::TPose2D& b) {
-  const double c = std::cos(a.phi), s = std::sin(a.phi);
-  const double dx = c * (b.x - a.x) + s * (b.y - a.y), dy = -s * (b.x - a.x) + c * (b.y - a.y);
-  const double th = mrpt::math::wrapToPi(b.phi - a.phi);
-  double sa = 1, ca = 0.5 * th;
-  if (std::abs(th) > 1e-6) sa = std::sin(th) / th, ca = (1 - std::cos(th)) / th;
-  const double k = 1.0 / (sa * sa + ca * ca);
-  return {k * (sa * dx + ca * dy), k * (-ca * dx + sa * dy), th};
-}
 
 // Cumulative wheel angles at t (linear between decoded samples); false outside the samples.
 bool anglesAt(const odometry::DecodedEncoders& dec, const Eigen::MatrixXd& cumulative, double t, Eigen::VectorXd& out) {
@@ -53,10 +44,10 @@ bool disagreement(const odometry::DecodedEncoders& dec, const Eigen::MatrixXd& c
   Eigen::Vector3d xi = Eigen::Vector3d::Zero();
   for (size_t k = static_cast<size_t>(std::upper_bound(cam.t_s.begin(), cam.t_s.end(), t_a) - cam.t_s.begin());
        k < cam.size() && cam.t_s[k] < t_b; ++k) {
-    xi += logRelative(prev, cam.T_world_body[k]);
+    xi += odometry::logRelative(prev, cam.T_world_body[k]);
     prev = cam.T_world_body[k];
   }
-  xi += logRelative(prev, end);
+  xi += odometry::logRelative(prev, end);
   D = th_b - th_a;
   d = D - J * xi;
   return true;

@@ -36,6 +36,11 @@ struct SimOptions {
   double yaw_rate_rad_s = 0.4; // amplitude scale of omega
   unsigned seed = 1;
   std::vector<SlipEvent> slips;
+  // Eccentric wheels or roller ripple: the encoder reads u - ripple_rad sin(ripple_harmonic u +
+  // psi_i) for a rolled angle u (harmonic 1: an eccentric wheel; the roller count: ripple; psi_i
+  // uniform, from a second generator so that the other draws stay as they were).
+  double ripple_rad = 0;
+  double ripple_harmonic = 1;
 };
 
 struct SimLog {
@@ -87,6 +92,9 @@ inline SimLog simulate(const data::Platform& nominal, const SimOptions& o) {
     phase[i] = U(rng);
     start[i] = std::floor(U(rng) * 65536.0);
   }
+  std::vector<double> psi(n);
+  std::mt19937 rng_psi(o.seed + 7919);
+  for (int i = 0; i < n; ++i) psi[i] = 2 * M_PI * U(rng_psi);
   const auto samples = static_cast<size_t>(std::llround(o.duration_s * o.rate_hz));
   const double dt = 1.0 / o.rate_hz, h = dt / o.substeps;
   out.log.wheel_count = n;
@@ -94,7 +102,9 @@ inline SimLog simulate(const data::Platform& nominal, const SimOptions& o) {
   auto record = [&](double t) {
     out.log.t_encoder_s.push_back(t);
     for (int i = 0; i < n; ++i) {
-      auto c = static_cast<int64_t>(std::floor(theta[i] / q + phase[i]) + start[i]);
+      const double read =
+          o.ripple_rad == 0 ? theta[i] : theta[i] - o.ripple_rad * std::sin(o.ripple_harmonic * theta[i] + psi[i]);
+      auto c = static_cast<int64_t>(std::floor(read / q + phase[i]) + start[i]);
       if (nominal.encoder_bits > 0) {
         const int64_t m = int64_t{1} << nominal.encoder_bits;
         c = ((c % m) + m) % m;

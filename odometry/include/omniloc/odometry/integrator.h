@@ -18,6 +18,10 @@ namespace omniloc::odometry {
 // T_world_body * exp(xi_body).
 mrpt::math::TPose2D composeArc(const mrpt::math::TPose2D& T_world_body, const Eigen::Vector3d& xi_body);
 
+// The body increment xi with composeArc(a, xi) = b (exact SE(2) log of a^-1 b; heading
+// difference wrapped to (-pi, pi]).
+Eigen::Vector3d logRelative(const mrpt::math::TPose2D& a, const mrpt::math::TPose2D& b);
+
 // First-order Jacobians of composeArc at (T_world_body, xi_body):
 // J_out_pose = d(out)/d(x, y, phi), J_out_xi = d(out)/d(dx, dy, dphi).
 void composeArcJacobians(const mrpt::math::TPose2D& T_world_body, const Eigen::Vector3d& xi_body,

@@ -45,6 +45,7 @@ struct OdometryOptions {
 struct OdometryResult {
   DecodedEncoders decoded;
   std::vector<SlipInterval> slips;
+  SlipNoiseModel slip_noise;            // the model the slip test used (slip.h)
   data::Trajectory trajectory;          // one pose per decoded sample
   std::vector<Eigen::Matrix3d> covariance;  // per pose, (x, y, phi) [m, m, rad]; empty if off
   size_t held_samples = 0;

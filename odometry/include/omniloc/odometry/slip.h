@@ -29,19 +29,48 @@
 // R_i^(-m/2) (m differences), so with a uniform prior
 //   confidence_i = R_i^(-m/2) / sum_j R_j^(-m/2);
 // the named wheel has the largest; 1/N means the history cannot tell the wheels apart.
+//
+// Learned noise (SlipNoise::learned, slipNoiseModel): a real robot's residual is not the
+// quantisation-plus-tolerance model above (eccentric and worn wheels, roller ripple, backlash:
+// robust sd 0.003-0.005 rad per 0.1 s window on the OptiOdom omni4 runs, 2-5 times the model).
+// Fitted on the recording itself, over disjoint windows of W increments:
+//   S = sum_i (n_i Theta_i - b+_i R+_i - b-_i R-_i) + noise,
+//   var(S) = q^2/6 + g(Q),  Q = sum_i n_i^2 Theta_i^2,
+// R_i the wheel's turn that the rigid motion explains, summed over the increments j of the
+// window, (I - n n^T) dtheta_j, split by sign into R+-_i (forwards, backwards): b+- the
+// systematic residual per radian of rigid turn (radius errors: -n_i eps_i, per direction; only
+// b modulo n is determined, as n . R = 0; prior b ~ N(0, 0.05^2): nominal radii off by up to
+// ~10 %, as OptiOdom's are; it keeps directions that the path does not excite near 0; flagged
+// time on the omni4 sessions moves by at most 0.3 points between 0.02 and 0.1), g the noise as a function
+// of the wheel turns (speed): non-negative, non-decreasing, piecewise linear from g(0) = 0 (at
+// rest nothing moves) over up to 8 bins of windows sorted by Q (robust_fit.h). Roller ripple and
+// eccentricity are position-type errors: over a window they saturate with speed, which a
+// radius-tolerance term (linear in Q) cannot follow. Robust to the slips it contains: iterated
+// weighted least squares on the windows within 3.5 sigma, the variance corrected for that
+// truncation. The quantisation model is its floor (g >= 0). The test then uses these S and
+// var(S); a single increment's variance is g at its own (small) Q.
 
 #include <omniloc/data/platform.h>
 #include <omniloc/odometry/encoder_decoder.h>
 
 #include <filesystem>
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
 
 namespace omniloc::odometry {
 
+enum class SlipNoise { nominal, learned };
+
 struct SlipOptions {
   bool enabled = true;
+  // nominal: quantisation + radius_tolerance. learned: slipNoiseModel (the model holds on real
+  // robots: on the OptiOdom omni4 sessions it flags 1.2 % of driving time where nominal flags
+  // 9.1 %; not the default while the slipping wheel is excluded on the history's guess: more
+  // sensitive, it finds slips whose wheel the history names no better than chance, and the
+  // exclusion then costs more than it saves; docs/slip-real.md).
+  SlipNoise noise = SlipNoise::nominal;
   double radius_tolerance = 0.01;     // sigma_r, 1-sigma relative radius uncertainty
   double window_s = 0.1;              // W dt
   double false_alarms_per_hour = 1.0; // sets z*
@@ -60,6 +89,20 @@ struct SlipInterval {
   std::vector<double> wheel_probability;  // per wheel, sums to 1
 };
 
+// The noise model the test used: nominal (b = 0, s0 = 0, s1 = radius_tolerance) or learned.
+struct SlipNoiseModel {
+  SlipNoise kind = SlipNoise::nominal;
+  double bias_forward[4] = {0, 0, 0, 0};   // b+_i [rad residual per rad of rigid turn forwards]
+  double bias_backward[4] = {0, 0, 0, 0};  // b-_i
+  double quantisation_var = 0;             // q^2/6 [rad^2]
+  double speed_var = 0;                    // nominal: radius_tolerance^2; learned: 0
+  // Learned: g(Q), the variance above quantisation at Q = sum_i n_i^2 Theta_i^2 [rad^2],
+  // piecewise linear between the knots (at most 8), flat beyond them.
+  std::vector<double> knot_q, knot_var;
+  size_t windows = 0, outliers = 0;        // windows fitted, of them beyond 3.5 sigma
+  std::string note;                        // why a learned model fell back to nominal
+};
+
 // Unit null vector of J^T (N = 4), sign fixed so that its largest component is positive.
 Eigen::VectorXd nullVector(const Eigen::MatrixX3d& J_wheels_twist);
 
@@ -69,7 +112,15 @@ double slipThreshold(double false_alarms_per_hour, double window_duration_s);
 // Samples with an excluded wheel (decoding glitches) carry no residual. Throws
 // std::invalid_argument unless the platform has 4 wheels.
 std::vector<SlipInterval> detectSlip(const DecodedEncoders& decoded, const data::Platform& platform,
-                                     const SlipOptions& options = {});
+                                     const SlipOptions& options = {}, SlipNoiseModel* model = nullptr);
+
+// The model of options.noise for `decoded` (learned: the fit above; nominal, or learned on
+// fewer than 40 clean windows: the nominal model, with `note` saying why).
+SlipNoiseModel slipNoiseModel(const DecodedEncoders& decoded, const data::Platform& platform,
+                              const SlipOptions& options = {});
+
+// One line for logs and reports: the kind, the sd at the knots, the bias.
+std::string describe(const SlipNoiseModel& model);
 
 // slip.csv: header t_start,t_end,wheel,peak,confidence (wheel 1-based, peak [rad]).
 void writeSlipCsv(const std::vector<SlipInterval>& slips, const std::filesystem::path& path);

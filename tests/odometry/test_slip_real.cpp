@@ -1,0 +1,67 @@
+// Slip detection on the real OptiOdom omni4 sessions (data/examples/, imported by the
+// optiodom_sessions fixture) against their motion capture (odometry/slip_reference.h): the
+// flagged share of driving time with the nominal and the learned residual noise model, and what
+// the reference sees. Figures measured on 2026-12-18 (docs/slip-real.md); bounds about 25 % off.
+
+#include <omniloc/fusion/validation.h>
+#include <omniloc/odometry/encoder_decoder.h>
+#include <omniloc/odometry/slip.h>
+#include <omniloc/odometry/slip_reference.h>
+
+#include <cstdio>
+
+#include <gtest/gtest.h>
+
+namespace omniloc::odometry {
+namespace {
+
+struct SessionFigures {
+  const char* name;
+  double nominal_flagged, learned_flagged;  // percent of driving time, measured
+  size_t body_events;                       // reference events, all body deviations
+};
+
+// square 1205, square 1715, circular 1015, circular 1547.
+constexpr SessionFigures kSessions[] = {{"optiodom-omni4-square", 8.50, 4.26, 12},
+                                        {"optiodom-omni4-square-080920201715", 8.16, 3.47, 26},
+                                        {"optiodom-omni4-circular-080920201015", 12.31, 0.41, 12},
+                                        {"optiodom-omni4-circular-080920201547", 3.62, 0.32, 21}};
+
+SlipDetectionScore check(const fusion::Session& session, SlipNoise noise, size_t* wheel_events = nullptr) {
+  SlipDetectionScore sum;
+  SlipOptions opt;
+  opt.noise = noise;
+  for (const data::Dataset& d : session.runs) {
+    const DecodedEncoders dec = decodeEncoders(d.encoders, d.platform);
+    SlipNoiseModel model;
+    const std::vector<SlipInterval> slips = detectSlip(dec, d.platform, opt, &model);
+    EXPECT_EQ(model.kind, noise) << d.folder << ": " << model.note;
+    sum += scoreSlipDetection(referenceSlip(dec, *d.groundtruth, d.platform), slips);
+  }
+  if (wheel_events) *wheel_events = sum.wheel_events;
+  return sum;
+}
+
+TEST(SlipReal, LearnedNoiseFlagsUnderFivePercentOfDrivingOnEverySession) {
+  for (const SessionFigures& f : kSessions) {
+    SCOPED_TRACE(f.name);
+    const fusion::Session session = fusion::loadSession(std::string(OMNILOC_OPTIODOM_DIR) + "/" + f.name);
+    size_t wheel_events = 0;
+    const SlipDetectionScore nominal = check(session, SlipNoise::nominal);
+    const SlipDetectionScore learned = check(session, SlipNoise::learned, &wheel_events);
+    const double pn = 100 * nominal.flagged_s / nominal.driving_s, pl = 100 * learned.flagged_s / learned.driving_s;
+    std::printf("%s: %.0f s driving, flagged nominal %.2f %%, learned %.2f %%; reference: %zu body, %zu wheel events\n",
+                f.name, learned.driving_s, pn, pl, learned.body_events, wheel_events);
+    EXPECT_LE(pl, 5.0);  // the acceptance bound (issue 20)
+    EXPECT_LE(pl, 1.25 * f.learned_flagged);
+    EXPECT_GE(pn, 0.75 * f.nominal_flagged);
+    EXPECT_LE(pn, 1.25 * f.nominal_flagged);
+    // What the motion capture sees beyond 5 sigma is the body's deviation, never one wheel's.
+    EXPECT_EQ(wheel_events, 0u);
+    EXPECT_GE(learned.body_events, f.body_events * 3 / 4);
+    EXPECT_LE(learned.body_events, f.body_events * 5 / 4 + 1);
+  }
+}
+
+}  // namespace
+}  // namespace omniloc::odometry
