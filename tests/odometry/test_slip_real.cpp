@@ -9,8 +9,14 @@
 #include <omniloc/odometry/slip_reference.h>
 
 #include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "support/temp_dir.h"
 
 namespace omniloc::odometry {
 namespace {
@@ -61,6 +67,32 @@ TEST(SlipReal, LearnedNoiseFlagsUnderFivePercentOfDrivingOnEverySession) {
     EXPECT_GE(learned.body_events, f.body_events * 3 / 4);
     EXPECT_LE(learned.body_events, f.body_events * 5 / 4 + 1);
   }
+}
+
+// The command: the library's figures in its --json; a three-wheel session is refused by name.
+TEST(SlipReal, SlipcheckCommandMatchesTheLibraryAndRefusesThreeWheels) {
+  const std::string dir = OMNILOC_OPTIODOM_DIR;
+  const test::TempDir tmp;
+  const std::string json = (tmp.path() / "slipcheck.json").string(), log = (tmp.path() / "log.txt").string();
+  const std::string square = dir + "/optiodom-omni4-square";
+  ASSERT_EQ(std::system((std::string(OMNILOC_BINARY) + " slipcheck " + square + " --slip-noise learned --json " + json +
+                         " > " + log + " 2>&1")
+                            .c_str()),
+            0);
+  const nlohmann::json j = nlohmann::json::parse(std::ifstream(json));
+  const SlipDetectionScore lib = check(fusion::loadSession(square), SlipNoise::learned);
+  EXPECT_NEAR(j.at("total").at("flagged_fraction").get<double>(), lib.flagged_s / lib.driving_s, 1e-12);
+  EXPECT_EQ(j.at("total").at("body_events").get<size_t>(), lib.body_events);
+  EXPECT_EQ(j.at("runs").size(), 4u);
+
+  const int rc = std::system((std::string(OMNILOC_BINARY) + " slipcheck " + dir +
+                              "/optiodom-omni3-square-221220201934 > " + log + " 2>&1")
+                                 .c_str());
+  EXPECT_NE(rc, 0);
+  std::stringstream out;
+  out << std::ifstream(log).rdbuf();
+  EXPECT_NE(out.str().find("platform.yaml"), std::string::npos) << out.str();
+  EXPECT_NE(out.str().find("needs 4 wheels"), std::string::npos) << out.str();
 }
 
 }  // namespace
