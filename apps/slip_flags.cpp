@@ -11,9 +11,10 @@ void addSlipFlags(CLI::App* cmd, odometry::SlipOptions& slip) {
                                                                 {"nominal", odometry::SlipNoise::nominal}};
   cmd->add_option("--slip-noise", slip.noise,
                   "Residual noise model of the slip test (odometry/slip.h): learned = fitted on the recording\n"
-                  "(per-direction bias, a floor and a speed term; robust to its slips); nominal = encoder\n"
-                  "quantisation plus --radius-tolerance (docs/slip-real.md: what each flags on real robots)")
-      ->transform(CLI::CheckedTransformer(kinds))
+                  "(a bias per wheel and direction, the noise as a function of speed; robust to its slips);\n"
+                  "nominal = encoder quantisation plus --radius-tolerance (docs/slip-real.md: what each flags on real robots)")
+      ->transform(CLI::CheckedTransformer(kinds).description(""))
+      ->type_name("learned|nominal")
       ->default_str("nominal");
   cmd->add_option("--radius-tolerance", slip.radius_tolerance,
                   "1-sigma relative wheel radius uncertainty (nominal noise model)")
