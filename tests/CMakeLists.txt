@@ -48,7 +48,7 @@ omniloc_test(test_track_command
 add_dependencies(test_track_command omniloc)
 omniloc_test(test_odometry_robust
   SOURCES odometry/test_slip.cpp odometry/test_robust_real.cpp odometry/test_covariance.cpp odometry/test_fused_pass.cpp
-    odometry/test_slip_noise.cpp
+    odometry/test_slip_noise.cpp odometry/test_slip_attribution.cpp
   LIBS omniloc::odometry mrpt::poses fmt::fmt)
 add_dependencies(test_odometry_robust omniloc)
 # slip intervals on simulated recordings against the simulator's truth (issue 3)

@@ -1,0 +1,129 @@
+// Slip attribution without video on simulated encoder logs (tests/support/slip_sim.h): many
+// spins, skids and creeps on every wheel, speeds drawn at random, radii 1.5 % off nominal.
+// Measures how well `confidence` (slip.h: leave-one-out roughness of the encoder history) is
+// calibrated (reliability table, expected calibration error) and what excluding the named wheel
+// does to the dead reckoning against plain least squares. Issue 20: these are the figures of
+// the current method (docs/slip-real.md), asserted so that a change shows; not its targets.
+
+#include <omniloc/odometry/odometry.h>
+#include <omniloc/odometry/slip.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "support/slip_sim.h"
+
+namespace omniloc::odometry {
+namespace {
+
+struct Outcome {
+  double confidence = 0;
+  bool right = false;
+};
+
+double maxPositionError(const data::Trajectory& truth, const data::Trajectory& est) {
+  double m = 0;
+  for (size_t k = 0; k < truth.size(); ++k)
+    m = std::max(m, std::hypot(truth.T_world_body[k].x - est.T_world_body[k].x,
+                               truth.T_world_body[k].y - est.T_world_body[k].y));
+  return m;
+}
+
+// Four events per 60 s log, 12 s apart: spin (extra rate 1-4 rad/s, either sign), skid (rate
+// scale 0-0.6) or creep (0.85-0.95), 0.3-1.5 s long, on a random wheel.
+std::vector<test::SlipEvent> drawEvents(std::mt19937& rng) {
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  std::vector<test::SlipEvent> ev;
+  for (int e = 0; e < 4; ++e) {
+    test::SlipEvent s;
+    s.t_start_s = 6.0 + 12.0 * e + 2.0 * U(rng);
+    s.t_end_s = s.t_start_s + 0.3 + 1.2 * U(rng);
+    s.wheel = static_cast<int>(4 * U(rng)) % 4;
+    const double kind = U(rng);
+    if (kind < 1.0 / 3) {
+      s.extra_rate_rad_s = (U(rng) < 0.5 ? -1 : 1) * (1.0 + 3.0 * U(rng));
+    } else if (kind < 2.0 / 3) {
+      s.rate_scale = 0.6 * U(rng);
+    } else {
+      s.rate_scale = 0.85 + 0.1 * U(rng);
+    }
+    ev.push_back(s);
+  }
+  return ev;
+}
+
+TEST(SlipAttribution, EncoderOnlyReliabilityAndExclusionAgainstLeastSquares) {
+  const data::Platform p = test::simPlatform();
+  std::vector<Outcome> out;
+  size_t events = 0, found = 0, worse = 0, logs = 0;
+  double sum_ratio = 0;
+  for (unsigned seed = 100; seed < 120; ++seed) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> U(0.0, 1.0);
+    test::SimOptions o;
+    o.seed = seed;
+    o.radius_sigma = 0.015;
+    o.speed_m_s = 0.1 + 0.4 * U(rng);
+    o.yaw_rate_rad_s = 0.1 + 0.5 * U(rng);
+    o.slips = drawEvents(rng);
+    const test::SimLog sim = test::simulate(p, o);
+    OdometryOptions robust;
+    robust.covariance = false;
+    const OdometryResult r = robustOdometry(p, sim.log, robust);
+    OdometryOptions plain = robust;
+    plain.slip.enabled = false;
+    const double e_plain = maxPositionError(sim.truth, robustOdometry(p, sim.log, plain).trajectory);
+    const double e_robust = maxPositionError(sim.truth, r.trajectory);
+    sum_ratio += e_robust / e_plain;
+    worse += e_robust > e_plain;
+    ++logs;
+    for (const test::SlipEvent& e : o.slips) {
+      ++events;
+      const SlipInterval* best = nullptr;
+      double overlap = 0;
+      for (const SlipInterval& iv : r.slips) {
+        const double ov = std::min(iv.t_end_s, e.t_end_s) - std::max(iv.t_start_s, e.t_start_s);
+        if (ov > overlap) overlap = ov, best = &iv;
+      }
+      if (!best) continue;
+      ++found;
+      out.push_back({best->confidence, best->wheel == e.wheel});
+    }
+  }
+  // Reliability: confidence bins against the fraction named right.
+  const double edges[] = {0.25, 0.4, 0.6, 0.8, 0.9, 1.0001};
+  double ece = 0;
+  size_t right = 0, sure_wrong = 0;
+  std::printf("confidence bin   n  mean conf  fraction right\n");
+  for (int b = 0; b < 5; ++b) {
+    double c = 0;
+    size_t n = 0, k = 0;
+    for (const Outcome& x : out)
+      if (x.confidence >= edges[b] && x.confidence < edges[b + 1]) c += x.confidence, ++n, k += x.right;
+    if (n == 0) continue;
+    std::printf("[%.2f, %.2f)  %3zu  %9.3f  %14.3f\n", edges[b], std::min(edges[b + 1], 1.0), n, c / n,
+                static_cast<double>(k) / n);
+    ece += std::abs(c / n - static_cast<double>(k) / n) * static_cast<double>(n) / static_cast<double>(out.size());
+  }
+  for (const Outcome& x : out) right += x.right, sure_wrong += !x.right && x.confidence > 0.9;
+  std::printf("%zu events in %zu logs, %zu detected, wheel right %zu, ECE %.3f, wrong above 0.9: %zu; "
+              "robust/plain max error: mean %.3f, worse on %zu logs\n",
+              events, logs, found, right, ece, sure_wrong, sum_ratio / static_cast<double>(logs), worse);
+  // Measured 2026-12-18: 80 events in 20 logs, 72 detected, wheel right 66; ECE 0.059; 2 wrong
+  // above 0.9; robust / plain max error 0.285 on average, never worse. Bounds about 25 % off
+  // (upper bounds on the errors: an improvement does not fail).
+  EXPECT_EQ(events, 80u);
+  EXPECT_GE(found, 66u);
+  EXPECT_GE(right, 60u);
+  EXPECT_LT(ece, 0.075);
+  EXPECT_LE(sure_wrong, 3u);
+  EXPECT_LT(sum_ratio / static_cast<double>(logs), 0.36);
+  EXPECT_EQ(worse, 0u);
+}
+
+}  // namespace
+}  // namespace omniloc::odometry
