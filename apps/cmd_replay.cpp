@@ -112,6 +112,10 @@ Command addReplayCommand(CLI::App& app) {
   cmd->add_flag("--lenient-time", *lenient,
                 "Accept encoders.csv rows whose t does not increase (reported in glitches.csv, dropped)");
   addSlipFlags(cmd, opt->slip);
+  cmd->add_option("--exclude-min-confidence", opt->exclude_min_confidence,
+                  "With --robust: exclude a slipping wheel only when its confidence reaches this (else plain\n"
+                  "least squares inside the interval)")
+      ->capture_default_str()->check(CLI::Range(0.0, 1.0));
   cmd->add_option("--max-wheel-rate", opt->decode.max_wheel_rate_rad_s, "Faster wheel increments are jumps [rad/s]")
       ->capture_default_str()->check(CLI::PositiveNumber);
   cmd->add_option("--stuck-counts", opt->decode.stuck_min_counts,

@@ -260,6 +260,11 @@ class Integration {
   mrpt::math::TPose2D* poses_ = nullptr;
 };
 
+// Slip handling of odometry.h: the interval's wheel excluded when its confidence is enough.
+bool excludes(const OdometryOptions& opt, const SlipInterval& iv) {
+  return opt.exclude_slipping_wheel && iv.confidence >= opt.exclude_min_confidence;
+}
+
 }  // namespace
 
 OdometryResult robustOdometry(const data::Platform& platform, const data::EncoderLog& log,
@@ -283,7 +288,7 @@ void robustOdometry(const data::Platform& platform, const data::EncoderLog& log,
   size_t next = 1;
   for (const SlipInterval& iv : res.slips) {
     integ.run(next, iv.first, nullptr);
-    integ.run(iv.first, iv.last + 1, opt.exclude_slipping_wheel ? &iv : nullptr);
+    integ.run(iv.first, iv.last + 1, excludes(opt, iv) ? &iv : nullptr);
     next = iv.last + 1;
   }
   if (dec.size() > 0) integ.run(next, dec.size(), nullptr);
@@ -356,7 +361,7 @@ OMNILOC_X86_64_V3_CLONE void fusedOdometry(const data::Platform& platform, const
     if (groups.push(k, flagged, k == Ki - 1)) {
       SlipInterval iv = detail::makeSlipInterval(dec, test, Ki, groups.first(), groups.last());
       integ.run(next, iv.first, nullptr);
-      integ.run(iv.first, iv.last + 1, opt.exclude_slipping_wheel ? &iv : nullptr);
+      integ.run(iv.first, iv.last + 1, excludes(opt, iv) ? &iv : nullptr);
       next = iv.last + 1;
       res.slips.push_back(std::move(iv));
     }

@@ -125,5 +125,49 @@ TEST(SlipAttribution, EncoderOnlyReliabilityAndExclusionAgainstLeastSquares) {
   EXPECT_EQ(worse, 0u);
 }
 
+// exclude_min_confidence: above every confidence no wheel is excluded (the report-only poses,
+// bit for bit); in between only the confident intervals change; the fused pass agrees (to
+// rounding, as tests/odometry/test_fused_pass.cpp).
+TEST(SlipAttribution, ExclusionGateByConfidence) {
+  const data::Platform p = test::simPlatform();
+  std::mt19937 rng(7);
+  test::SimOptions o;
+  o.seed = 7;
+  o.radius_sigma = 0.015;
+  o.slips = drawEvents(rng);
+  const test::SimLog sim = test::simulate(p, o);
+  OdometryOptions all, none, gated;
+  all.covariance = none.covariance = gated.covariance = false;
+  none.exclude_slipping_wheel = false;
+  const OdometryResult ra = robustOdometry(p, sim.log, all), rn = robustOdometry(p, sim.log, none);
+  ASSERT_GE(ra.slips.size(), 2u);
+  double lo = 1, hi = 0;
+  for (const SlipInterval& iv : ra.slips) lo = std::min(lo, iv.confidence), hi = std::max(hi, iv.confidence);
+  ASSERT_LT(lo, hi);
+  gated.exclude_min_confidence = 0.5 * (lo + hi);
+  const OdometryResult rg = robustOdometry(p, sim.log, gated);
+  size_t confident = 0;
+  for (const SlipInterval& iv : ra.slips) confident += iv.confidence >= gated.exclude_min_confidence;
+  std::printf("%zu of %zu intervals at confidence >= %.4f\n", confident, ra.slips.size(), gated.exclude_min_confidence);
+  ASSERT_GT(confident, 0u);
+  ASSERT_LT(confident, ra.slips.size());
+  OdometryOptions off = all;
+  off.exclude_min_confidence = 1.5;
+  const OdometryResult ro = robustOdometry(p, sim.log, off);
+  OdometryResult fg;
+  fusedOdometry(p, sim.log, gated, fg);
+  for (size_t k = 0; k < rn.trajectory.size(); ++k) {
+    ASSERT_EQ(ro.trajectory.T_world_body[k].x, rn.trajectory.T_world_body[k].x) << k;
+    ASSERT_EQ(ro.trajectory.T_world_body[k].phi, rn.trajectory.T_world_body[k].phi) << k;
+    ASSERT_NEAR(fg.trajectory.T_world_body[k].x, rg.trajectory.T_world_body[k].x, 1e-12) << k;  // to rounding
+    ASSERT_NEAR(fg.trajectory.T_world_body[k].y, rg.trajectory.T_world_body[k].y, 1e-12) << k;
+  }
+  const double e_all = maxPositionError(sim.truth, ra.trajectory), e_none = maxPositionError(sim.truth, rn.trajectory),
+               e_gated = maxPositionError(sim.truth, rg.trajectory);
+  std::printf("max error: every interval %.5f m, gated %.5f m, none %.5f m\n", e_all, e_gated, e_none);
+  EXPECT_NE(e_gated, e_all);
+  EXPECT_NE(e_gated, e_none);
+}
+
 }  // namespace
 }  // namespace omniloc::odometry

@@ -36,6 +36,8 @@ struct OdometryOptions {
   DecodeOptions decode;
   SlipOptions slip;                   // slip.enabled = false: plain least squares
   bool exclude_slipping_wheel = true; // re-fit from the other wheels inside slip intervals
+  // ... only for intervals whose wheel confidence reaches this (others: plain least squares).
+  double exclude_min_confidence = 0.0;
   bool covariance = true;
   // Optional: re-names the wheel (and probabilities) of the detected intervals before the slip
   // handling uses them, e.g. from the camera twist (replay/slip_camera.h).
