@@ -63,8 +63,8 @@ Command addReplayCommand(CLI::App& app) {
       "  camera.tum (with a video): the LED track (as 'omniloc track'), on the encoder clock.\n"
       "  fused.tum (with a video): odometry and camera smoothed at the encoder rate (fusion/smoother.h).\n"
       "  calib.yaml: the calibration in use (estimated or --calib), when there is one.\n"
-      "  metrics.json (with groundtruth.tum): 'omniloc evaluate --json' figures of each trajectory,\n"
-      "    alignments none and se2.\n"
+      "  metrics.json: frames posed, slips, calibration, stage times, notes and failures; with a\n"
+      "    groundtruth.tum also 'omniloc evaluate --json' figures of each trajectory, alignments none and se2.\n"
       "  report.html: one self-contained page with plots (gnuplot), tables and a video frame.\n"
       "  NAME_kitti.txt + NAME_times.txt (KITTI poses, 3x4 rows), NAME_euroc.csv (EuRoC-style,\n"
       "    ns timestamps) of camera, odometry and fused (--no-exports skips them).\n"
@@ -123,6 +123,11 @@ Command addReplayCommand(CLI::App& app) {
       ->capture_default_str()->check(CLI::PositiveNumber);
   cmd->add_flag("--fuse-groundtruth", *fuse_gt,
                 "Testing only: write OUT/fused.tum fusing groundtruth.tum instead of the camera track");
+  auto allow_fallback = std::make_shared<bool>(false);
+  cmd->add_flag("--allow-fallback", *allow_fallback,
+                "Exit 0 when replay cannot do what the recording was expected to give (a video with no pose, a\n"
+                "camera clock offset that cannot be estimated, a trajectory that cannot be scored): by default it\n"
+                "still writes every output it can, lists the failures in metrics.json and the report, and exits 3");
   cmd->add_option("--camera-sigma", *cam_sigma, "Camera pose noise for fused.tum: xy [m] phi [rad]")
       ->capture_default_str();
   return {cmd, [=]() {
@@ -143,6 +148,7 @@ Command addReplayCommand(CLI::App& app) {
     ro.camera_slip_wheels = !*history_wheels;
     ro.exports = !*no_exports;
     ro.rawlog = *rawlog;
+    ro.allow_fallback = *allow_fallback;
     ro.progress = !*quiet && isatty(STDERR_FILENO);
     ro.stop = &stopOnSignals(true);  // first Ctrl-C: write what was processed; a second one kills
     const replay::ReplayResult r = replay::runReplay(ro);
@@ -160,10 +166,14 @@ Command addReplayCommand(CLI::App& app) {
                  std::sqrt(P(1, 1)), std::sqrt(P(2, 2)) * 180.0 / M_PI, r.odometry.decoded.glitches.size());
     }
     if (ro.report) fmt::print("report: {}\n", (std::filesystem::path(*out) / "report.html").string());
-    if (r.track)
-      fmt::print("time: {:.2f} s in all; video decoding {:.2f} s, tracking {:.2f} s (in parallel); {:.1f}x real time\n",
-                 r.wall_s, r.decode_s, r.track_s,
-                 r.wall_s > 0 ? (r.dataset.encoders.t_encoder_s.back() - r.dataset.encoders.t_encoder_s.front()) / r.wall_s : 0.0);
+    const replay::StageTimes& t = r.times;
+    const double span = r.dataset.encoders.t_encoder_s.back() - r.dataset.encoders.t_encoder_s.front();
+    fmt::print("time: {:.2f} s in all ({:.1f}x real time); {}calibration {:.2f} s, odometry {:.2f} s, fusion {:.2f} s, "
+               "outputs {:.2f} s\n",
+               t.wall_s, t.wall_s > 0 ? span / t.wall_s : 0.0,
+               r.track ? fmt::format("video decoding {:.2f} s, tracking {:.2f} s (in parallel); ", t.decode_s, t.track_s)
+                       : std::string(),
+               t.calibrate_s, t.odometry_s, t.fusion_s, t.outputs_s);
     if (r.track && r.track->truncated) {
       fmt::print(stderr, "omniloc: error: {}; the files in {} are complete and cover t <= {:.3f} s (encoder clock)\n",
                  r.track->truncated->what(), *out, r.interrupted_at_s);
@@ -173,6 +183,13 @@ Command addReplayCommand(CLI::App& app) {
       fmt::print(stderr, "omniloc: interrupted: the files in {} are complete and cover t <= {:.3f} s (encoder clock)\n",
                  *out, r.interrupted_at_s);
       return 130;
+    }
+    if (!r.failures.empty() && !ro.allow_fallback) {
+      fmt::print(stderr,
+                 "omniloc: error: replay could not do {} thing(s) expected of this recording (listed above, in "
+                 "{}/metrics.json and the report); the outputs written are complete. --allow-fallback accepts them\n",
+                 r.failures.size(), *out);
+      return 3;
     }
     return 0;
   }};

@@ -68,6 +68,17 @@ void note(ReplayResult& r, std::string text) {
   r.notes.push_back(std::move(text));
 }
 
+// A failure (replay.h): logged as an error, or as a warning with --allow-fallback.
+void fail(ReplayResult& r, bool allowed, std::string text) {
+  if (allowed) spdlog::warn("{} (--allow-fallback: continuing)", text);
+  else spdlog::error("{}", text);
+  r.failures.push_back(std::move(text));
+}
+
+double secondsSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
 // Bounded single-producer single-consumer queue of decoded frames; an empty Mat ends it.
 class FrameQueue {
  public:
@@ -251,8 +262,8 @@ ReplayResult runReplay(const ReplayOptions& opt) {
     if (opt.rawlog) fs::create_directories(images);
     camera_clock = trackVideoPipelined(d, *r.track, opt.stop, opt.progress, opt.rawlog ? &images : nullptr,
                                        &r.report_frame);
-    r.decode_s = r.track->decode_s;
-    r.track_s = r.track->track_s;
+    r.times.decode_s = r.track->decode_s;
+    r.times.track_s = r.track->track_s;
     if (r.track->frames < d.frames->size()) {
       // Interrupted or a truncated video: cut the recording at the last tracked frame (camera clock + the known
       // offset).
@@ -271,7 +282,14 @@ ReplayResult runReplay(const ReplayOptions& opt) {
     }
     note(r, fmt::format("tracked {} frames: {} poses ({} from three LEDs, {} from two)", r.track->frames,
                         camera_clock.size(), r.track->three_leds, r.track->two_leds));
+    if (camera_clock.empty() && r.track->frames > 0)
+      fail(r, opt.allow_fallback,
+           fmt::format("{}: no pose from any of {} frames (LEDs not found; check camera.yaml, the LED geometry in "
+                       "platform.yaml and the exposure): no camera.tum poses, no calibration against the camera, "
+                       "no fused.tum",
+                       d.video->string(), r.track->frames));
   }
+  auto t_stage = std::chrono::steady_clock::now();
 
   // Calibration: full, offset only, or none.
   const bool have_offset = given && given->camera_time_offset_s;
@@ -318,9 +336,11 @@ ReplayResult runReplay(const ReplayOptions& opt) {
       try {
         cr = fusion::calibrate(r.platform, {rec}, co);
       } catch (const std::invalid_argument& e2) {
-        spdlog::warn("no camera clock offset: {}", e2.what());
-        note(r, fmt::format("camera clock offset not estimable either ({}): camera.tum and fused.tum take the camera "
-                            "clock as the encoder clock", e2.what()));
+        fail(r, opt.allow_fallback,
+             fmt::format("neither the calibration nor the camera clock offset alone can be estimated ({}): {} "
+                         "parameters, and camera.tum and fused.tum take the camera clock as the encoder clock "
+                         "(offset 0)",
+                         e2.what(), given ? "the --calib" : "nominal platform.yaml"));
         offset_only = false;
         full = false;
         r.calibration_source = given ? "calib.yaml " + opt.calib_file.string() : "nominal";
@@ -354,6 +374,8 @@ ReplayResult runReplay(const ReplayOptions& opt) {
     r.calibration_source = "nominal";
     note(r, "no calibration: nominal platform.yaml parameters");
   }
+  r.times.calibrate_s = secondsSince(t_stage);
+  t_stage = std::chrono::steady_clock::now();
   const bool radii_calibrated = given || (full && !offset_only);
   if (r.calibration && r.calibration->camera_time_offset_s) r.time_offset_s = *r.calibration->camera_time_offset_s;
   if (r.calibration)
@@ -420,6 +442,9 @@ ReplayResult runReplay(const ReplayOptions& opt) {
   if (r.odometry.held_samples)
     spdlog::warn("{} samples without enough wheels for a fit: previous twist held", r.odometry.held_samples);
 
+  r.times.odometry_s = secondsSince(t_stage);
+  t_stage = std::chrono::steady_clock::now();
+
   // Fusion.
   const data::Trajectory* fuse_with = opt.fuse_groundtruth ? &*d.groundtruth : r.camera ? &*r.camera : nullptr;
   if (opt.fuse_groundtruth) spdlog::warn("--fuse-groundtruth: fusing ground truth as if it were the camera (testing only)");
@@ -436,6 +461,9 @@ ReplayResult runReplay(const ReplayOptions& opt) {
     note(r, fmt::format("fused {} poses ({} frames used, {} rejected by the gate, {} resets, {} outside the encoder span)",
                         f.fused.size(), f.camera_used, f.camera_rejected, f.resets, f.camera_outside));
   }
+
+  r.times.fusion_s = secondsSince(t_stage);
+  t_stage = std::chrono::steady_clock::now();
 
   if (opt.exports) {
     const std::pair<const char*, const data::Trajectory*> all[] = {
@@ -477,19 +505,28 @@ ReplayResult runReplay(const ReplayOptions& opt) {
       const fs::path file = opt.out / (std::string(name) + ".tum");
       if (!fs::exists(file)) continue;
       const data::Trajectory est = data::readTum(file);
+      if (est.empty()) {  // a video without poses: already a failure
+        note(r, fmt::format("{} is empty: not scored", file.filename().string()));
+        continue;
+      }
       for (data::Alignment a : {data::Alignment::kNone, data::Alignment::kSE2}) {
         data::EvaluateOptions eo = r.metric_options;
         eo.alignment = a;
         try {
           r.metrics[name][data::toString(a)] = data::evaluate(*d.groundtruth, est, eo);
         } catch (const std::invalid_argument& e) {
-          note(r, fmt::format("{}: not scored against groundtruth.tum: {}", name, e.what()));
+          if (a == data::Alignment::kNone)  // one failure per trajectory: the reason is the same for se2
+            fail(r, opt.allow_fallback,
+                 fmt::format("{}: {} not scored against it: {}", (d.folder / "groundtruth.tum").string(),
+                             file.string(), e.what()));
         }
       }
     }
-    writeAtomically(opt.out / "metrics.json", [&](const fs::path& p) { writeMetricsJson(r, p); }, r.written);
   }
-  r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  r.times.outputs_s = secondsSince(t_stage);
+  r.times.wall_s = secondsSince(t_start);
+  writeAtomically(opt.out / "metrics.json", [&](const fs::path& p) { writeMetricsJson(r, p, opt.allow_fallback); },
+                  r.written);
   if (opt.report)
     writeAtomically(opt.out / "report.html", [&](const fs::path& p) { writeReport(r, p); }, r.written);
   return r;
@@ -516,15 +553,52 @@ void writeEurocCsv(const data::Trajectory& t, const std::filesystem::path& path)
   }
 }
 
-void writeMetricsJson(const ReplayResult& r, const std::filesystem::path& path) {
+void writeMetricsJson(const ReplayResult& r, const std::filesystem::path& path, bool fallback_allowed) {
   nlohmann::json j;
-  j["reference"] = (r.dataset.folder / "groundtruth.tum").string();
+  j["dataset"] = r.dataset.folder.string();
+  j["reference"] = r.dataset.groundtruth ? nlohmann::json((r.dataset.folder / "groundtruth.tum").string()) : nullptr;
   j["clock"] = "encoder";
   j["camera_time_offset_s"] = r.time_offset_s;
-  nlohmann::json& t = j["trajectories"];
-  t = nlohmann::json::object();
+  const data::EncoderLog& e = r.dataset.encoders;
+  j["encoders"] = {{"samples", e.t_encoder_s.size()},
+                   {"duration_s", e.t_encoder_s.empty() ? 0.0 : e.t_encoder_s.back() - e.t_encoder_s.front()},
+                   {"glitches", r.odometry.decoded.glitches.size()},
+                   {"held_samples", r.odometry.held_samples}};
+  if (r.track)
+    j["frames"] = {{"in_video", r.dataset.frames ? r.dataset.frames->size() : 0},
+                   {"processed", r.track->frames},
+                   {"posed", r.camera ? r.camera->size() : 0},
+                   {"three_leds", r.track->three_leds},
+                   {"two_leds", r.track->two_leds}};
+  else
+    j["frames"] = nullptr;
+  double slip_s = 0;
+  for (const odometry::SlipInterval& s : r.odometry.slips) slip_s += s.t_end_s - s.t_start_s;
+  j["slips"] = {{"intervals", r.odometry.slips.size()}, {"total_s", slip_s},
+                {"noise_model", odometry::describe(r.odometry.slip_noise)}};
+  nlohmann::json c = {{"source", r.calibration_source}};
+  std::vector<double> radii;
+  for (const data::WheelGeometry& w : r.platform.layout()) radii.push_back(w.radius_m);
+  c["wheel_radii_m"] = radii;  // in use
+  c["half_base_m"] = r.platform.half_base_m;
+  if (r.calibration) {
+    if (!r.calibration->wheel_radii_sigma_m.empty()) c["wheel_radii_sigma_m"] = r.calibration->wheel_radii_sigma_m;
+    if (r.calibration->half_base_sigma_m) c["half_base_sigma_m"] = *r.calibration->half_base_sigma_m;
+    if (r.calibration->camera_time_offset_sigma_s) c["camera_time_offset_sigma_s"] = *r.calibration->camera_time_offset_sigma_s;
+  }
+  j["calibration"] = c;
+  const StageTimes& t = r.times;
+  j["times_s"] = {{"decode", t.decode_s}, {"track", t.track_s},       {"calibrate", t.calibrate_s},
+                  {"odometry", t.odometry_s}, {"fusion", t.fusion_s}, {"outputs", t.outputs_s},
+                  {"wall", t.wall_s}};
+  j["interrupted"] = r.interrupted;
+  j["notes"] = r.notes;
+  j["failures"] = r.failures;
+  j["failures_allowed"] = fallback_allowed;
+  nlohmann::json& tr = j["trajectories"];
+  tr = nlohmann::json::object();
   for (const auto& [name, by_alignment] : r.metrics)
-    for (const auto& [alignment, result] : by_alignment) t[name][alignment] = nlohmann::json::parse(data::toJsonString(result));
+    for (const auto& [alignment, result] : by_alignment) tr[name][alignment] = nlohmann::json::parse(data::toJsonString(result));
   std::ofstream out(path);
   if (!out) throw std::runtime_error(fmt::format("{}: cannot write file", path.string()));
   out << j.dump(2) << "\n";

@@ -370,7 +370,8 @@ void writeReport(const ReplayResult& r, const std::filesystem::path& path) {
        "margin-top:1.6em}table{border-collapse:collapse;margin:0.5em 0;font-size:0.92em}"
        "td,th{border:1px solid #ccc;padding:3px 8px;text-align:right}th{background:#f2f2f2}"
        "td:first-child,th:first-child{text-align:left}img{max-width:100%;display:block;margin:0.4em 0}"
-       ".note{background:#fff4e0;border:1px solid #f0b060;padding:0.6em}.cap{color:#555;font-size:0.9em}"
+       ".note{background:#fff4e0;border:1px solid #f0b060;padding:0.6em}"
+       ".fail{background:#fde8e8;border:1px solid #d04040;padding:0.6em}.cap{color:#555;font-size:0.9em}"
        "ul{padding-left:1.3em}code{font-size:0.95em}</style>\n</head><body>\n";
   h += fmt::format("<h1>omniloc replay: {}</h1>\n", escape(r.dataset.folder.string()));
   h += fmt::format("<p>{} encoder samples over {:.1f} s, {} wheels{}.</p>\n", r.dataset.encoders.size(),
@@ -379,6 +380,11 @@ void writeReport(const ReplayResult& r, const std::filesystem::path& path) {
                    r.track ? fmt::format(", {} video frames ({} with a pose)", r.track->frames,
                                          r.track->three_leds + r.track->two_leds)
                            : ", no video");
+  if (!r.failures.empty()) {
+    h += "<div class=\"fail\"><b>Replay could not do everything expected of this recording:</b><ul>\n";
+    for (const std::string& f : r.failures) h += "<li>" + escape(f) + "</li>\n";
+    h += "</ul></div>\n";
+  }
   if (!plot_note.empty()) h += "<p class=\"note\">" + escape(plot_note) + "</p>\n";
   h += "<h2>Accuracy</h2>\n" + metricsTable(r);
   for (const Plot& p : plots) {
@@ -397,7 +403,13 @@ void writeReport(const ReplayResult& r, const std::filesystem::path& path) {
                      png, escape(caption));
   h += "<h2>What replay did</h2>\n<ul>\n";
   for (const std::string& n : r.notes) h += "<li>" + escape(n) + "</li>\n";
-  h += "</ul>\n<p class=\"cap\">Files: ";
+  h += "</ul>\n";
+  const StageTimes& t = r.times;
+  h += fmt::format("<p class=\"cap\">Stage times: video decoding {:.2f} s and tracking {:.2f} s (parallel threads), "
+                   "calibration {:.2f} s, odometry {:.2f} s, fusion {:.2f} s, outputs and scores {:.2f} s; {:.2f} s "
+                   "in all.</p>\n",
+                   t.decode_s, t.track_s, t.calibrate_s, t.odometry_s, t.fusion_s, t.outputs_s, t.wall_s);
+  h += "<p class=\"cap\">Files: ";
   for (size_t k = 0; k < r.written.size(); ++k)
     h += (k ? ", " : "") + std::string("<code>") + escape(r.written[k].filename().string()) + "</code>";
   h += ". Formats: docs/replay.md.</p>\n</body></html>\n";

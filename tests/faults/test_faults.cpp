@@ -338,7 +338,13 @@ TEST_F(Faults, OneSampleRecordingGivesOnePose) {
   writeLines(in() / "encoders.csv", {encoders_[0], encoders_[1]});
   const Lines gt = readLines(in() / "groundtruth.tum");
   writeLines(in() / "groundtruth.tum", {gt[0], gt[1]});
-  EXPECT_TRUE(replayOk().empty());
+  // One pose cannot be scored against the ground truth: a failure naming both files (exit 3) ...
+  const CmdResult r = replay();
+  EXPECT_EQ(r.status, 3) << r.output;
+  EXPECT_NE(r.output.find("groundtruth.tum: " + (out() / "odometry.tum").string() + " not scored"), std::string::npos)
+      << r.output;
+  // ... that --allow-fallback accepts.
+  EXPECT_TRUE(replayOk("--robust --allow-fallback").empty());
   EXPECT_EQ(poses(), 1u);
   // Calibration from it has nothing to fit: a clear error, no calib.yaml.
   const CmdResult c = omniloc("calibrate " + in().string() + " --pose-source groundtruth --out " +

@@ -271,11 +271,13 @@ TEST_F(RealCalibration, BeatsAuthorsCalibrationOnAllRuns) {
 TEST_F(RealCalibration, CrossValidated) {
   const std::vector<std::pair<std::vector<int>, std::vector<int>>> splits = {
       {{0, 2}, {1, 3}}, {{1, 3}, {0, 2}}, {{0, 1}, {2, 3}}, {{2, 3}, {0, 1}}};
-  for (const auto& [train, test] : splits) {
+  const double measured[] = {0.0547, 0.0565, 0.0925, 0.0910};  // m; nominal parameters: 0.238 m
+  for (size_t k = 0; k < splits.size(); ++k) {
+    const auto& [train, test] = splits[k];
     const double m = maxError(calibrateOn(train), test);
     std::cout << "[ figure ] train runs " << train[0] + 1 << "," << train[1] + 1 << " test runs " << test[0] + 1
               << "," << test[1] + 1 << ": max position error " << m << " m\n";
-    EXPECT_LT(m, 0.1);  // nominal parameters: 0.238 m
+    EXPECT_LT(m, 1.15 * measured[k]);
   }
 }
 

@@ -125,8 +125,10 @@ TEST(OnlineEstimator, AteFarBelowOdometryNearCamera) {
 TEST(OnlineEstimator, NeesWithinChiSquareBound) {
   // Monte Carlo over M seeds (independent runs), NEES at 10 fixed times each. A checkpoint
   // above the chi-square(3) 99.9 % quantile is a miss (expected 0.1 %); the pooled NEES of the
-  // others must not exceed the chi-square(dof) 99.5 % quantile (not overconfident). Measured:
-  // the filter is conservative (quantisation noise modelled white per increment), see print.
+  // others must not exceed the chi-square(dof) 99.5 % quantile (not overconfident). The filter
+  // is conservative (quantisation noise modelled white per increment): measured pooled NEES per
+  // dof 0.69 (244.4 / 354); asserted two-sided around it, so that a covariance inflated or
+  // shrunk by a quarter fails.
   const int M = 12;
   const std::vector<double> times = {3, 6, 9, 12.5, 13.5, 16, 19, 21, 24, 27};
   double sum = 0;
@@ -155,8 +157,10 @@ TEST(OnlineEstimator, NeesWithinChiSquareBound) {
   const int dof = 3 * used;
   std::printf("NEES: %d misses of %d; pooled %.1f for %d dof (99 %% interval %.1f .. %.1f)\n", misses,
               M * static_cast<int>(times.size()), sum, dof, chiSquareQuantile(dof, 0.005), chiSquareQuantile(dof, 0.995));
-  EXPECT_LE(misses, 2);
+  EXPECT_LE(misses, 2);  // measured 2 (seed 10 at 21 and 24 s)
   EXPECT_LT(sum, chiSquareQuantile(dof, 0.995));
+  EXPECT_GT(sum / dof, 0.55);
+  EXPECT_LT(sum / dof, 0.85);
 }
 
 TEST(OnlineEstimator, DropoutGrowsCovarianceAndSupervisorStops) {

@@ -189,8 +189,8 @@ TEST(LiveApp, HeadlessPosesEqualTrackOnTheRecordingAndItReplays) {
   std::cout << "live vs track: " << live.size() << " poses, max difference " << worst_m * 1e3 << " mm, " << worst_dt
             << " s\n";
   RecordProperty("max_pose_difference_m", std::to_string(worst_m));
-  EXPECT_LT(worst_m, 1e-4);
-  EXPECT_LT(worst_dt, 2e-6);
+  EXPECT_EQ(worst_m, 0.0);  // bit-identical as parsed from the two files (README)
+  EXPECT_EQ(worst_dt, 0.0);
   // The recording is a dataset replay reads unchanged.
   ASSERT_EQ(omniloc(dir, "replay", "replay " + rec.string() + " --out " + (dir.path() / "replay").string()), 0);
   EXPECT_GT(data::readTum(dir.path() / "replay/odometry.tum").size(), 700u);  // 200 Hz x 4 s

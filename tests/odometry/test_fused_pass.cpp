@@ -51,8 +51,13 @@ double expectSame(const data::Platform& p, const data::EncoderLog& log, const Od
   for (size_t k = 0; k < std::min(fused.covariance.size(), ref.covariance.size()); ++k)
     cmax = std::max(cmax, (fused.covariance[k] - ref.covariance[k]).cwiseAbs().maxCoeff() /
                               std::max(1e-30, ref.covariance[k].cwiseAbs().maxCoeff()));
-  EXPECT_LE(dmax, 1e-12);
-  EXPECT_LE(cmax, 1e-12);
+  // docs/odometry-speed.md: covariances bit-identical; poses bit-identical except with the
+  // wheel exclusion without the covariance pass, where they differ by at most 1.5e-14 m (rad).
+  EXPECT_LE(dmax, 2e-14);
+  if (o.covariance || !o.exclude_slipping_wheel) {
+    EXPECT_EQ(dmax, 0.0);
+  }
+  EXPECT_EQ(cmax, 0.0);
   std::printf("%zu samples, %zu slip intervals, %zu glitches: max pose difference %.3g, covariance %.3g (relative)\n",
               ref.trajectory.size(), ref.slips.size(), ref.decoded.glitches.size(), dmax, cmax);
   return dmax;

@@ -75,9 +75,10 @@ TEST(Slip, FalseAlarmsInSlipFreeDriving) {
     for (const auto& s : r.slips) std::printf("false %.3f %.3f wheel %d peak %.5f\n", s.t_start_s, s.t_end_s, s.wheel + 1, s.peak_rad);
     alarms += r.slips.size();
     minutes += 10;
-    EXPECT_LE(r.slips.size(), 1u);
   }
   std::printf("%zu false intervals in %.0f min\n", alarms, minutes);
+  // Design rate 1 per hour: 0.33 expected in 20 min (P(none) = 0.72). Fixed seeds, measured 0: one fails.
+  EXPECT_EQ(alarms, 0u);
 }
 
 // The null vector of J^T: unit, orthogonal to every rigid motion; the paper's n = [1,-1,1,-1]/2.

@@ -15,7 +15,9 @@
 namespace omniloc::odometry {
 namespace {
 
-TEST(SlipSim, CalibrationScenarioIntervalsWithinATenthOfASecond) {
+// README: starts within 0.005 s and ends within 0.055 s of the detectable intervals (measured -0.005 s and
+// +0.055 s at worst); bounds 0.0065 / 0.065 s.
+TEST(SlipSim, CalibrationScenarioIntervalsStartWithin5msEndWithin55ms) {
   const sim::ScenarioConfig c = sim::makeScenario("calibration", 1);
   const sim::SimResult r = sim::simulate(c);
   OdometryResult o;
@@ -37,8 +39,8 @@ TEST(SlipSim, CalibrationScenarioIntervalsWithinATenthOfASecond) {
       if (overlap > best_overlap) best_overlap = overlap, best = &s;
     }
     ASSERT_NE(best, nullptr) << "truth " << truth.t_start_s << "-" << truth.t_end_s << " not found";
-    EXPECT_NEAR(best->t_start_s, truth.t_start_s, 0.1) << "wheel " << truth.index;
-    EXPECT_NEAR(best->t_end_s, truth.t_end_s, 0.1) << "wheel " << truth.index;
+    EXPECT_NEAR(best->t_start_s, truth.t_start_s, 0.0065) << "wheel " << truth.index;
+    EXPECT_NEAR(best->t_end_s, truth.t_end_s, 0.065) << "wheel " << truth.index;
     std::printf("truth wheel %d: start %+.3f s, end %+.3f s, named wheel %d\n", truth.index,
                 best->t_start_s - truth.t_start_s, best->t_end_s - truth.t_end_s, best->wheel + 1);
     right_wheel += best->wheel + 1 == truth.index;
@@ -54,6 +56,8 @@ TEST(SlipSim, CalibrationScenarioIntervalsWithinATenthOfASecond) {
     std::printf("trim only     %.3f-%.3f wheel %d\n", t.slips[k].t_start_s, t.slips[k].t_end_s, t.slips[k].wheel + 1);
     EXPECT_LE(t.slips[k].t_end_s, o.slips[k].t_end_s);
   }
+  // README: the trim alone left one end 0.150 s early (wheel 1).
+  EXPECT_NEAR(t.slips[0].t_end_s - r.detectable_slips[0].t_end_s, -0.150, 0.01);
   // Every plant-level slip event is a detectable one: the detectable intervals start with them.
   ASSERT_EQ(r.slips.size(), 4u);
   for (size_t k = 0; k < 4; ++k) EXPECT_NEAR(r.detectable_slips[k].t_start_s, r.slips[k].t_start_s, 0.1);
@@ -63,8 +67,8 @@ TEST(SlipSim, CalibrationScenarioIntervalsWithinATenthOfASecond) {
 // centred arm), servo targets through the true geometry (no over-constraint fight between the
 // servos, the slip source of the nominal targets), 10+ minutes in all. A detected interval is
 // false when no plant slip (|u| above the plant threshold, padded by one 0.1-s window) overlaps
-// it; at most one per 10 minutes (the test's nominal rate is 1 per hour).
-TEST(SlipSim, AtMostOneFalseIntervalPerTenMinutesOfSlipFreeDriving) {
+// it. The design rate is one per hour; the README states none in 10.3 min, asserted here.
+TEST(SlipSim, NoFalseIntervalInTenMinutesOfSlipFreeDriving) {
   double total_s = 0;
   size_t detected = 0, false_intervals = 0, plant_slips = 0, runs = 0;
   for (uint64_t seed = 1; total_s < 600.0; ++seed, ++runs) {
@@ -90,7 +94,8 @@ TEST(SlipSim, AtMostOneFalseIntervalPerTenMinutesOfSlipFreeDriving) {
   }
   std::printf("%zu runs, %.1f min: %zu plant slip intervals, %zu detected, %zu false\n", runs, total_s / 60,
               plant_slips, detected, false_intervals);
-  EXPECT_LE(static_cast<double>(false_intervals), total_s / 600.0);
+  EXPECT_EQ(false_intervals, 0u);
+  EXPECT_EQ(detected, 0u);
 }
 
 // Slip handling on the simulator's physics: the calibration scenario's four slip events,

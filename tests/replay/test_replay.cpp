@@ -63,9 +63,11 @@ void checkCalibratesByItselfAndSaysSo(const SimRun& R) {
   const nlohmann::json truth = nlohmann::json::parse(slurp(R.sim() / "truth.json"));
   const double true_offset = truth["camera_time_offset_s"].get<double>();
   ::testing::Test::RecordProperty("offset_error_ms", std::to_string(1e3 * (*c.camera_time_offset_s - true_offset)));
-  EXPECT_NEAR(*c.camera_time_offset_s, true_offset, 1e-3);
+  // Measured (seed 1): offset 0.12 ms off, radii 0.004-0.025 % (3.7-24 um), half base 44 um; bounds ~30 % above.
+  EXPECT_NEAR(*c.camera_time_offset_s, true_offset, 0.16e-3);
   for (size_t i = 0; i < 4; ++i)
-    EXPECT_NEAR(c.wheel_radii_m[i], truth["wheel_radii_m"][i].get<double>(), 1e-3) << "wheel " << i + 1;
+    EXPECT_NEAR(c.wheel_radii_m[i], truth["wheel_radii_m"][i].get<double>(), 32e-6) << "wheel " << i + 1;
+  EXPECT_NEAR(c.half_base_m, truth["half_base_m"].get<double>(), 58e-6);
 }
 
 void checkCameraTrackIsOnTheEncoderClock(const SimRun& R) {
@@ -83,7 +85,7 @@ void checkCameraTrackIsOnTheEncoderClock(const SimRun& R) {
   // And it agrees with the ground truth on that clock (sub-millimetre).
   const data::EvaluationResult e = data::evaluate(data::readTum(R.sim() / "groundtruth.tum"), cam,
                                                   {data::Alignment::kNone, 0.02, 1.0});
-  EXPECT_LT(e.ate_m.rmse, 1e-3);
+  EXPECT_LT(e.ate_m.rmse, 0.15e-3);  // 0.140 mm measured, as in metrics.json
 }
 
 void checkMetricsEqualOmnilocEvaluate(const SimRun& R) {
@@ -103,11 +105,7 @@ void checkMetricsEqualOmnilocEvaluate(const SimRun& R) {
         for (const char* f : {"rmse", "max", "mean", "median"})
           EXPECT_DOUBLE_EQ(r[stat][f].get<double>(), e[stat][f].get<double>()) << name << " " << align << " " << stat;
     }
-  // Sanity of the figures: camera and fused at the sub-millimetre level, odometry worse.
-  const auto ate = [&](const char* n) { return m["trajectories"][n]["none"]["ate_m"]["rmse"].get<double>(); };
-  EXPECT_LT(ate("camera"), 1e-3);
-  EXPECT_LT(ate("fused"), 1e-3);
-  EXPECT_GT(ate("odometry"), ate("fused"));
+  // The figures themselves: checkCameraAndFusedAccuracyOnTheEncoderClock.
 }
 
 void checkReportIsSelfContainedWithPlotsAndFrame(const SimRun& R) {
@@ -154,7 +152,7 @@ void checkEverySlipEventFoundWithTheRightWheel(const SimRun& R) {
       if (r.t0 <= t1 + 0.1 && r.t1 >= t0 - 0.1) {
         found = true;
         EXPECT_EQ(r.wheel, wheel) << "slip at " << t0 << " s";
-        EXPECT_NEAR(r.t0, t0, 0.1);
+        EXPECT_NEAR(r.t0, t0, 0.007);  // measured at most 4.9 ms early
       }
     EXPECT_TRUE(found) << "slip of wheel " << wheel << " at " << t0 << " s not detected";
   }
@@ -167,9 +165,15 @@ void checkCameraAndFusedAccuracyOnTheEncoderClock(const SimRun& R) {
   const double fused = m["trajectories"]["fused"]["none"]["ate_m"]["rmse"].get<double>();
   ::testing::Test::RecordProperty("camera_ate_mm", std::to_string(1e3 * cam));
   ::testing::Test::RecordProperty("fused_ate_mm", std::to_string(1e3 * fused));
-  std::cout << fmt::format("camera ATE {:.4f} mm, fused {:.4f} mm (align none)\n", 1e3 * cam, 1e3 * fused);
+  const double odo = m["trajectories"]["odometry"]["none"]["ate_m"]["rmse"].get<double>();
+  ::testing::Test::RecordProperty("odometry_ate_mm", std::to_string(1e3 * odo));
+  std::cout << fmt::format("camera ATE {:.4f} mm, fused {:.4f} mm, odometry {:.4f} mm (align none)\n", 1e3 * cam,
+                           1e3 * fused, 1e3 * odo);
+  // Measured (seed 1, README): camera 0.140, fused 0.0220, odometry 0.1977 mm; bounds 7-35 % above.
   EXPECT_LE(cam, 0.15e-3);
-  EXPECT_LE(fused, cam);
+  EXPECT_LE(fused, 0.028e-3);
+  EXPECT_LE(odo, 0.25e-3);
+  EXPECT_GT(odo, 4 * fused);
 }
 
 // SIGINT to a replay child mid-tracking: exit 130, a message, and complete files that parse.
@@ -272,6 +276,74 @@ TEST(Replay, RealDataWithoutVideoWritesOdometrySlipAndReport) {
   const double max_err = m["trajectories"]["odometry"]["none"]["ate_m"]["max"].get<double>();
   EXPECT_GT(max_err, 0.1);
   EXPECT_LT(max_err, 0.25);
+}
+
+// A video in which no frame gives a pose (all three LEDs occluded throughout): the outputs that can
+// be written are, the failure is in metrics.json and the report, and the exit is 3 unless
+// --allow-fallback.
+TEST(ReplayFailures, VideoWithoutAnyPoseExitsNonZeroUnlessAllowed) {
+  test::TempDir dir;
+  const fs::path sim = dir.path() / "sim", cfg = dir.path() / "occluded.cfg";
+  std::ofstream(cfg) << "occlusion: 0, 100, 1\nocclusion: 0, 100, 2\nocclusion: 0, 100, 3\n";
+  ASSERT_EQ(run(fmt::format("sim --scenario spin --duration 3 --config {} --out {}", cfg.string(), sim.string()),
+                dir.path() / "sim.log"),
+            0)
+      << slurp(dir.path() / "sim.log");
+  const fs::path o = dir.path() / "out", log = dir.path() / "replay.log";
+  EXPECT_EQ(WEXITSTATUS(run(fmt::format("replay {} --out {} --quiet", sim.string(), o.string()), log)), 3) << slurp(log);
+  const std::string text = slurp(log);
+  EXPECT_NE(text.find("video.mkv: no pose from any of 87 frames"), std::string::npos) << text;
+  EXPECT_NE(text.find("--allow-fallback accepts them"), std::string::npos) << text;
+  const nlohmann::json m = nlohmann::json::parse(slurp(o / "metrics.json"));
+  ASSERT_EQ(m["failures"].size(), 1u) << m.dump(2);  // the empty camera.tum is not scored: no second failure
+  EXPECT_EQ(m["frames"]["processed"], 87);
+  EXPECT_EQ(m["frames"]["posed"], 0);
+  EXPECT_EQ(m["calibration"]["source"], "nominal");
+  EXPECT_EQ(m["trajectories"].size(), 1u);  // odometry only
+  EXPECT_NE(slurp(o / "report.html").find("class=\"fail\""), std::string::npos);
+  const fs::path o2 = dir.path() / "allowed";
+  EXPECT_EQ(run(fmt::format("replay {} --out {} --quiet --allow-fallback", sim.string(), o2.string()), log), 0)
+      << slurp(log);
+  EXPECT_TRUE(nlohmann::json::parse(slurp(o2 / "metrics.json"))["failures_allowed"].get<bool>());
+}
+
+// Ground truth that cannot score the odometry (one pose): an error naming groundtruth.tum. And
+// without ground truth metrics.json is still written, with the run's summary and no scores.
+TEST(ReplayFailures, UnscorableGroundTruthNamedAndMetricsAlwaysWritten) {
+  test::TempDir dir;
+  const std::vector<fs::path> runs = test::importOptiOdomRuns(dir.path() / "runs");
+  const fs::path one = dir.path() / "one-pose", none = dir.path() / "no-gt";
+  fs::copy(runs[0], one, fs::copy_options::recursive);
+  fs::copy(runs[0], none, fs::copy_options::recursive);
+  fs::remove(none / "groundtruth.tum");
+  {
+    std::ifstream in(runs[0] / "groundtruth.tum");
+    std::ofstream out(one / "groundtruth.tum");
+    std::string line;
+    while (std::getline(in, line)) {
+      out << line << "\n";
+      if (!line.empty() && line[0] != '#') break;
+    }
+  }
+  const fs::path log = dir.path() / "log";
+  EXPECT_EQ(WEXITSTATUS(run(fmt::format("replay {} --out {} --quiet", one.string(), (dir.path() / "o1").string()), log)), 3)
+      << slurp(log);
+  const nlohmann::json m1 = nlohmann::json::parse(slurp(dir.path() / "o1" / "metrics.json"));
+  ASSERT_EQ(m1["failures"].size(), 1u) << m1.dump(2);
+  EXPECT_NE(m1["failures"][0].get<std::string>().find((one / "groundtruth.tum").string()), std::string::npos);
+  EXPECT_NE(m1["failures"][0].get<std::string>().find("odometry.tum not scored"), std::string::npos);
+
+  ASSERT_EQ(run(fmt::format("replay {} --out {} --quiet", none.string(), (dir.path() / "o2").string()), log), 0)
+      << slurp(log);
+  const nlohmann::json m2 = nlohmann::json::parse(slurp(dir.path() / "o2" / "metrics.json"));
+  EXPECT_TRUE(m2["reference"].is_null());
+  EXPECT_TRUE(m2["trajectories"].empty());
+  EXPECT_TRUE(m2["failures"].empty());
+  EXPECT_TRUE(m2["frames"].is_null());  // no video
+  const std::string slip = slurp(dir.path() / "o2" / "slip.csv");
+  EXPECT_EQ(m2["slips"]["intervals"].get<size_t>(), static_cast<size_t>(std::count(slip.begin(), slip.end(), '\n')) - 1);
+  EXPECT_GT(m2["encoders"]["duration_s"].get<double>(), 50.0);
+  EXPECT_GT(m2["times_s"]["wall"].get<double>(), 0.0);
 }
 
 TEST(Exports, KittiAndEurocRowsReproduceThePoses) {

@@ -39,7 +39,7 @@ double finalSpeed(const ClosedLoopResult& r) {
 
 // Paper Sec. 4 in closed loop (position control, Eq. (3)-(4)): on nominal odometry the
 // platform ends where the wrong radii put it (about 1 cm off, like the open-loop servos), on
-// the fused pose within 2 mm of the 40 cm target.
+// the fused pose within 0.06 mm of the 40 cm target.
 TEST(ControlLoop, PaperExperimentsFusedFeedbackReachesTarget) {
   for (const char* name : {"paper-exp1", "paper-exp2"}) {
     const ClosedLoopResult odo = run(name, Feedback::kOdometry);
@@ -47,10 +47,12 @@ TEST(ControlLoop, PaperExperimentsFusedFeedbackReachesTarget) {
     const ClosedLoopResult truth = run(name, Feedback::kTruth);
     EXPECT_EQ(odo.stop, StopReason::kNone) << name;
     EXPECT_EQ(fused.stop, StopReason::kNone) << name;
-    EXPECT_LT(fused.final_error.head<2>().norm(), 0.002) << name;
-    EXPECT_LT(truth.final_error.head<2>().norm(), 0.0005) << name;
-    EXPECT_GT(odo.final_error.head<2>().norm(), 0.005) << name;  // nominal radii 2 % too large
-    std::printf("[control] %s final position error: odometry %.2f mm, fused %.2f mm, truth %.2f mm\n", name,
+    // Measured: fused 0.034 / 0.045 mm, truth below 1 um, odometry 9.99 / 11.93 mm.
+    EXPECT_LT(fused.final_error.head<2>().norm(), 0.06e-3) << name;
+    EXPECT_LT(truth.final_error.head<2>().norm(), 1e-6) << name;
+    EXPECT_GT(odo.final_error.head<2>().norm(), 8e-3) << name;  // nominal radii 2 % too large
+    EXPECT_LT(odo.final_error.head<2>().norm(), 15e-3) << name;
+    std::printf("[control] %s final position error: odometry %.3f mm, fused %.4f mm, truth %.5f mm\n", name,
                 odo.final_error.head<2>().norm() * 1e3, fused.final_error.head<2>().norm() * 1e3,
                 truth.final_error.head<2>().norm() * 1e3);
   }
@@ -95,10 +97,12 @@ struct AllocationRow {
   double slip_time_s, peak_utilisation, rms_tracking_m;
 };
 
-std::vector<AllocationRow> allocationRows(const std::string& name, controller::ForceLimit limit) {
+std::vector<AllocationRow> allocationRows(const std::string& name, controller::ForceLimit limit,
+                                          double max_utilisation = ClosedLoopConfig{}.max_utilisation) {
   std::vector<AllocationRow> rows;
   ClosedLoopConfig cfg;
   cfg.force_limit = limit;
+  cfg.max_utilisation = max_utilisation;
   for (Allocation a : {Allocation::kLeastNorm, Allocation::kPaper, Allocation::kMinMax}) {
     const ClosedLoopResult r = run(name, Feedback::kFused, ControlLaw::kTorque, a, cfg);
     rows.push_back({r.slip_time_s, r.peak_utilisation, r.rms_tracking_error_m});
@@ -112,8 +116,9 @@ std::vector<AllocationRow> allocationRows(const std::string& name, controller::F
 }
 
 // Torque control (Eq. (6) + (11)) on fused feedback, traction limit 0.9 of the predicted
-// capacity, the force it admits shared by the allocations (decided from least-norm): min-max
-// never slips longer and never reaches a higher peak TRUE friction utilisation than
+// capacity, the force it admits shared by the allocations (decided from least-norm): no
+// allocation slips (slip without the limit: WithoutTractionLimitMinMaxSlipsLess), and min-max
+// never reaches a higher peak TRUE friction utilisation than
 // least-norm, on all three (1e-9: rounding of the plant's traction), and far lower with the
 // offset centre of mass. On the flat floors the paper's criterion collapses to least-norm
 // (statics: equal diagonal load sums), so those runs are identical; on the uneven floor it acts.
@@ -122,12 +127,11 @@ TEST(ControlLoop, MinMaxAllocationNeverWorseThanLeastNorm) {
     const std::vector<AllocationRow> rows = allocationRows(name, controller::ForceLimit::kShared);
     const std::string n = name;
     if (n != "uneven-floor") {
-      EXPECT_EQ(rows[1].slip_time_s, rows[0].slip_time_s) << name;
       EXPECT_EQ(rows[1].peak_utilisation, rows[0].peak_utilisation) << name;
     } else {
       EXPECT_GT(rows[1].peak_utilisation, rows[0].peak_utilisation + 0.1);  // the paper's alpha acts
     }
-    EXPECT_LE(rows[2].slip_time_s, rows[0].slip_time_s) << name;
+    for (const AllocationRow& r : rows) EXPECT_EQ(r.slip_time_s, 0.0) << name;  // the limit holds (slip: below)
     EXPECT_LE(rows[2].peak_utilisation, rows[0].peak_utilisation + 1e-9) << name;
     if (n == "square+arm-offset") {
       EXPECT_LT(rows[2].peak_utilisation, 0.6 * rows[0].peak_utilisation);
@@ -140,8 +144,21 @@ TEST(ControlLoop, MinMaxAllocationNeverWorseThanLeastNorm) {
 // margin: it tracks the aggressive reference better than least-norm, without slipping longer.
 TEST(ControlLoop, PerAllocationLimitLetsMinMaxDeliverMoreForce) {
   const std::vector<AllocationRow> rows = allocationRows("slippery", controller::ForceLimit::kPerAllocation);
-  EXPECT_LT(rows[2].rms_tracking_m, rows[0].rms_tracking_m);
-  EXPECT_LE(rows[2].slip_time_s, rows[0].slip_time_s);
+  EXPECT_LT(rows[2].rms_tracking_m, rows[0].rms_tracking_m - 4e-3);  // 327.54 against 332.69 mm
+  for (const AllocationRow& r : rows) EXPECT_EQ(r.slip_time_s, 0.0);
+}
+
+// Without the traction limit the force command exceeds what the floor holds and the wheels
+// slip (with it, every run above slips 0 s): there the allocation decides how long. Measured:
+// slippery 10.596 s least-norm and paper, 10.403 s min-max; square+arm-offset 0.012 s and 0.
+TEST(ControlLoop, WithoutTractionLimitMinMaxSlipsLess) {
+  const std::vector<AllocationRow> slippery = allocationRows("slippery", controller::ForceLimit::kShared, 0.0);
+  EXPECT_GT(slippery[0].slip_time_s, 10.0);
+  EXPECT_EQ(slippery[1].slip_time_s, slippery[0].slip_time_s);  // flat floor: paper = least-norm
+  EXPECT_LT(slippery[2].slip_time_s, slippery[0].slip_time_s - 0.15);
+  const std::vector<AllocationRow> arm = allocationRows("square+arm-offset", controller::ForceLimit::kShared, 0.0);
+  EXPECT_GT(arm[0].slip_time_s, 0.008);
+  EXPECT_EQ(arm[2].slip_time_s, 0.0);
 }
 
 std::filesystem::path tempDir() {

@@ -100,7 +100,7 @@ TEST(SimVideo, LedsAtTheirProjectionsAndTrackerFollowsTruth) {
     }
   }
   EXPECT_GE(checked, 30);
-  EXPECT_LT(worst, 0.05);
+  EXPECT_LT(worst, 0.012);  // measured 0.0093 px
 
   const auto tum = dir.path() / "camera.tum";
   ASSERT_EQ(std::system((std::string(OMNILOC_BINARY) + " track " + out.string() + " --out " + tum.string() +
@@ -114,8 +114,8 @@ TEST(SimVideo, LedsAtTheirProjectionsAndTrackerFollowsTruth) {
     se += std::pow(track.T_world_body[i].x - pose.x, 2) + std::pow(track.T_world_body[i].y - pose.y, 2);
   }
   const double rmse = std::sqrt(se / static_cast<double>(track.size()));
-  EXPECT_LT(rmse, 0.002);
-  std::printf("[sim] video: worst LED centroid %.4f px at rest (noise 0); tracker rmse %.2f mm over %zu frames\n", worst,
+  EXPECT_LT(rmse, 9e-6);  // measured 0.0067 mm (the 3 s spin at rest and turning)
+  std::printf("[sim] video: worst LED centroid %.4f px at rest (noise 0); tracker rmse %.4f mm over %zu frames\n", worst,
               rmse * 1e3, track.size());
 }
 

@@ -12,7 +12,12 @@
 // held) so that camera.tum is never on the camera clock.
 // Outputs (OUT/): odometry.tum, odometry_cov.csv, glitches.csv, slip.csv (4 wheels), and with a
 // video camera.tum, fused.tum; calib.yaml (the parameters in use, when calibrated or given);
-// metrics.json (with groundtruth.tum); report.html. Formats: docs/replay.md.
+// metrics.json (always; scores when there is a groundtruth.tum); report.html. Formats:
+// docs/replay.md.
+// Failures: what the recording was expected to give and did not (a video with no pose, a camera
+// clock offset that cannot be estimated, a trajectory that cannot be scored against the ground
+// truth). Replay still writes every output it can, lists them in ReplayResult::failures, in
+// metrics.json and in the report; the app exits non-zero unless --allow-fallback.
 
 #include <omniloc/data/calibration.h>
 #include <omniloc/data/dataset.h>
@@ -66,6 +71,13 @@ struct ReplayOptions {
   // encoders are cut at the last tracked frame and the remaining (fast) stages run on what was
   // processed; ReplayResult::interrupted says so. nullptr: not interruptible.
   const std::atomic<bool>* stop = nullptr;
+  // Failures (see above) become warnings: nominal parameters, offset 0 or no scores are accepted.
+  bool allow_fallback = false;
+};
+
+// Wall time of each stage [s]; decode and track run in parallel threads.
+struct StageTimes {
+  double decode_s = 0, track_s = 0, calibrate_s = 0, odometry_s = 0, fusion_s = 0, outputs_s = 0, wall_s = 0;
 };
 
 struct ReplayResult {
@@ -88,9 +100,10 @@ struct ReplayResult {
   std::map<std::string, std::map<std::string, data::EvaluationResult>> metrics;
   data::EvaluateOptions metric_options;       // max_diff_s, delta_s used
   std::vector<std::string> notes;             // what replay decided, for the report
+  std::vector<std::string> failures;          // see above; empty when everything expected was done
   bool interrupted = false;                   // stopped early (ReplayOptions::stop)
   double interrupted_at_s = 0;                // encoder-clock end of what was processed (interrupted or truncated video)
-  double decode_s = 0, track_s = 0, wall_s = 0;  // tracking thread times and the whole run [s]
+  StageTimes times;
   std::vector<std::filesystem::path> written;
 };
 
@@ -120,7 +133,9 @@ void writeKitti(const data::Trajectory& trajectory, const std::filesystem::path&
 // q_RS_y [],q_RS_z []", time in integer nanoseconds.
 void writeEurocCsv(const data::Trajectory& trajectory, const std::filesystem::path& path);
 
-// metrics.json: {"reference": ..., "trajectories": {name: {alignment: <omniloc evaluate --json>}}}.
-void writeMetricsJson(const ReplayResult& result, const std::filesystem::path& path);
+// metrics.json: the run's summary (frames, slips, calibration, stage times, notes, failures) and
+// {"reference": groundtruth.tum or null, "trajectories": {name: {alignment: <omniloc evaluate --json>}}}
+// (docs/replay.md).
+void writeMetricsJson(const ReplayResult& result, const std::filesystem::path& path, bool fallback_allowed = false);
 
 }  // namespace omniloc::replay
