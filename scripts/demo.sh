@@ -6,10 +6,10 @@
 # fourth (runs 1-4 of 080920201205, held out) with nominal, the authors' and omniloc's
 # parameters; then the cross-validation tables of both robots (omni4: leave one session out;
 # omni3: train on one session, test on the other), held out beside in-sample.
-# Outputs go to build/demo/.
+# Outputs go to build/demo/. Builds the omniloc command only (the tests: scripts/test.sh).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-scripts/build.sh
+scripts/build.sh --target omniloc
 bin=build/bin/omniloc
 src=data/examples/optiodom-omni4-square
 out=build/demo
