@@ -12,6 +12,7 @@ function(omniloc_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
 endfunction()
 
+omniloc_test(test_docs SOURCES docs/test_figures.cpp)
 omniloc_test(test_data
   SOURCES data/test_platform.cpp data/test_readers.cpp data/test_metrics.cpp
   LIBS omniloc::data mrpt::poses)

@@ -53,7 +53,7 @@ TEST(CalibrationSim, CameraCalibrationWithinToleranceAndThreeSigma) {
   for (size_t i = 0; i < 4; ++i) {
     SCOPED_TRACE("wheel " + std::to_string(i + 1));
     const double err = c.wheel_radii_m[i] - t.radii_m[i];
-    EXPECT_LT(std::abs(err / t.radii_m[i]), 5e-4);
+    EXPECT_LT(std::abs(err / t.radii_m[i]), 3.2e-4);  // README table: at most 0.025 % measured
     EXPECT_GT(c.wheel_radii_sigma_m[i], 0);
     EXPECT_LT(std::abs(err), 3 * c.wheel_radii_sigma_m[i]);
     std::printf("[calib-sim] wheel %zu radius %.6f m (truth %.6f): %+.4f %%, %.2f sigma\n", i + 1, c.wheel_radii_m[i],
@@ -61,12 +61,12 @@ TEST(CalibrationSim, CameraCalibrationWithinToleranceAndThreeSigma) {
   }
   ASSERT_TRUE(c.half_base_sigma_m);
   const double hb = c.half_base_m - t.half_base_m;
-  EXPECT_LT(std::abs(hb / t.half_base_m), 1e-3);
+  EXPECT_LT(std::abs(hb / t.half_base_m), 2.3e-4);  // 0.018 % measured
   EXPECT_GT(*c.half_base_sigma_m, 0);
   EXPECT_LT(std::abs(hb), 3 * *c.half_base_sigma_m);
   ASSERT_TRUE(c.camera_time_offset_s && c.camera_time_offset_sigma_s);
   const double dt = *c.camera_time_offset_s - t.offset_s;
-  EXPECT_LT(std::abs(dt), 1e-3);
+  EXPECT_LT(std::abs(dt), 0.16e-3);  // 0.118 ms measured
   EXPECT_GT(*c.camera_time_offset_sigma_s, 0);
   EXPECT_LT(std::abs(dt), 3 * *c.camera_time_offset_sigma_s);
   std::printf("[calib-sim] half base %.6f m (truth %.6f): %+.4f %%, %.2f sigma; camera offset %.6f s (truth %.6f): "
@@ -125,8 +125,9 @@ TEST(CalibrationSim, SlipHandlingIsNeeded) {
   ASSERT_EQ(runCli(base + (tmp.path() / "none.yaml").string() + " --slip keep --robust-scale 0"), 0);
   const data::Calibration handled = data::readCalibration(tmp.path() / "handled.yaml");
   const data::Calibration none = data::readCalibration(tmp.path() / "none.yaml");
-  EXPECT_LT(worstRadius(handled, t), 5e-4);
-  EXPECT_GT(worstRadius(none, t), 5e-4);
+  // Measured: 0.0169 % handled, 0.7101 % without (README).
+  EXPECT_LT(worstRadius(handled, t), 2.2e-4);
+  EXPECT_GT(worstRadius(none, t), 5e-3);
   EXPECT_LT(std::abs(handled.half_base_m / t.half_base_m - 1), 1e-3);
   std::printf("[calib-sim] worst radius error: slip handled %.4f %%, no slip handling %.4f %%\n",
               100 * worstRadius(handled, t), 100 * worstRadius(none, t));

@@ -207,11 +207,13 @@ SequenceReport runSequence(bool sixteen_bit, uint32_t seed) {
 TEST(Tracker, RenderedSequenceMeetsAcceptance) {
   for (bool sixteen : {false, true}) {
     const SequenceReport r = runSequence(sixteen, sixteen ? 22 : 21);
+    // Measured: 585/585 posed; ATE rmse 0.0472 / 0.0460 mm (8 / 16 bit), max 0.130 / 0.123 mm,
+    // heading rmse 0.0103 / 0.0097 deg. Bounds about 25 % above.
     EXPECT_GE(r.poses, 0.995 * r.delivered);
     EXPECT_EQ(r.one_hidden_posed, r.one_hidden);
-    EXPECT_LT(r.ate_rmse_m, 1e-4);
-    EXPECT_LT(r.heading_rmse_deg, 0.02);
-    EXPECT_LT(r.max_error_m, 1e-3);  // no pose from a distractor or a reflection
+    EXPECT_LT(r.ate_rmse_m, 0.06e-3);
+    EXPECT_LT(r.heading_rmse_deg, 0.013);
+    EXPECT_LT(r.max_error_m, 0.17e-3);  // no pose from a distractor or a reflection
     if (!sixteen) {  // the plain reference is less accurate and loses the occluded frames
       EXPECT_LT(r.ate_rmse_m, 0.8 * r.baseline_ate_rmse_m);
       EXPECT_LE(r.baseline_poses, r.delivered - r.one_hidden);
