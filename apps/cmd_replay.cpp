@@ -123,6 +123,12 @@ Command addReplayCommand(CLI::App& app) {
       ->capture_default_str()->check(CLI::PositiveNumber);
   cmd->add_flag("--fuse-groundtruth", *fuse_gt,
                 "Testing only: write OUT/fused.tum fusing groundtruth.tum instead of the camera track");
+  auto decoders = std::make_shared<int>(0);
+  cmd->add_option("--decoders", *decoders,
+                  "Video decoding threads: 0 one per hardware thread for intra-only codecs (FFV1, MJPG: chunks\n"
+                  "of frames decoded in parallel, handed to the tracker in order, the same poses as one decoder);\n"
+                  "1 one decoder. Other codecs always get one (the report says which was used)")
+      ->capture_default_str()->check(CLI::Range(0, 64));
   auto allow_fallback = std::make_shared<bool>(false);
   cmd->add_flag("--allow-fallback", *allow_fallback,
                 "Exit 0 when replay cannot do what the recording was expected to give (a video with no pose, a\n"
@@ -149,6 +155,7 @@ Command addReplayCommand(CLI::App& app) {
     ro.exports = !*no_exports;
     ro.rawlog = *rawlog;
     ro.allow_fallback = *allow_fallback;
+    ro.decoders = *decoders;
     ro.progress = !*quiet && isatty(STDERR_FILENO);
     ro.stop = &stopOnSignals(true);  // first Ctrl-C: write what was processed; a second one kills
     const replay::ReplayResult r = replay::runReplay(ro);
@@ -171,7 +178,8 @@ Command addReplayCommand(CLI::App& app) {
     fmt::print("time: {:.2f} s in all ({:.1f}x real time); {}calibration {:.2f} s, odometry {:.2f} s, fusion {:.2f} s, "
                "outputs {:.2f} s\n",
                t.wall_s, t.wall_s > 0 ? span / t.wall_s : 0.0,
-               r.track ? fmt::format("video decoding {:.2f} s, tracking {:.2f} s (in parallel); ", t.decode_s, t.track_s)
+               r.track ? fmt::format("video decoding {:.2f} s ({}), tracking {:.2f} s (in parallel); ", t.decode_s,
+                                     r.decoding, t.track_s)
                        : std::string(),
                t.calibrate_s, t.odometry_s, t.fusion_s, t.outputs_s);
     if (r.track && r.track->truncated) {

@@ -47,6 +47,11 @@ Command addTrackCommand(CLI::App& app) {
   cmd->add_option("--time-offset", *offset, "t_encoder - t_camera [s]; poses on the encoder clock");
   cmd->add_option("--calib", *calib, "calib.yaml whose camera_time_offset to apply")->check(CLI::ExistingFile);
   cmd->add_option("--log", *log, "Per-frame CSV: status, pose, covariance, LEDs used, reason");
+  auto decoders = std::make_shared<int>(0);
+  cmd->add_option("--decoders", *decoders,
+                  "Video decoding threads: 0 one per hardware thread for intra-only codecs (FFV1, MJPG), 1 one\n"
+                  "(the poses are the same)")
+      ->capture_default_str()->check(CLI::Range(0, 64));
   return {cmd, [=]() {
     namespace fs = std::filesystem;
     const fs::path folder = *dataset;
@@ -73,7 +78,7 @@ Command addTrackCommand(CLI::App& app) {
     warnClockJumps(frames, frames_file);
     vision::TrackSummary summary;
     const data::Trajectory trajectory = vision::trackVideo(*video, frames, frames_file, camera, camera_file,
-                                                           platform, time_offset, {}, &summary);
+                                                           platform, time_offset, {}, &summary, *decoders);
     if (fs::path(*out).has_parent_path()) fs::create_directories(fs::path(*out).parent_path());
     data::writeTum(trajectory, *out);
     if (!log->empty()) {
@@ -99,8 +104,8 @@ Command addTrackCommand(CLI::App& app) {
                summary.frames, summary.three_leds + summary.two_leds,
                100.0 * static_cast<double>(summary.three_leds + summary.two_leds) / n, summary.three_leds,
                summary.two_leds, summary.no_pose, summary.full_searches);
-    fmt::print("time per frame: decode {:.3f} ms, track {:.3f} ms\n", 1e3 * summary.decode_s / n,
-               1e3 * summary.track_s / n);
+    fmt::print("time per frame: decode {:.3f} ms (summed over the decoders: {}), track {:.3f} ms\n",
+               1e3 * summary.decode_s / n, summary.decoding, 1e3 * summary.track_s / n);
     fmt::print("wrote {} ({} poses, {} clock)\n", *out, trajectory.size(),
                offset->has_value() || !calib->empty() ? "encoder" : "camera");
     // A truncated video: what was tracked up to the cut is written above, and the run still fails.

@@ -5,17 +5,14 @@
 #include <omniloc/odometry/integrator.h>
 #include <omniloc/replay/rawlog.h>
 #include <omniloc/replay/report.h>
+#include <omniloc/vision/video_reader.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <condition_variable>
 #include <cstdio>
-#include <deque>
 #include <exception>
 #include <fstream>
-#include <mutex>
-#include <thread>
 
 #include <fmt/format.h>
 #include <fmt/os.h>
@@ -79,39 +76,6 @@ double secondsSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-// Bounded single-producer single-consumer queue of decoded frames; an empty Mat ends it.
-class FrameQueue {
- public:
-  explicit FrameQueue(size_t capacity) : capacity_(capacity) {}
-  void push(cv::Mat m) {
-    std::unique_lock lock(mutex_);
-    not_full_.wait(lock, [&] { return q_.size() < capacity_ || closed_; });
-    if (closed_) return;
-    q_.push_back(std::move(m));
-    not_empty_.notify_one();
-  }
-  cv::Mat pop() {
-    std::unique_lock lock(mutex_);
-    not_empty_.wait(lock, [&] { return !q_.empty(); });
-    cv::Mat m = std::move(q_.front());
-    q_.pop_front();
-    not_full_.notify_one();
-    return m;
-  }
-  void close() {  // consumer gives up: the producer stops pushing
-    std::lock_guard lock(mutex_);
-    closed_ = true;
-    not_full_.notify_all();
-  }
-
- private:
-  size_t capacity_;
-  std::deque<cv::Mat> q_;
-  bool closed_ = false;
-  std::mutex mutex_;
-  std::condition_variable not_full_, not_empty_;
-};
-
 // "\r[=====     ]  45 %  640/1426 frames  130 fps  6 s left" on stderr, at most 5 times a second.
 class ProgressBar {
  public:
@@ -145,84 +109,63 @@ class ProgressBar {
 
 data::Trajectory trackVideoPipelined(const data::Dataset& d, vision::TrackSummary& s, const std::atomic<bool>* stop,
                                      bool progress, const std::filesystem::path* save_frames_dir,
-                                     std::pair<size_t, cv::Mat>* report_frame) {
+                                     std::pair<size_t, cv::Mat>* report_frame, int decoders,
+                                     std::string* decoding) {
   if (!d.video || !d.frames || !d.camera) throw std::invalid_argument("trackVideoPipelined: dataset without video");
   if (!d.platform.led_positions_body_m)
     throw data::InputError((d.folder / "platform.yaml").string(), 0, "led_positions", "needed to track the LEDs");
   const fs::path video = *d.video, frames_file = d.folder / "frames.csv", camera_file = d.folder / "camera.yaml";
-  cv::VideoCapture capture(video.string(), cv::CAP_FFMPEG);
-  if (!capture.isOpened()) capture.open(video.string());
-  if (!capture.isOpened()) throw data::InputError(video.string(), 0, "", "cannot open video");
+  vision::VideoReaderOptions ro;
+  ro.decoders = decoders;
+  ro.tracking_image = !save_frames_dir;  // the tracker sees the brightest channel either way
+  vision::VideoReader reader(video, d.frames->size(), ro);
+  if (decoding) *decoding = reader.describe();
   vision::LedTracker tracker(*d.camera, d.platform, vision::TrackerOptions{});
   s = {};
-  FrameQueue queue(8);
-  std::atomic<bool> consumer_done{false};
-  double decode_s = 0;
   using clock = std::chrono::steady_clock;
-  std::thread decoder([&] {
-    for (;;) {
-      if (consumer_done.load()) break;
-      cv::Mat frame;
-      const auto t0 = clock::now();
-      const bool ok = capture.read(frame);
-      decode_s += std::chrono::duration<double>(clock::now() - t0).count();
-      if (!ok) break;
-      queue.push(std::move(frame));
-    }
-    queue.push(cv::Mat());  // end (ignored if the consumer already closed)
-  });
   data::Trajectory out;
   ProgressBar bar(progress, d.frames->size());
-  std::exception_ptr error;
-  try {
-    for (size_t k = 0;; ++k) {
-      if (stop && stop->load()) break;
-      cv::Mat frame = queue.pop();
-      if (frame.empty()) {
-        // Truncated video: the frames read are kept (the caller cuts the recording there) and the error is left in
-        // the summary for the caller to report.
-        if (k < d.frames->size())
-          s.truncated.emplace(video.string(), 0, "",
-                              fmt::format("video ends after {} frames but {} lists {}", k,
-                                          frames_file.filename().string(), d.frames->size()));
-        break;
-      }
-      if (k >= d.frames->size())
-        throw data::InputError(frames_file.string(), static_cast<int>(d.frames->size()) + 1, "frame",
-                               fmt::format("{} has more frames than the {} listed", video.filename().string(),
-                                           d.frames->size()));
-      if (frame.cols != d.camera->image_width || frame.rows != d.camera->image_height)
-        throw data::InputError(camera_file.string(), 0, "image_width",
-                               fmt::format("{}x{} but {} frame {} is {}x{}", d.camera->image_width,
-                                           d.camera->image_height, video.filename().string(), k, frame.cols,
-                                           frame.rows));
-      const double t = d.frames->t_camera_s[k];
-      if (save_frames_dir && !cv::imwrite((*save_frames_dir / fmt::format("frame_{:06d}.png", d.frames->frame[k])).string(), frame))
-        throw std::runtime_error(fmt::format("{}: cannot write frame {}", save_frames_dir->string(), d.frames->frame[k]));
-      const auto t1 = clock::now();
-      vision::TrackResult r = tracker.track(frame, t);
-      s.track_s += std::chrono::duration<double>(clock::now() - t1).count();
-      ++s.frames;
-      s.full_searches += r.full_search;
-      if (r.status == vision::TrackStatus::kThreeLeds) ++s.three_leds;
-      else if (r.status == vision::TrackStatus::kTwoLeds) ++s.two_leds;
-      else ++s.no_pose;
-      if (r.has_pose()) out.push_back(t, r.T_world_body);
-      if (report_frame && report_frame->second.empty() && 2 * k >= d.frames->size() &&
-          r.status == vision::TrackStatus::kThreeLeds)
-        *report_frame = {k, frame.clone()};
-      s.results.push_back(std::move(r));
-      bar.update(s.frames);
+  for (size_t k = 0;; ++k) {
+    if (stop && stop->load()) break;
+    cv::Mat frame;
+    if (!reader.read(frame)) {
+      // Truncated video: the frames read are kept (the caller cuts the recording there) and the error is left in
+      // the summary for the caller to report.
+      if (k < d.frames->size())
+        s.truncated.emplace(video.string(), 0, "",
+                            fmt::format("video ends after {} frames but {} lists {}", k, frames_file.filename().string(),
+                                        d.frames->size()));
+      break;
     }
-  } catch (...) {
-    error = std::current_exception();
+    if (k >= d.frames->size())
+      throw data::InputError(frames_file.string(), static_cast<int>(d.frames->size()) + 1, "frame",
+                             fmt::format("{} has more frames than the {} listed", video.filename().string(),
+                                         d.frames->size()));
+    if (frame.cols != d.camera->image_width || frame.rows != d.camera->image_height)
+      throw data::InputError(camera_file.string(), 0, "image_width",
+                             fmt::format("{}x{} but {} frame {} is {}x{}", d.camera->image_width,
+                                         d.camera->image_height, video.filename().string(), k, frame.cols,
+                                         frame.rows));
+    const double t = d.frames->t_camera_s[k];
+    if (save_frames_dir && !cv::imwrite((*save_frames_dir / fmt::format("frame_{:06d}.png", d.frames->frame[k])).string(), frame))
+      throw std::runtime_error(fmt::format("{}: cannot write frame {}", save_frames_dir->string(), d.frames->frame[k]));
+    const auto t1 = clock::now();
+    vision::TrackResult r = tracker.track(frame, t);
+    s.track_s += std::chrono::duration<double>(clock::now() - t1).count();
+    ++s.frames;
+    s.full_searches += r.full_search;
+    if (r.status == vision::TrackStatus::kThreeLeds) ++s.three_leds;
+    else if (r.status == vision::TrackStatus::kTwoLeds) ++s.two_leds;
+    else ++s.no_pose;
+    if (r.has_pose()) out.push_back(t, r.T_world_body);
+    if (report_frame && report_frame->second.empty() && 2 * k >= d.frames->size() &&
+        r.status == vision::TrackStatus::kThreeLeds)
+      *report_frame = {k, frame};
+    s.results.push_back(std::move(r));
+    bar.update(s.frames);
   }
-  consumer_done = true;
-  queue.close();
-  decoder.join();
   bar.finish();
-  s.decode_s = decode_s;
-  if (error) std::rethrow_exception(error);
+  s.decode_s = reader.decodeSeconds();
   return out;
 }
 
@@ -261,7 +204,8 @@ ReplayResult runReplay(const ReplayOptions& opt) {
     const fs::path images = opt.out / "replay_Images";
     if (opt.rawlog) fs::create_directories(images);
     camera_clock = trackVideoPipelined(d, *r.track, opt.stop, opt.progress, opt.rawlog ? &images : nullptr,
-                                       &r.report_frame);
+                                       &r.report_frame, opt.decoders, &r.decoding);
+    note(r, "video decoding: " + r.decoding);
     r.times.decode_s = r.track->decode_s;
     r.times.track_s = r.track->track_s;
     if (r.track->frames < d.frames->size()) {

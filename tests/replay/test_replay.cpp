@@ -13,6 +13,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <thread>
 
 #include <fmt/format.h>
 #include <gtest/gtest.h>
@@ -86,6 +87,22 @@ void checkCameraTrackIsOnTheEncoderClock(const SimRun& R) {
   const data::EvaluationResult e = data::evaluate(data::readTum(R.sim() / "groundtruth.tum"), cam,
                                                   {data::Alignment::kNone, 0.02, 1.0});
   EXPECT_LT(e.ate_m.rmse, 0.15e-3);  // 0.140 mm measured, as in metrics.json
+}
+
+// The replay decoded with one decoder per core (FFV1: chunks in parallel); one decoder from the
+// start of the file gives byte-identical poses (vision/video_reader.h).
+void checkParallelDecodingGivesTheSequentialPoses(const SimRun& R) {
+  const std::string log = slurp(R.dir_->path() / "replay.log");
+  if (std::thread::hardware_concurrency() > 1)
+    EXPECT_NE(log.find(" decoders, chunks of"), std::string::npos) << log;  // one per core
+  const fs::path seq = R.dir_->path() / "sequential.tum";
+  ASSERT_EQ(run(fmt::format("track {} --calib {} --decoders 1 --out {}", R.sim().string(),
+                            (R.out() / "calib.yaml").string(), seq.string()),
+                R.dir_->path() / "track.log"),
+            0)
+      << slurp(R.dir_->path() / "track.log");
+  EXPECT_NE(slurp(R.dir_->path() / "track.log").find("1 decoder (FFV1; asked for)"), std::string::npos);
+  EXPECT_EQ(slurp(seq), slurp(R.out() / "camera.tum"));
 }
 
 void checkMetricsEqualOmnilocEvaluate(const SimRun& R) {
@@ -223,6 +240,10 @@ TEST(ReplaySim, CalibrationScenarioEndToEnd) {
   {
     SCOPED_TRACE("CameraTrackIsOnTheEncoderClock");
     checkCameraTrackIsOnTheEncoderClock(R);
+  }
+  {
+    SCOPED_TRACE("ParallelDecodingGivesTheSequentialPoses");
+    checkParallelDecodingGivesTheSequentialPoses(R);
   }
   {
     SCOPED_TRACE("MetricsEqualOmnilocEvaluate");

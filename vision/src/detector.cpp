@@ -10,9 +10,7 @@
 #include <opencv2/core.hpp>
 
 namespace omniloc::vision {
-namespace {
 
-// Brightest channel of a 3-channel frame, same depth.
 cv::Mat brightestChannel(const cv::Mat& frame) {
   cv::Mat out(frame.size(), CV_MAKETYPE(frame.depth(), 1));
   auto run = [&]<typename T>(T) {
@@ -29,6 +27,8 @@ cv::Mat brightestChannel(const cv::Mat& frame) {
     run(uint16_t{});
   return out;
 }
+
+namespace {
 
 void checkFrame(const cv::Mat& frame) {
   if (frame.empty()) throw std::invalid_argument("detectSpots: empty frame");

@@ -1,23 +1,25 @@
 #include <omniloc/vision/track_video.h>
 
 #include <omniloc/data/error.h>
+#include <omniloc/vision/video_reader.h>
 
 #include <chrono>
 
 #include <fmt/format.h>
-#include <opencv2/videoio.hpp>
 
 namespace omniloc::vision {
 
 data::Trajectory trackVideo(const std::filesystem::path& video, const data::FrameLog& frames,
                             const std::filesystem::path& frames_file, const data::CameraModel& camera,
                             const std::filesystem::path& camera_file, const data::Platform& platform,
-                            double time_offset_s, const TrackerOptions& options, TrackSummary* summary) {
+                            double time_offset_s, const TrackerOptions& options, TrackSummary* summary,
+                            int decoders) {
   if (!platform.led_positions_body_m)
     throw data::InputError("platform.yaml", 0, "led_positions", "needed to track the LEDs");
-  cv::VideoCapture capture(video.string(), cv::CAP_FFMPEG);
-  if (!capture.isOpened()) capture.open(video.string());
-  if (!capture.isOpened()) throw data::InputError(video.string(), 0, "", "cannot open video");
+  VideoReaderOptions ro;
+  ro.decoders = decoders;
+  ro.tracking_image = true;
+  VideoReader reader(video, frames.size(), ro);
   LedTracker tracker(camera, platform, options);
   TrackSummary local;
   TrackSummary& s = summary ? *summary : local;
@@ -26,10 +28,8 @@ data::Trajectory trackVideo(const std::filesystem::path& video, const data::Fram
   cv::Mat frame;
   using clock = std::chrono::steady_clock;
   for (size_t k = 0;; ++k) {
-    const auto t0 = clock::now();
-    const bool ok = capture.read(frame);
+    const bool ok = reader.read(frame);
     const auto t1 = clock::now();
-    s.decode_s += std::chrono::duration<double>(t1 - t0).count();
     if (!ok) {
       if (k < frames.size()) {
         data::InputError e(video.string(), 0, "",
@@ -58,6 +58,8 @@ data::Trajectory trackVideo(const std::filesystem::path& video, const data::Fram
     if (r.has_pose()) out.push_back(t + time_offset_s, r.T_world_body);
     s.results.push_back(std::move(r));
   }
+  s.decode_s = reader.decodeSeconds();
+  s.decoding = reader.describe();
   return out;
 }
 

@@ -71,6 +71,8 @@ struct ReplayOptions {
   // encoders are cut at the last tracked frame and the remaining (fast) stages run on what was
   // processed; ReplayResult::interrupted says so. nullptr: not interruptible.
   const std::atomic<bool>* stop = nullptr;
+  // Video decoders (vision/video_reader.h): 0 one per hardware thread (intra-only codecs), 1 one.
+  int decoders = 0;
   // Failures (see above) become warnings: nominal parameters, offset 0 or no scores are accepted.
   bool allow_fallback = false;
 };
@@ -103,13 +105,15 @@ struct ReplayResult {
   std::vector<std::string> failures;          // see above; empty when everything expected was done
   bool interrupted = false;                   // stopped early (ReplayOptions::stop)
   double interrupted_at_s = 0;                // encoder-clock end of what was processed (interrupted or truncated video)
-  StageTimes times;
+  StageTimes times;                           // decode_s: summed over the decoder threads
+  std::string decoding;                       // how the video was decoded (VideoReader::describe)
   std::vector<std::filesystem::path> written;
 };
 
-// Video decoding (one thread) feeding the LED tracker (the caller's thread) through a bounded
-// queue: the dataset's frames as vision::trackVideo (same checks and messages), poses on the
-// camera clock. Stops after the current frame when *stop becomes true (summary->frames says how
+// Video decoding (vision::VideoReader: several threads for intra-only codecs, `decoders` as
+// ReplayOptions::decoders) feeding the LED tracker (the caller's thread) in file order: the
+// dataset's frames as vision::trackVideo (same checks and messages), poses on the camera clock.
+// decoding (optional): VideoReader::describe(). Stops after the current frame when *stop becomes true (summary->frames says how
 // far it got). progress: a bar on stderr.
 // report_frame (optional): a copy of the first frame at or after the middle of the video with all
 // three LEDs tracked, and its index in frames.csv order (for the report, without decoding twice).
@@ -118,7 +122,8 @@ struct ReplayResult {
 data::Trajectory trackVideoPipelined(const data::Dataset& dataset, vision::TrackSummary& summary,
                                      const std::atomic<bool>* stop = nullptr, bool progress = false,
                                      const std::filesystem::path* save_frames_dir = nullptr,
-                                     std::pair<size_t, cv::Mat>* report_frame = nullptr);
+                                     std::pair<size_t, cv::Mat>* report_frame = nullptr, int decoders = 0,
+                                     std::string* decoding = nullptr);
 
 // Runs every stage and writes the outputs. Throws data::InputError for bad input files and
 // std::invalid_argument for unusable options.

@@ -20,6 +20,10 @@ namespace omniloc::vision {
 
 enum class CentreMethod { kGaussianFit, kCentroid };
 
+// Brightest channel of a 3-channel 8- or 16-bit frame, same depth: what the detector and the
+// tracker see of a BGR frame (they give the same results on it as on the frame itself).
+cv::Mat brightestChannel(const cv::Mat& frame);
+
 struct Spot {
   Eigen::Vector2d centre_px = Eigen::Vector2d::Zero();
   Eigen::Matrix2d covariance_px2 = Eigen::Matrix2d::Identity();  // of centre_px

@@ -12,13 +12,15 @@
 
 #include <filesystem>
 #include <optional>
+#include <string>
 #include <vector>
 
 namespace omniloc::vision {
 
 struct TrackSummary {
   size_t frames = 0, three_leds = 0, two_leds = 0, no_pose = 0, full_searches = 0;
-  double decode_s = 0, track_s = 0;  // wall time spent decoding and tracking
+  double decode_s = 0, track_s = 0;  // time spent decoding (summed over the decoders) and tracking
+  std::string decoding;              // VideoReader::describe()
   std::vector<TrackResult> results;  // one per frame, in file order
   std::optional<data::InputError> truncated;  // the video ended before frames.csv: frames read are kept
 };
@@ -26,11 +28,12 @@ struct TrackSummary {
 // Throws data::InputError naming the file: video unreadable, frame count or size different
 // from frames.csv / camera.yaml. A video that ends before frames.csv does (truncated file) is
 // thrown too without a summary; with one, the frames read are tracked and returned and the
-// error is left in summary->truncated for the caller to report.
+// error is left in summary->truncated for the caller to report. Decoding: vision::VideoReader
+// (`decoders` as VideoReaderOptions::decoders); the poses do not depend on it.
 data::Trajectory trackVideo(const std::filesystem::path& video, const data::FrameLog& frames,
                             const std::filesystem::path& frames_file, const data::CameraModel& camera,
                             const std::filesystem::path& camera_file, const data::Platform& platform,
                             double time_offset_s, const TrackerOptions& options,
-                            TrackSummary* summary = nullptr);
+                            TrackSummary* summary = nullptr, int decoders = 0);
 
 }  // namespace omniloc::vision
