@@ -93,8 +93,9 @@ void checkCameraTrackIsOnTheEncoderClock(const SimRun& R) {
 // start of the file gives byte-identical poses (vision/video_reader.h).
 void checkParallelDecodingGivesTheSequentialPoses(const SimRun& R) {
   const std::string log = slurp(R.dir_->path() / "replay.log");
-  if (std::thread::hardware_concurrency() > 1)
+  if (std::thread::hardware_concurrency() > 1) {
     EXPECT_NE(log.find(" decoders, chunks of"), std::string::npos) << log;  // one per core
+  }
   const fs::path seq = R.dir_->path() / "sequential.tum";
   ASSERT_EQ(run(fmt::format("track {} --calib {} --decoders 1 --out {}", R.sim().string(),
                             (R.out() / "calib.yaml").string(), seq.string()),
