@@ -175,11 +175,11 @@ Command addReplayCommand(CLI::App& app) {
     if (ro.report) fmt::print("report: {}\n", (std::filesystem::path(*out) / "report.html").string());
     const replay::StageTimes& t = r.times;
     const double span = r.dataset.encoders.t_encoder_s.back() - r.dataset.encoders.t_encoder_s.front();
-    fmt::print("time: {:.2f} s in all ({:.1f}x real time); {}calibration {:.2f} s, odometry {:.2f} s, fusion {:.2f} s, "
-               "outputs {:.2f} s\n",
-               t.wall_s, t.wall_s > 0 ? span / t.wall_s : 0.0,
-               r.track ? fmt::format("video decoding {:.2f} s ({}), tracking {:.2f} s (in parallel); ", t.decode_s,
-                                     r.decoding, t.track_s)
+    fmt::print("time: {:.2f} s in all ({:.1f}x real time); loading {:.2f} s, {}calibration {:.2f} s, odometry {:.2f} s, "
+               "fusion {:.2f} s, outputs {:.2f} s\n",
+               t.wall_s, t.wall_s > 0 ? span / t.wall_s : 0.0, t.load_s,
+               r.track ? fmt::format("video {:.2f} s (decoding {:.2f} s summed over {}; tracking {:.2f} s beside it), ",
+                                     t.video_s, t.decode_s, r.decoding, t.track_s)
                        : std::string(),
                t.calibrate_s, t.odometry_s, t.fusion_s, t.outputs_s);
     if (r.track && r.track->truncated) {

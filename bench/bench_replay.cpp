@@ -1,7 +1,11 @@
-// Whole `omniloc replay` (tracking, calibration, odometry, fusion, metrics, report) against
-// decoding the same video alone, on the simulator's 48 s `calibration` recording (made once in
-// a temporary folder). Real time: wall clock (the replay overlaps decoding and tracking).
-// Report: the ratio replay / decode and the real-time factor of each.
+// Whole `omniloc replay --calibrate` (tracking, calibration, odometry, fusion, metrics, report)
+// against decoding the same video alone on one thread (cv::VideoCapture::read in a loop: what a
+// replay bound by one decoder costs at least), on the simulator's 48 s `calibration` recording
+// (made once in a temporary folder) as FFV1 (what `omniloc sim` writes) and transcoded to MJPG
+// (what USB cameras deliver). Replay with one decoder (--decoders 1) and with one per core
+// (--decoders 0, vision/video_reader.h). Wall clock; counters: wall_s, realtime_factor and
+// ratio_to_decode (the replay over the one-thread decode of the same file, measured in the same
+// run). Issue 18's bounds: FFV1 <= 0.75, MJPG <= 0.8 with one decoder per core on 2 cores.
 #include <omniloc/replay/replay.h>
 #include <omniloc/sim/simulator.h>
 
@@ -23,12 +27,24 @@ const fs::path& dataset() {
     const fs::path d = fs::temp_directory_path() / ("omniloc-bench-replay-" + std::to_string(std::random_device{}()));
     const omniloc::sim::ScenarioConfig c = omniloc::sim::makeScenario("calibration", 1);
     const omniloc::sim::SimResult r = omniloc::sim::simulate(c);
-    omniloc::sim::writeDataset(c, r, d);
-    omniloc::sim::writeVideo(c, r, d, false);
+    omniloc::sim::writeDataset(c, r, d / "ffv1");
+    omniloc::sim::writeVideo(c, r, d / "ffv1", false);
+    // The same recording with its video transcoded to MJPG (OpenCV's default quality, 95).
+    fs::create_directories(d / "mjpg");
+    for (const fs::directory_entry& e : fs::directory_iterator(d / "ffv1"))
+      if (e.path().stem() != "video") fs::copy(e.path(), d / "mjpg" / e.path().filename());
+    cv::VideoCapture in((d / "ffv1" / "video.mkv").string(), cv::CAP_FFMPEG);
+    cv::VideoWriter out((d / "mjpg" / "video.avi").string(), cv::CAP_FFMPEG, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'),
+                        c.camera.fps, cv::Size(static_cast<int>(in.get(cv::CAP_PROP_FRAME_WIDTH)),
+                                               static_cast<int>(in.get(cv::CAP_PROP_FRAME_HEIGHT))));
+    for (cv::Mat f; in.read(f);) out.write(f);
     return d;
   }();
   return dir;
 }
+
+const char* const kCodec[] = {"ffv1", "mjpg"};
+const char* const kVideo[] = {"video.mkv", "video.avi"};
 
 constexpr double kRecordingS = 48.0;
 
@@ -44,18 +60,20 @@ struct Wall {
   };
 };
 
-double g_decode_s = 0;  // mean wall time of BM_DecodeVideoOnly (runs first)
+double g_decode_s[2] = {0, 0};  // mean wall time of BM_DecodeOneThread per codec (runs first)
 
-void report(benchmark::State& state, const Wall& w) {
+void report(benchmark::State& state, const Wall& w, int codec, bool decode) {
   const double mean = w.s / static_cast<double>(std::max<size_t>(w.n, 1));
   state.counters["wall_s"] = mean;
   state.counters["realtime_factor"] = kRecordingS / mean;
-  if (g_decode_s == 0) g_decode_s = mean;
-  else state.counters["ratio_to_decode"] = mean / g_decode_s;
+  if (decode) g_decode_s[codec] = mean;
+  else if (g_decode_s[codec] > 0) state.counters["ratio_to_decode"] = mean / g_decode_s[codec];
 }
 
-void BM_DecodeVideoOnly(benchmark::State& state) {
-  const fs::path video = dataset() / "video.mkv";
+void BM_DecodeOneThread(benchmark::State& state) {
+  const int codec = static_cast<int>(state.range(0));
+  state.SetLabel(kCodec[codec]);
+  const fs::path video = dataset() / kCodec[codec] / kVideo[codec];
   Wall wall;
   for (auto _ : state) {
     const Wall::Scope scope(wall);
@@ -65,24 +83,38 @@ void BM_DecodeVideoOnly(benchmark::State& state) {
     while (cap.read(frame)) ++n;
     benchmark::DoNotOptimize(n);
   }
-  report(state, wall);
+  report(state, wall, codec, true);
 }
-BENCHMARK(BM_DecodeVideoOnly)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
+BENCHMARK(BM_DecodeOneThread)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
 
-void BM_ReplayWhole(benchmark::State& state) {
+// range(0): codec; range(1): decoders (1, or 0 = one per core).
+void BM_ReplayCalibrate(benchmark::State& state) {
+  const int codec = static_cast<int>(state.range(0));
   omniloc::replay::ReplayOptions o;
-  o.dataset = dataset();
-  o.out = dataset() / "out";
+  o.dataset = dataset() / kCodec[codec];
+  o.out = o.dataset / "out";
   o.robust = true;
+  o.calibrate = omniloc::replay::CalibrateMode::kAlways;
+  o.decoders = static_cast<int>(state.range(1));
   Wall wall;
+  std::string decoding;
   for (auto _ : state) {
     const Wall::Scope scope(wall);
     const omniloc::replay::ReplayResult r = omniloc::replay::runReplay(o);
+    decoding = r.decoding;
     benchmark::DoNotOptimize(r.odometry.trajectory.size());
   }
-  report(state, wall);
+  state.SetLabel(std::string(kCodec[codec]) + ": " + decoding);
+  report(state, wall, codec, false);
 }
-BENCHMARK(BM_ReplayWhole)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
+BENCHMARK(BM_ReplayCalibrate)
+    ->Args({0, 1})
+    ->Args({0, 0})
+    ->Args({1, 1})
+    ->Args({1, 0})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->Iterations(2);
 
 }  // namespace
 

@@ -173,6 +173,7 @@ ReplayResult runReplay(const ReplayOptions& opt) {
   const auto t_start = std::chrono::steady_clock::now();
   ReplayResult r;
   r.dataset = data::loadDataset(opt.dataset, data::EncoderReadOptions{opt.lenient_time});
+  r.times.load_s = secondsSince(t_start);
   const data::Dataset& d = r.dataset;
   if (opt.fuse_groundtruth && !d.groundtruth)
     throw data::InputError((d.folder / "groundtruth.tum").string(), 0, "", "missing: needed by --fuse-groundtruth");
@@ -203,8 +204,10 @@ ReplayResult runReplay(const ReplayOptions& opt) {
     r.track.emplace();
     const fs::path images = opt.out / "replay_Images";
     if (opt.rawlog) fs::create_directories(images);
+    const auto t_video = std::chrono::steady_clock::now();
     camera_clock = trackVideoPipelined(d, *r.track, opt.stop, opt.progress, opt.rawlog ? &images : nullptr,
                                        &r.report_frame, opt.decoders, &r.decoding);
+    r.times.video_s = secondsSince(t_video);
     note(r, "video decoding: " + r.decoding);
     r.times.decode_s = r.track->decode_s;
     r.times.track_s = r.track->track_s;
@@ -532,7 +535,8 @@ void writeMetricsJson(const ReplayResult& r, const std::filesystem::path& path, 
   }
   j["calibration"] = c;
   const StageTimes& t = r.times;
-  j["times_s"] = {{"decode", t.decode_s}, {"track", t.track_s},       {"calibrate", t.calibrate_s},
+  j["times_s"] = {{"load", t.load_s},         {"video", t.video_s},       {"decode", t.decode_s},
+                  {"track", t.track_s},       {"calibrate", t.calibrate_s},
                   {"odometry", t.odometry_s}, {"fusion", t.fusion_s}, {"outputs", t.outputs_s},
                   {"wall", t.wall_s}};
   j["interrupted"] = r.interrupted;

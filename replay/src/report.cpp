@@ -405,10 +405,11 @@ void writeReport(const ReplayResult& r, const std::filesystem::path& path) {
   for (const std::string& n : r.notes) h += "<li>" + escape(n) + "</li>\n";
   h += "</ul>\n";
   const StageTimes& t = r.times;
-  h += fmt::format("<p class=\"cap\">Stage times: video decoding {:.2f} s and tracking {:.2f} s (parallel threads), "
-                   "calibration {:.2f} s, odometry {:.2f} s, fusion {:.2f} s, outputs and scores {:.2f} s; {:.2f} s "
-                   "in all.</p>\n",
-                   t.decode_s, t.track_s, t.calibrate_s, t.odometry_s, t.fusion_s, t.outputs_s, t.wall_s);
+  h += fmt::format("<p class=\"cap\">Stage times: loading {:.2f} s; video {:.2f} s (decoding {:.2f} s summed over "
+                   "the decoder threads, {}; tracking {:.2f} s beside it); calibration {:.2f} s, odometry {:.2f} s, "
+                   "fusion {:.2f} s, outputs and scores {:.2f} s; {:.2f} s in all.</p>\n",
+                   t.load_s, t.video_s, t.decode_s, escape(r.decoding.empty() ? "no video" : r.decoding), t.track_s,
+                   t.calibrate_s, t.odometry_s, t.fusion_s, t.outputs_s, t.wall_s);
   h += "<p class=\"cap\">Files: ";
   for (size_t k = 0; k < r.written.size(); ++k)
     h += (k ? ", " : "") + std::string("<code>") + escape(r.written[k].filename().string()) + "</code>";

@@ -103,14 +103,15 @@ struct VideoReader::Impl {
         const size_t limit = c + 1 == chunks ? std::numeric_limits<size_t>::max() : C;
         size_t n = 0;
         if (position == start) {
-          for (cv::Mat frame; n < limit && !stop; ++n) {
+          for (; n < limit && !stop; ++n) {
+            cv::Mat frame;  // a new buffer per frame: the queue holds the previous ones
             const auto t1 = clock::now();
             const bool ok = cap->read(frame);
             if (ok && tracking_image && frame.channels() == 3) frame = brightestChannel(frame);
             busy_s[d] = busy_s[d] + std::chrono::duration<double>(clock::now() - t1).count();
             if (!ok) break;
             ++position;
-            queues[static_cast<size_t>(d)]->push({Item::kFrame, frame.clone()});
+            queues[static_cast<size_t>(d)]->push({Item::kFrame, std::move(frame)});
           }
         }
         queues[static_cast<size_t>(d)]->push({Item::kEnd, {}});

@@ -77,9 +77,13 @@ struct ReplayOptions {
   bool allow_fallback = false;
 };
 
-// Wall time of each stage [s]; decode and track run in parallel threads.
+// Time of each stage [s]: load (reading the dataset), video (wall time of decoding and tracking,
+// which run in parallel threads: decode_s is summed over the decoder threads, track_s is the
+// tracker's), calibrate, odometry, fusion, outputs (files and scores), wall (the whole run
+// without report.html).
 struct StageTimes {
-  double decode_s = 0, track_s = 0, calibrate_s = 0, odometry_s = 0, fusion_s = 0, outputs_s = 0, wall_s = 0;
+  double load_s = 0, video_s = 0, decode_s = 0, track_s = 0, calibrate_s = 0, odometry_s = 0, fusion_s = 0,
+         outputs_s = 0, wall_s = 0;
 };
 
 struct ReplayResult {
