@@ -10,13 +10,14 @@ Command addEvaluateCommand(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
       "evaluate",
       "Score an estimated trajectory against a reference (both TUM files on the same clock).\n"
-      "Poses are matched by nearest timestamp within --max-diff; ATE is the position error\n"
-      "after --align; RPE compares relative motions over --delta seconds (TUM RGB-D benchmark\n"
-      "conventions). Prints a table; --json also writes the figures.\n"
+      "Poses are matched by timestamp within --max-diff (--association); ATE is the position\n"
+      "error after --align; RPE compares relative motions over --delta seconds (TUM RGB-D\n"
+      "benchmark conventions). Prints a table; --json also writes the figures.\n"
       "Example: omniloc evaluate run-01/groundtruth.tum out/odometry.tum --align none");
   auto reference = std::make_shared<std::string>();
   auto estimate = std::make_shared<std::string>();
   auto align = std::make_shared<std::string>("se2");
+  auto association = std::make_shared<std::string>("tum");
   auto opts = std::make_shared<data::EvaluateOptions>();
   auto json = std::make_shared<std::string>();
   cmd->add_option("REFERENCE.tum", *reference, "Reference trajectory (e.g. groundtruth.tum)")
@@ -26,13 +27,22 @@ Command addEvaluateCommand(CLI::App& app) {
                   "none: raw poses (dead-reckoning error); first: first matched poses made equal;\n"
                   "se2: least-squares rotation + translation of positions (Horn)")
       ->capture_default_str()->check(CLI::IsMember({"none", "first", "se2"}));
-  cmd->add_option("--max-diff", opts->max_diff_s, "Largest timestamp difference of a match [s]")
+  cmd->add_option("--association", *association,
+                  "tum: as the TUM benchmark's associate.py: pairs within --max-diff taken greedily\n"
+                  "by increasing time difference (an estimate that loses its nearest reference\n"
+                  "takes the next; ties to the earlier reference);\n"
+                  "unique: each estimate to its nearest reference only, one-to-one, the farther\n"
+                  "of two estimates on one reference left unmatched (omniloc's earlier rule)")
+      ->capture_default_str()->check(CLI::IsMember({"tum", "unique"}));
+  cmd->add_option("--max-diff", opts->max_diff_s,
+                  "Largest timestamp difference of a match [s] (tum: strictly less, as associate.py)")
       ->capture_default_str()->check(CLI::PositiveNumber);
   cmd->add_option("--delta", opts->delta_s, "RPE interval [s]")->capture_default_str()->check(CLI::PositiveNumber);
   cmd->add_option("--json", *json, "Also write the figures to this JSON file");
   return {cmd, [=]() {
     data::EvaluateOptions o = *opts;
     o.alignment = data::parseAlignment(*align);
+    o.association = data::parseAssociation(*association);
     const data::EvaluationResult r = data::evaluate(data::readTum(*reference), data::readTum(*estimate), o);
     fmt::print("{}", data::formatTable(r));
     if (!json->empty()) data::writeJson(r, *json);

@@ -4,7 +4,9 @@
 #include <cmath>
 #include <fstream>
 #include <numbers>
+#include <queue>
 #include <stdexcept>
+#include <tuple>
 
 #include <fmt/format.h>
 #include <mrpt/math/wrap2pi.h>
@@ -32,6 +34,20 @@ std::string toString(Alignment alignment) {
   return "?";
 }
 
+Association parseAssociation(const std::string& name) {
+  if (name == "tum") return Association::kTum;
+  if (name == "unique") return Association::kUnique;
+  throw std::invalid_argument(fmt::format("unknown association \"{}\" (tum, unique)", name));
+}
+
+std::string toString(Association association) {
+  switch (association) {
+    case Association::kTum: return "tum";
+    case Association::kUnique: return "unique";
+  }
+  return "?";
+}
+
 ErrorStats computeStats(std::vector<double> v) {
   ErrorStats s;
   s.count = v.size();
@@ -53,8 +69,55 @@ ErrorStats computeStats(std::vector<double> v) {
   return s;
 }
 
-std::vector<std::pair<size_t, size_t>> associate(const Trajectory& reference,
-                                                 const Trajectory& estimate, double max_diff_s) {
+namespace {
+
+using Pairs = std::vector<std::pair<size_t, size_t>>;
+
+// associate.py's greedy rule without its n * m candidate list. The smallest candidate left
+// always joins two untaken stamps that are neighbours in the time order of the untaken stamps
+// of both files (a stamp between them would be strictly closer to one end: stamps increase
+// strictly within a file), so only neighbours are queued; taking a pair makes its outer
+// neighbours adjacent.
+Pairs associateTum(const std::vector<double>& tr, const std::vector<double>& te, double max_diff_s) {
+  const size_t n = tr.size(), N = tr.size() + te.size(), kNone = N;
+  std::vector<size_t> node;  // merged time order: k < n is reference k, else estimate k - n
+  node.reserve(N);
+  for (size_t r = 0, e = 0; r < n || e < te.size();)
+    node.push_back(e == te.size() || (r < n && tr[r] <= te[e]) ? r++ : n + e++);
+  std::vector<size_t> prev(N), next(N);
+  for (size_t k = 0; k < N; ++k) prev[k] = k == 0 ? kNone : k - 1, next[k] = k + 1 == N ? kNone : k + 1;
+  std::vector<char> taken(N, 0);
+
+  struct Candidate {
+    double diff;
+    size_t ref, est, left, right;  // left, right: positions in `node`
+    bool operator>(const Candidate& o) const { return std::tie(diff, ref, est) > std::tie(o.diff, o.ref, o.est); }
+  };
+  std::priority_queue<Candidate, std::vector<Candidate>, std::greater<>> queue;
+  auto offer = [&](size_t left, size_t right) {
+    if (left == kNone || right == kNone || (node[left] < n) == (node[right] < n)) return;
+    const size_t r = std::min(node[left], node[right]), e = std::max(node[left], node[right]) - n;
+    const double diff = std::abs(tr[r] - te[e]);
+    if (diff < max_diff_s) queue.push({diff, r, e, left, right});
+  };
+  for (size_t k = 0; k + 1 < N; ++k) offer(k, k + 1);
+  Pairs pairs;
+  while (!queue.empty()) {
+    const Candidate c = queue.top();
+    queue.pop();
+    if (taken[c.left] || taken[c.right]) continue;
+    taken[c.left] = taken[c.right] = 1;
+    pairs.emplace_back(c.ref, c.est);
+    const size_t before = prev[c.left], after = next[c.right];
+    if (before != kNone) next[before] = after;
+    if (after != kNone) prev[after] = before;
+    offer(before, after);
+  }
+  std::sort(pairs.begin(), pairs.end(), [](const auto& a, const auto& b) { return a.second < b.second; });
+  return pairs;
+}
+
+Pairs associateUnique(const Trajectory& reference, const Trajectory& estimate, double max_diff_s) {
   const std::vector<double>& tr = reference.t_s;
   std::vector<long> claimed(tr.size(), -1);  // reference index -> estimate index
   std::vector<long> match(estimate.size(), -1);
@@ -86,6 +149,14 @@ std::vector<std::pair<size_t, size_t>> associate(const Trajectory& reference,
   return pairs;
 }
 
+}  // namespace
+
+std::vector<std::pair<size_t, size_t>> associate(const Trajectory& reference, const Trajectory& estimate,
+                                                 double max_diff_s, Association association) {
+  if (association == Association::kUnique) return associateUnique(reference, estimate, max_diff_s);
+  return associateTum(reference.t_s, estimate.t_s, max_diff_s);
+}
+
 TPose2D alignSE2(const Trajectory& reference, const Trajectory& estimate,
                  const std::vector<std::pair<size_t, size_t>>& pairs) {
   double mrx = 0, mry = 0, mex = 0, mey = 0;
@@ -115,7 +186,7 @@ EvaluationResult evaluate(const Trajectory& reference, const Trajectory& estimat
   res.options = options;
   res.reference_poses = reference.size();
   res.estimate_poses = estimate.size();
-  const auto pairs = associate(reference, estimate, options.max_diff_s);
+  const auto pairs = associate(reference, estimate, options.max_diff_s, options.association);
   res.matched = pairs.size();
   if (pairs.size() < 2)
     throw std::invalid_argument(fmt::format(
@@ -167,9 +238,10 @@ EvaluationResult evaluate(const Trajectory& reference, const Trajectory& estimat
 
 std::string formatTable(const EvaluationResult& r) {
   std::string out;
-  out += fmt::format("matched {} of {} estimate poses ({} reference), alignment {}, max diff {} s\n",
-                     r.matched, r.estimate_poses, r.reference_poses, toString(r.options.alignment),
-                     r.options.max_diff_s);
+  out += fmt::format(
+      "matched {} of {} estimate poses ({} reference), association {}, alignment {}, max diff {} s\n", r.matched,
+      r.estimate_poses, r.reference_poses, toString(r.options.association), toString(r.options.alignment),
+      r.options.max_diff_s);
   if (r.options.alignment != Alignment::kNone)
     out += fmt::format("T_ref_est: x {:.6f} m, y {:.6f} m, phi {:.4f} deg\n", r.T_ref_est.x,
                        r.T_ref_est.y, r.T_ref_est.phi * 180.0 / std::numbers::pi);
@@ -195,6 +267,7 @@ nlohmann::json statsJson(const ErrorStats& s) {
 
 std::string toJsonString(const EvaluationResult& r) {
   nlohmann::json j;
+  j["association"] = toString(r.options.association);
   j["alignment"] = toString(r.options.alignment);
   j["max_diff_s"] = r.options.max_diff_s;
   j["delta_s"] = r.options.delta_s;

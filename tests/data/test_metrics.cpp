@@ -1,7 +1,10 @@
 #include <omniloc/data/metrics.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
+#include <set>
+#include <tuple>
 
 #include <gtest/gtest.h>
 #include <mrpt/poses/CPose2D.h>
@@ -72,11 +75,113 @@ TEST(Metrics, AssociationIsOneToOne) {
   est.push_back(0.99, {1, 0, 0});
   est.push_back(1.005, {1, 0, 0});
   est.push_back(5.0, {1, 0, 0});
-  const auto pairs = associate(ref, est, 0.02);
-  ASSERT_EQ(pairs.size(), 1u);
-  EXPECT_EQ(pairs[0].first, 1u);
-  EXPECT_EQ(pairs[0].second, 1u);
+  for (Association a : {Association::kTum, Association::kUnique}) {
+    const auto pairs = associate(ref, est, 0.02, a);
+    ASSERT_EQ(pairs.size(), 1u);
+    EXPECT_EQ(pairs[0].first, 1u);
+    EXPECT_EQ(pairs[0].second, 1u);
+  }
   EXPECT_THROW(evaluate(ref, est, {}), std::invalid_argument);
+}
+
+Trajectory stamps(const std::vector<double>& t) {
+  Trajectory traj;
+  for (double s : t) traj.push_back(s, {s, 0, 0});
+  return traj;
+}
+
+using Pairs = std::vector<std::pair<size_t, size_t>>;
+
+// associate.py written out: every candidate, sorted by (difference, t_ref, t_est), taken
+// greedily; returned in estimate order.
+Pairs associatePy(const Trajectory& ref, const Trajectory& est, double max_diff_s) {
+  std::vector<std::tuple<double, double, double, size_t, size_t>> candidates;
+  for (size_t r = 0; r < ref.size(); ++r)
+    for (size_t e = 0; e < est.size(); ++e) {
+      const double diff = std::abs(ref.t_s[r] - est.t_s[e]);
+      if (diff < max_diff_s) candidates.emplace_back(diff, ref.t_s[r], est.t_s[e], r, e);
+    }
+  std::sort(candidates.begin(), candidates.end());
+  std::set<size_t> used_ref, used_est;
+  Pairs pairs;
+  for (const auto& [diff, tr, te, r, e] : candidates)
+    if (!used_ref.count(r) && !used_est.count(e)) {
+      used_ref.insert(r), used_est.insert(e);
+      pairs.emplace_back(r, e);
+    }
+  std::sort(pairs.begin(), pairs.end(), [](const auto& a, const auto& b) { return a.second < b.second; });
+  return pairs;
+}
+
+// Reference every 30 ms, estimates in pairs at +0 and +12 ms of every 60 ms: the +12 ms one is
+// nearest to the reference its +0 neighbour holds, and 18 ms from the next reference.
+TEST(Metrics, TumAssociationTakesTheNextReference) {
+  Trajectory ref, est;
+  for (int k = 0; k < 1000; ++k) ref.push_back(0.030 * k, {0.030 * k, 0, 0});
+  for (int k = 0; k < 500; ++k) {
+    est.push_back(0.060 * k, {0.060 * k, 0, 0});
+    est.push_back(0.060 * k + 0.012, {0.060 * k + 0.012, 0, 0});
+  }
+  const Pairs tum = associate(ref, est, 0.02, Association::kTum);
+  ASSERT_EQ(tum.size(), 1000u);
+  for (size_t k = 0; k < tum.size(); ++k) EXPECT_EQ(tum[k], std::make_pair(k, k));
+  EXPECT_EQ(tum, associatePy(ref, est, 0.02));
+  const Pairs unique = associate(ref, est, 0.02, Association::kUnique);
+  ASSERT_EQ(unique.size(), 500u);
+  for (size_t k = 0; k < unique.size(); ++k) EXPECT_EQ(unique[k], std::make_pair(2 * k, 2 * k));
+  EvaluateOptions o;
+  EXPECT_EQ(evaluate(ref, est, o).matched, 1000u);  // tum is the default
+  o.association = Association::kUnique;
+  EXPECT_EQ(evaluate(ref, est, o).matched, 500u);
+}
+
+// Differences exact in binary (multiples of 1/4): the ties are real ties.
+TEST(Metrics, TumAssociationTieGoesToTheEarlierReference) {
+  EXPECT_EQ(associate(stamps({0, 0.5}), stamps({0.25}), 0.3, Association::kTum), (Pairs{{0, 0}}));
+  EXPECT_EQ(associate(stamps({0.25}), stamps({0, 0.5}), 0.3, Association::kTum), (Pairs{{0, 0}}));
+  // (0.25, r0, e0) before (0.25, r1, e0): r1 is left for e1. Taking r1 for e0 would leave
+  // both r0 and e1 unmatched.
+  EXPECT_EQ(associate(stamps({0, 0.5}), stamps({0.25, 0.75}), 0.3, Association::kTum), (Pairs{{0, 0}, {1, 1}}));
+  // The earlier rule takes the later reference on a tie, and a claimed reference stays with
+  // the earlier estimate on a tie: e1 is left unmatched.
+  EXPECT_EQ(associate(stamps({0, 0.5}), stamps({0.25}), 0.3, Association::kUnique), (Pairs{{1, 0}}));
+  EXPECT_EQ(associate(stamps({0, 0.5}), stamps({0.25, 0.75}), 0.3, Association::kUnique), (Pairs{{1, 0}}));
+  // max_diff is exclusive for tum (as associate.py), inclusive for unique.
+  EXPECT_TRUE(associate(stamps({0}), stamps({0.25}), 0.25, Association::kTum).empty());
+  EXPECT_EQ(associate(stamps({0}), stamps({0.25}), 0.25, Association::kUnique), (Pairs{{0, 0}}));
+}
+
+TEST(Metrics, TumAssociationDiffersFromNearest) {
+  // e1 (0.04) is nearest to r0, which e0 holds at difference 0; greedy gives it r1 (0.06).
+  const Trajectory ref = stamps({0, 0.1}), est = stamps({0, 0.04});
+  EXPECT_EQ(associate(ref, est, 0.1, Association::kTum), (Pairs{{0, 0}, {1, 1}}));
+  EXPECT_EQ(associate(ref, est, 0.1, Association::kUnique), (Pairs{{0, 0}}));
+  // e1 (0.55) holds r1 (0.6); e0 (0.35) and e2 (0.85), both nearest to r1, fall back to r0 and
+  // r2 (0.35 away). The earlier rule matches e1 only.
+  const Trajectory ref3 = stamps({0, 0.6, 1.2}), est3 = stamps({0.35, 0.55, 0.85});
+  EXPECT_EQ(associate(ref3, est3, 0.4, Association::kTum), (Pairs{{0, 0}, {1, 1}, {2, 2}}));
+  EXPECT_EQ(associate(ref3, est3, 0.4, Association::kUnique), (Pairs{{1, 1}}));
+}
+
+// The neighbour-queue implementation against associate.py's n * m candidate list, on stamps on
+// a 1/1024 s grid (many exact ties), several rates and windows.
+TEST(Metrics, TumAssociationEqualsTheScriptOnRandomStamps) {
+  std::mt19937 rng(19);
+  for (int trial = 0; trial < 200; ++trial) {
+    std::uniform_int_distribution<int> count(0, 60), grid(0, 400);
+    auto draw = [&] {
+      std::set<int> k;
+      const int n = count(rng);
+      while (static_cast<int>(k.size()) < n) k.insert(grid(rng));
+      std::vector<double> t;
+      for (int v : k) t.push_back(v / 1024.0);
+      return stamps(t);
+    };
+    const Trajectory ref = draw(), est = draw();
+    const double max_diff_s = std::uniform_int_distribution<int>(1, 40)(rng) / 1024.0;
+    SCOPED_TRACE("trial " + std::to_string(trial));
+    EXPECT_EQ(associate(ref, est, max_diff_s, Association::kTum), associatePy(ref, est, max_diff_s));
+  }
 }
 
 }  // namespace

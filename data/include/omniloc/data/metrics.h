@@ -1,8 +1,14 @@
 #pragma once
 // Trajectory accuracy against a reference, with the conventions of the TUM RGB-D benchmark
 // scripts (so figures compare with published ones):
-// - association: each estimate stamp to the nearest reference stamp within max_diff_s,
-//   one-to-one (a reference stamp claimed twice keeps the closer estimate);
+// - association (Association): kTum, as associate.py: every pair (reference, estimate) with
+//   |t_ref - t_est| < max_diff_s is a candidate; candidates are taken in increasing order of
+//   (difference, reference index, estimate index) when neither end is taken yet, so an
+//   estimate that loses its nearest reference takes the next one, and on equal difference the
+//   earlier reference (then the earlier estimate) wins. kUnique (omniloc's earlier rule): each
+//   estimate to its nearest reference within max_diff_s (inclusive; on a tie the later one),
+//   one-to-one, a reference claimed twice keeps the closer (on a tie the earlier) estimate and
+//   the other estimate stays unmatched;
 // - ATE: position error after alignment (none, first pose, or least-squares SE(2) = Horn's
 //   method restricted to the plane);
 // - RPE over delta_s: for each matched i, j is the match closest to t_i + delta_s (skipped if
@@ -22,15 +28,20 @@ enum class Alignment { kNone, kFirst, kSE2 };
 Alignment parseAlignment(const std::string& name);  // "none" | "first" | "se2"
 std::string toString(Alignment alignment);
 
+enum class Association { kTum, kUnique };
+Association parseAssociation(const std::string& name);  // "tum" | "unique"
+std::string toString(Association association);
+
 struct ErrorStats {
   size_t count = 0;
   double rmse = 0, mean = 0, median = 0, std = 0, min = 0, max = 0;
 };
 ErrorStats computeStats(std::vector<double> values);
 
-// Index pairs (reference, estimate), in estimate-time order.
+// Index pairs (reference, estimate), in estimate-time order. O((n + m) log(n + m)).
 std::vector<std::pair<size_t, size_t>> associate(const Trajectory& reference,
-                                                 const Trajectory& estimate, double max_diff_s);
+                                                 const Trajectory& estimate, double max_diff_s,
+                                                 Association association = Association::kTum);
 
 // T_ref_est minimising sum |p_ref - T_ref_est * p_est|^2 over the pairs (planar Horn/Kabsch).
 mrpt::math::TPose2D alignSE2(const Trajectory& reference, const Trajectory& estimate,
@@ -40,6 +51,7 @@ struct EvaluateOptions {
   Alignment alignment = Alignment::kSE2;
   double max_diff_s = 0.02;
   double delta_s = 1.0;
+  Association association = Association::kTum;
 };
 
 struct EvaluationResult {
