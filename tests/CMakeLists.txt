@@ -15,7 +15,7 @@ endfunction()
 omniloc_test(test_docs SOURCES docs/test_figures.cpp)
 omniloc_test(test_data
   SOURCES data/test_platform.cpp data/test_readers.cpp data/test_metrics.cpp
-  LIBS omniloc::data mrpt::poses)
+  LIBS omniloc::data mrpt::poses nlohmann_json::nlohmann_json)
 omniloc_test(test_odometry
   SOURCES odometry/test_kinematics.cpp odometry/test_integrator.cpp odometry/test_optiodom_figures.cpp
           odometry/test_travel_model.cpp

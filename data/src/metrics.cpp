@@ -233,6 +233,9 @@ EvaluationResult evaluate(const Trajectory& reference, const Trajectory& estimat
   }
   res.rpe_translation_m = computeStats(rpe_t);
   res.rpe_rotation_deg = computeStats(rpe_r);
+  if (rpe_t.empty())
+    res.rpe_empty_reason = fmt::format("no pose pairs {} s apart within max diff {} s (matched poses span {:.3f} s)",
+                                       options.delta_s, options.max_diff_s, t_match.back() - t_match.front());
   return res;
 }
 
@@ -247,19 +250,25 @@ std::string formatTable(const EvaluationResult& r) {
                        r.T_ref_est.y, r.T_ref_est.phi * 180.0 / std::numbers::pi);
   out += fmt::format("{:<26} {:>6} {:>11} {:>11} {:>11} {:>11} {:>11}\n", "metric", "n", "rmse",
                      "mean", "median", "std", "max");
-  auto row = [&](const std::string& name, const ErrorStats& s) {
-    out += fmt::format("{:<26} {:>6} {:>11.6f} {:>11.6f} {:>11.6f} {:>11.6f} {:>11.6f}\n", name,
-                       s.count, s.rmse, s.mean, s.median, s.std, s.max);
+  auto row = [&](const std::string& name, const ErrorStats& s, const std::string& why_empty = "") {
+    if (s.empty())
+      out += fmt::format("{:<26} {:>6} {:>11}{}\n", name, 0, "n/a", why_empty.empty() ? "" : ": " + why_empty);
+    else
+      out += fmt::format("{:<26} {:>6} {:>11.6f} {:>11.6f} {:>11.6f} {:>11.6f} {:>11.6f}\n", name, s.count, s.rmse,
+                         s.mean, s.median, s.std, s.max);
   };
   row("ATE position [m]", r.ate_m);
   row("heading error [deg]", r.heading_deg);
-  row(fmt::format("RPE({} s) trans [m]", r.options.delta_s), r.rpe_translation_m);
+  row(fmt::format("RPE({} s) trans [m]", r.options.delta_s), r.rpe_translation_m, r.rpe_empty_reason);
   row(fmt::format("RPE({} s) rot [deg]", r.options.delta_s), r.rpe_rotation_deg);
   return out;
 }
 
 namespace {
 nlohmann::json statsJson(const ErrorStats& s) {
+  if (s.empty())
+    return {{"count", 0},   {"rmse", nullptr}, {"mean", nullptr}, {"median", nullptr},
+            {"std", nullptr}, {"min", nullptr},  {"max", nullptr}};
   return {{"count", s.count}, {"rmse", s.rmse}, {"mean", s.mean}, {"median", s.median},
           {"std", s.std},     {"min", s.min},   {"max", s.max}};
 }
@@ -279,6 +288,7 @@ std::string toJsonString(const EvaluationResult& r) {
   j["heading_error_deg"] = statsJson(r.heading_deg);
   j["rpe_translation_m"] = statsJson(r.rpe_translation_m);
   j["rpe_rotation_deg"] = statsJson(r.rpe_rotation_deg);
+  j["rpe_empty_reason"] = r.rpe_empty_reason.empty() ? nlohmann::json(nullptr) : nlohmann::json(r.rpe_empty_reason);
   j["max_position_error_m"] = r.ate_m.max;
   j["max_heading_error_deg"] = r.heading_deg.max;
   return j.dump(2);

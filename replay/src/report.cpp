@@ -195,10 +195,10 @@ std::string metricsTable(const ReplayResult& r) {
     if (it == r.metrics.end() || !it->second.count("none")) continue;
     const data::EvaluationResult& e = it->second.at("none");
     const auto se2 = it->second.find("se2");
-    h += fmt::format("<tr><td>{}</td><td>{}</td><td>{:.4f}</td><td>{:.4f}</td><td>{:.4f}</td><td>{:.4f}</td><td>{:.4f}</td>"
+    h += fmt::format("<tr><td>{}</td><td>{}</td><td>{:.4f}</td><td>{:.4f}</td><td>{:.4f}</td><td>{:.4f}</td><td>{}</td>"
                      "<td>{}</td></tr>\n",
                      name, e.matched, 1e3 * e.ate_m.rmse, 1e3 * e.ate_m.max, e.heading_deg.rmse, e.heading_deg.max,
-                     1e3 * e.rpe_translation_m.rmse,
+                     e.rpe_translation_m.empty() ? "n/a" : fmt::format("{:.4f}", 1e3 * e.rpe_translation_m.rmse),
                      se2 != it->second.end() ? fmt::format("{:.4f}", 1e3 * se2->second.ate_m.rmse) : "");
   }
   return h + "</table><p>Against groundtruth.tum on the encoder clock, no alignment unless stated (metrics.json has "

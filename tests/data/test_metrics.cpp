@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 #include <mrpt/poses/CPose2D.h>
+#include <nlohmann/json.hpp>
 
 namespace omniloc::data {
 namespace {
@@ -66,6 +67,49 @@ TEST(Metrics, RpeOfConstantScaleError) {
   EXPECT_EQ(r.rpe_translation_m.count, 401u);
   EXPECT_NEAR(r.rpe_translation_m.rmse, 0.1, 1e-9);
   EXPECT_NEAR(r.ate_m.max, 0.5, 1e-9);
+}
+
+// RPE over a delta longer than the trajectory has no pairs: count 0, null in JSON, n/a with the
+// reason in the table (not rmse 0).
+TEST(Metrics, RpeWithoutPairsIsEmptyNotZero) {
+  Trajectory ref, est;
+  for (int k = 0; k <= 50; ++k) {
+    ref.push_back(k * 0.01, {k * 0.01, 0, 0});
+    est.push_back(k * 0.01, {k * 0.011, 0, 0});
+  }
+  EvaluateOptions o;
+  o.alignment = Alignment::kNone;
+  o.max_diff_s = 0.005;
+  o.delta_s = 1.0;
+  const EvaluationResult r = evaluate(ref, est, o);
+  EXPECT_EQ(r.matched, 51u);
+  EXPECT_TRUE(r.rpe_translation_m.empty());
+  EXPECT_TRUE(r.rpe_rotation_deg.empty());
+  EXPECT_FALSE(r.ate_m.empty());
+  const std::string reason = "no pose pairs 1 s apart within max diff 0.005 s (matched poses span 0.500 s)";
+  EXPECT_EQ(r.rpe_empty_reason, reason);
+
+  const nlohmann::json j = nlohmann::json::parse(toJsonString(r));
+  for (const char* stat : {"rpe_translation_m", "rpe_rotation_deg"}) {
+    EXPECT_EQ(j[stat]["count"], 0) << stat;
+    for (const char* f : {"rmse", "mean", "median", "std", "min", "max"}) EXPECT_TRUE(j[stat][f].is_null()) << stat << f;
+  }
+  EXPECT_EQ(j["rpe_empty_reason"], reason);
+  EXPECT_DOUBLE_EQ(j["ate_m"]["max"].get<double>(), r.ate_m.max);
+
+  const std::string table = formatTable(r);
+  EXPECT_NE(table.find("RPE(1 s) trans [m]              0         n/a: " + reason + "\n"), std::string::npos) << table;
+  EXPECT_NE(table.find("RPE(1 s) rot [deg]              0         n/a\n"), std::string::npos) << table;
+
+  // With pairs: numbers, and no reason.
+  o.delta_s = 0.2;
+  const EvaluationResult full = evaluate(ref, est, o);
+  EXPECT_EQ(full.rpe_translation_m.count, 31u);
+  EXPECT_TRUE(full.rpe_empty_reason.empty());
+  const nlohmann::json jf = nlohmann::json::parse(toJsonString(full));
+  EXPECT_NEAR(jf["rpe_translation_m"]["rmse"].get<double>(), 0.02, 1e-9);
+  EXPECT_TRUE(jf["rpe_empty_reason"].is_null());
+  EXPECT_EQ(formatTable(full).find("n/a"), std::string::npos);
 }
 
 TEST(Metrics, AssociationIsOneToOne) {

@@ -13,7 +13,8 @@
 //   method restricted to the plane);
 // - RPE over delta_s: for each matched i, j is the match closest to t_i + delta_s (skipped if
 //   farther than max_diff_s), E = (est_j^-1 est_i)^-1 (ref_j^-1 ref_i); translation |E.t|,
-//   rotation |E.phi|.
+//   rotation |E.phi|. No such pair (delta_s longer than the run, gaps): empty stats and
+//   rpe_empty_reason.
 
 #include <omniloc/data/trajectory.h>
 
@@ -32,9 +33,11 @@ enum class Association { kTum, kUnique };
 Association parseAssociation(const std::string& name);  // "tum" | "unique"
 std::string toString(Association association);
 
+// count 0 = no values (the others are then meaningless: null in JSON, n/a in the table).
 struct ErrorStats {
   size_t count = 0;
   double rmse = 0, mean = 0, median = 0, std = 0, min = 0, max = 0;
+  bool empty() const { return count == 0; }
 };
 ErrorStats computeStats(std::vector<double> values);
 
@@ -62,6 +65,7 @@ struct EvaluationResult {
   ErrorStats heading_deg;            // |heading error| after alignment
   ErrorStats rpe_translation_m;
   ErrorStats rpe_rotation_deg;
+  std::string rpe_empty_reason;      // why the RPE stats are empty; "" when they are not
 };
 
 // Throws std::invalid_argument when fewer than two poses match.
