@@ -18,6 +18,7 @@ Command addEvaluateCommand(CLI::App& app) {
   auto estimate = std::make_shared<std::string>();
   auto align = std::make_shared<std::string>("se2");
   auto association = std::make_shared<std::string>("tum");
+  auto rpe_convention = std::make_shared<std::string>("tum");
   auto opts = std::make_shared<data::EvaluateOptions>();
   auto json = std::make_shared<std::string>();
   cmd->add_option("REFERENCE.tum", *reference, "Reference trajectory (e.g. groundtruth.tum)")
@@ -38,11 +39,18 @@ Command addEvaluateCommand(CLI::App& app) {
                   "Largest timestamp difference of a match [s] (tum: strictly less, as associate.py)")
       ->capture_default_str()->check(CLI::PositiveNumber);
   cmd->add_option("--delta", opts->delta_s, "RPE interval [s]")->capture_default_str()->check(CLI::PositiveNumber);
+  cmd->add_option("--rpe-convention", *rpe_convention,
+                  "Relative error E from A = est_i^-1 est_j, B = ref_i^-1 ref_j (t_j = t_i + delta):\n"
+                  "tum: E = A B^-1, as the TUM benchmark's evaluate_rpe.py;\n"
+                  "evo: E = B^-1 A, as evo and the TUM RGB-D paper. Same rotation error; the\n"
+                  "translation error differs when the heading error is not zero")
+      ->capture_default_str()->check(CLI::IsMember({"tum", "evo"}));
   cmd->add_option("--json", *json, "Also write the figures to this JSON file");
   return {cmd, [=]() {
     data::EvaluateOptions o = *opts;
     o.alignment = data::parseAlignment(*align);
     o.association = data::parseAssociation(*association);
+    o.rpe_convention = data::parseRpeConvention(*rpe_convention);
     const data::EvaluationResult r = data::evaluate(data::readTum(*reference), data::readTum(*estimate), o);
     fmt::print("{}", data::formatTable(r));
     if (!json->empty()) data::writeJson(r, *json);

@@ -48,6 +48,20 @@ std::string toString(Association association) {
   return "?";
 }
 
+RpeConvention parseRpeConvention(const std::string& name) {
+  if (name == "tum") return RpeConvention::kTum;
+  if (name == "evo") return RpeConvention::kEvo;
+  throw std::invalid_argument(fmt::format("unknown RPE convention \"{}\" (tum, evo)", name));
+}
+
+std::string toString(RpeConvention convention) {
+  switch (convention) {
+    case RpeConvention::kTum: return "tum";
+    case RpeConvention::kEvo: return "evo";
+  }
+  return "?";
+}
+
 ErrorStats computeStats(std::vector<double> v) {
   ErrorStats s;
   s.count = v.size();
@@ -225,9 +239,11 @@ EvaluationResult evaluate(const Trajectory& reference, const Trajectory& estimat
     size_t j = static_cast<size_t>(it - t_match.begin());
     if (j == t_match.size() || (j > 0 && target - t_match[j - 1] < t_match[j] - target)) --j;
     if (std::abs(t_match[j] - target) > options.max_diff_s) continue;
-    const CPose2D d_est = est[i] - est[j];  // est_j^-1 est_i
-    const CPose2D d_ref = ref[i] - ref[j];
-    const CPose2D E = d_ref - d_est;        // d_est^-1 d_ref
+    // MRPT: a - b = b^-1 a.
+    const CPose2D A = est[j] - est[i], B = ref[j] - ref[i];
+    CPose2D B_inv = B;
+    B_inv.inverse();
+    const CPose2D E = options.rpe_convention == RpeConvention::kTum ? A + B_inv : B_inv + A;
     rpe_t.push_back(std::hypot(E.x(), E.y()));
     rpe_r.push_back(std::abs(mrpt::math::wrapToPi(E.phi())) * 180.0 / std::numbers::pi);
   }
@@ -242,9 +258,10 @@ EvaluationResult evaluate(const Trajectory& reference, const Trajectory& estimat
 std::string formatTable(const EvaluationResult& r) {
   std::string out;
   out += fmt::format(
-      "matched {} of {} estimate poses ({} reference), association {}, alignment {}, max diff {} s\n", r.matched,
-      r.estimate_poses, r.reference_poses, toString(r.options.association), toString(r.options.alignment),
-      r.options.max_diff_s);
+      "matched {} of {} estimate poses ({} reference), association {}, alignment {}, max diff {} s, RPE "
+      "convention {}\n",
+      r.matched, r.estimate_poses, r.reference_poses, toString(r.options.association),
+      toString(r.options.alignment), r.options.max_diff_s, toString(r.options.rpe_convention));
   if (r.options.alignment != Alignment::kNone)
     out += fmt::format("T_ref_est: x {:.6f} m, y {:.6f} m, phi {:.4f} deg\n", r.T_ref_est.x,
                        r.T_ref_est.y, r.T_ref_est.phi * 180.0 / std::numbers::pi);
@@ -280,6 +297,7 @@ std::string toJsonString(const EvaluationResult& r) {
   j["alignment"] = toString(r.options.alignment);
   j["max_diff_s"] = r.options.max_diff_s;
   j["delta_s"] = r.options.delta_s;
+  j["rpe_convention"] = toString(r.options.rpe_convention);
   j["reference_poses"] = r.reference_poses;
   j["estimate_poses"] = r.estimate_poses;
   j["matched"] = r.matched;

@@ -2,10 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <random>
 #include <set>
 #include <tuple>
 
+#include <Eigen/Core>
+#include <Eigen/LU>
 #include <gtest/gtest.h>
 #include <mrpt/poses/CPose2D.h>
 #include <nlohmann/json.hpp>
@@ -69,6 +72,78 @@ TEST(Metrics, RpeOfConstantScaleError) {
   EXPECT_NEAR(r.ate_m.max, 0.5, 1e-9);
 }
 
+// One relative motion: the reference goes 1 m along x, the estimate too but turns 0.1 rad.
+// A = (1, 0, 0.1), B = (1, 0, 0): tum E = A B^-1 has t = (1, 0) - R(0.1) (1, 0), length
+// 2 sin(0.05); evo E = B^-1 A has t = (1, 0) - (1, 0) = 0. Rotation 0.1 rad in both.
+TEST(Metrics, RpeConventionsOnOneMotion) {
+  Trajectory ref, est;
+  ref.push_back(0, {0, 0, 0});
+  ref.push_back(1, {1, 0, 0});
+  est.push_back(0, {0, 0, 0});
+  est.push_back(1, {1, 0, 0.1});
+  EvaluateOptions o;
+  o.alignment = Alignment::kNone;
+  const EvaluationResult tum = evaluate(ref, est, o);
+  o.rpe_convention = RpeConvention::kEvo;
+  const EvaluationResult evo = evaluate(ref, est, o);
+  ASSERT_EQ(tum.rpe_translation_m.count, 1u);
+  ASSERT_EQ(evo.rpe_translation_m.count, 1u);
+  EXPECT_NEAR(tum.rpe_translation_m.rmse, 2 * std::sin(0.05), 1e-12);
+  EXPECT_NEAR(evo.rpe_translation_m.rmse, 0, 1e-12);
+  EXPECT_NEAR(tum.rpe_rotation_deg.rmse, 0.1 * 180 / std::numbers::pi, 1e-9);
+  EXPECT_NEAR(evo.rpe_rotation_deg.rmse, 0.1 * 180 / std::numbers::pi, 1e-9);
+}
+
+Eigen::Matrix3d homogeneous(const mrpt::math::TPose2D& p) {
+  Eigen::Matrix3d H;
+  H << std::cos(p.phi), -std::sin(p.phi), p.x, std::sin(p.phi), std::cos(p.phi), p.y, 0, 0, 1;
+  return H;
+}
+
+// A curving reference and an estimate with seeded jitter: 2 mm in position, and in heading
+// growing along the run (sigma 0.005 rad per second). With exact positions the tum error of a
+// pair turns with the heading error at its later pose, the evo error with that at its earlier
+// one, so tum comes out larger here. RPE rmse of each convention against the definitions
+// written with 3x3 matrices.
+TEST(Metrics, RpeConventionsOnJitteryData) {
+  const Trajectory ref = lissajous(0.01, 1001);
+  std::mt19937 rng(7);
+  std::normal_distribution<double> noise(0, 1);
+  Trajectory est;
+  for (size_t k = 0; k < ref.size(); ++k) {
+    const mrpt::math::TPose2D& p = ref.T_world_body[k];
+    const double dx = 0.002 * noise(rng), dy = 0.002 * noise(rng), dphi = 0.005 * ref.t_s[k] * noise(rng);
+    est.push_back(ref.t_s[k], {p.x + dx, p.y + dy, p.phi + dphi});
+  }
+  const size_t step = 100;  // delta 1 s at 100 Hz
+  double sum_tum = 0, sum_evo = 0, sum_rot = 0;
+  size_t n = 0;
+  for (size_t i = 0; i + step < ref.size(); ++i, ++n) {
+    const size_t j = i + step;
+    const Eigen::Matrix3d A = homogeneous(est.T_world_body[i]).inverse() * homogeneous(est.T_world_body[j]);
+    const Eigen::Matrix3d B = homogeneous(ref.T_world_body[i]).inverse() * homogeneous(ref.T_world_body[j]);
+    const Eigen::Matrix3d E_tum = A * B.inverse(), E_evo = B.inverse() * A;
+    sum_tum += E_tum.block<2, 1>(0, 2).squaredNorm();
+    sum_evo += E_evo.block<2, 1>(0, 2).squaredNorm();
+    sum_rot += std::pow(std::atan2(E_tum(1, 0), E_tum(0, 0)) * 180 / std::numbers::pi, 2);
+  }
+  const double tum_rmse = std::sqrt(sum_tum / n), evo_rmse = std::sqrt(sum_evo / n), rot_rmse = std::sqrt(sum_rot / n);
+  ASSERT_GT(tum_rmse, 1.1 * evo_rmse);  // the data tells the two apart
+
+  EvaluateOptions o{Alignment::kNone, 0.005, 1.0};
+  const EvaluationResult tum = evaluate(ref, est, o);
+  o.rpe_convention = RpeConvention::kEvo;
+  const EvaluationResult evo = evaluate(ref, est, o);
+  ASSERT_EQ(tum.rpe_translation_m.count, n);
+  ASSERT_EQ(evo.rpe_translation_m.count, n);
+  EXPECT_NEAR(tum.rpe_translation_m.rmse, tum_rmse, 1e-12);
+  EXPECT_NEAR(evo.rpe_translation_m.rmse, evo_rmse, 1e-12);
+  EXPECT_NEAR(tum.rpe_rotation_deg.rmse, rot_rmse, 1e-9);
+  EXPECT_NEAR(evo.rpe_rotation_deg.rmse, rot_rmse, 1e-9);
+  std::printf("RPE(1 s) trans rmse on jittery data: tum %.6f m, evo %.6f m; rot %.4f deg\n", tum_rmse, evo_rmse,
+              rot_rmse);
+}
+
 // RPE over a delta longer than the trajectory has no pairs: count 0, null in JSON, n/a with the
 // reason in the table (not rmse 0).
 TEST(Metrics, RpeWithoutPairsIsEmptyNotZero) {
@@ -92,7 +167,8 @@ TEST(Metrics, RpeWithoutPairsIsEmptyNotZero) {
   const nlohmann::json j = nlohmann::json::parse(toJsonString(r));
   for (const char* stat : {"rpe_translation_m", "rpe_rotation_deg"}) {
     EXPECT_EQ(j[stat]["count"], 0) << stat;
-    for (const char* f : {"rmse", "mean", "median", "std", "min", "max"}) EXPECT_TRUE(j[stat][f].is_null()) << stat << f;
+    for (const char* f : {"rmse", "mean", "median", "std", "min", "max"})
+      EXPECT_TRUE(j[stat][f].is_null()) << stat << f;
   }
   EXPECT_EQ(j["rpe_empty_reason"], reason);
   EXPECT_DOUBLE_EQ(j["ate_m"]["max"].get<double>(), r.ate_m.max);

@@ -12,9 +12,14 @@
 // - ATE: position error after alignment (none, first pose, or least-squares SE(2) = Horn's
 //   method restricted to the plane);
 // - RPE over delta_s: for each matched i, j is the match closest to t_i + delta_s (skipped if
-//   farther than max_diff_s), E = (est_j^-1 est_i)^-1 (ref_j^-1 ref_i); translation |E.t|,
-//   rotation |E.phi|. No such pair (delta_s longer than the run, gaps): empty stats and
-//   rpe_empty_reason.
+//   farther than max_diff_s); with the relative motions A = est_i^-1 est_j, B = ref_i^-1 ref_j
+//   the error E is (RpeConvention)
+//     kTum: E = A B^-1 = (est_j^-1 est_i)^-1 (ref_j^-1 ref_i), as evaluate_rpe.py
+//           (ominus(ominus(est_j, est_i), ominus(ref_j, ref_i))): |E.t| = |t_A - R(phi_A - phi_B) t_B|;
+//     kEvo: E = B^-1 A = (ref_i^-1 ref_j)^-1 (est_i^-1 est_j), as evo and the TUM RGB-D paper
+//           write it: |E.t| = |t_A - t_B|;
+//   translation |E.t|, rotation |E.phi| = |phi_A - phi_B| (the same in both). No such pair
+//   (delta_s longer than the run, gaps): empty stats and rpe_empty_reason.
 
 #include <omniloc/data/trajectory.h>
 
@@ -32,6 +37,10 @@ std::string toString(Alignment alignment);
 enum class Association { kTum, kUnique };
 Association parseAssociation(const std::string& name);  // "tum" | "unique"
 std::string toString(Association association);
+
+enum class RpeConvention { kTum, kEvo };
+RpeConvention parseRpeConvention(const std::string& name);  // "tum" | "evo"
+std::string toString(RpeConvention convention);
 
 // count 0 = no values (the others are then meaningless: null in JSON, n/a in the table).
 struct ErrorStats {
@@ -55,6 +64,7 @@ struct EvaluateOptions {
   double max_diff_s = 0.02;
   double delta_s = 1.0;
   Association association = Association::kTum;
+  RpeConvention rpe_convention = RpeConvention::kTum;
 };
 
 struct EvaluationResult {
