@@ -51,7 +51,7 @@ Command addEvaluateCommand(CLI::App& app) {
     o.alignment = data::parseAlignment(*align);
     o.association = data::parseAssociation(*association);
     o.rpe_convention = data::parseRpeConvention(*rpe_convention);
-    const data::EvaluationResult r = data::evaluate(data::readTum(*reference), data::readTum(*estimate), o);
+    const data::EvaluationResult r = data::evaluateFiles(*reference, *estimate, o);
     fmt::print("{}", data::formatTable(r));
     if (!json->empty()) data::writeJson(r, *json);
     return 0;

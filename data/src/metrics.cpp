@@ -1,5 +1,7 @@
 #include <omniloc/data/metrics.h>
 
+#include <omniloc/data/error.h>
+
 #include <algorithm>
 #include <cmath>
 #include <fstream>
@@ -253,6 +255,23 @@ EvaluationResult evaluate(const Trajectory& reference, const Trajectory& estimat
     res.rpe_empty_reason = fmt::format("no pose pairs {} s apart within max diff {} s (matched poses span {:.3f} s)",
                                        options.delta_s, options.max_diff_s, t_match.back() - t_match.front());
   return res;
+}
+
+EvaluationResult evaluateFiles(const std::filesystem::path& reference, const std::filesystem::path& estimate,
+                               const EvaluateOptions& options) {
+  auto read = [](const std::filesystem::path& path) {
+    Trajectory t = readTum(path);
+    if (t.empty()) {
+      std::error_code ec;
+      const bool empty = std::filesystem::file_size(path, ec) == 0 && !ec;
+      throw InputError(path.string(), 0, "",
+                       empty ? "the file is empty: no poses to evaluate"
+                             : "no poses to evaluate (only comments and blank lines)");
+    }
+    return t;
+  };
+  const Trajectory ref = read(reference);
+  return evaluate(ref, read(estimate), options);
 }
 
 std::string formatTable(const EvaluationResult& r) {

@@ -1,5 +1,7 @@
 #include <omniloc/data/metrics.h>
 
+#include <omniloc/data/error.h>
+
 #include <algorithm>
 #include <cmath>
 #include <numbers>
@@ -12,6 +14,8 @@
 #include <gtest/gtest.h>
 #include <mrpt/poses/CPose2D.h>
 #include <nlohmann/json.hpp>
+
+#include "support/temp_dir.h"
 
 namespace omniloc::data {
 namespace {
@@ -202,6 +206,33 @@ TEST(Metrics, AssociationIsOneToOne) {
     EXPECT_EQ(pairs[0].second, 1u);
   }
   EXPECT_THROW(evaluate(ref, est, {}), std::invalid_argument);
+}
+
+// An empty file is named as such, not reported as a clock mismatch.
+TEST(Metrics, EmptyFileIsNamed) {
+  test::TempDir dir;
+  const auto ref = dir.write("groundtruth.tum", "0 0 0 0 0 0 0 1\n1 1 0 0 0 0 0 1\n");
+  const auto empty = dir.write("odometry.tum", "");
+  const auto comments = dir.write("comments.tum", "# t x y z qx qy qz qw\n\n");
+  test::expectError<InputError>([&] { evaluateFiles(ref, empty, {}); },
+                                empty.string() + ": the file is empty: no poses to evaluate");
+  test::expectError<InputError>([&] { evaluateFiles(empty, ref, {}); },
+                                empty.string() + ": the file is empty: no poses to evaluate");
+  test::expectError<InputError>([&] { evaluateFiles(ref, comments, {}); },
+                                comments.string() + ": no poses to evaluate (only comments and blank lines)");
+  EXPECT_EQ(evaluateFiles(ref, ref, {}).matched, 2u);
+  // Poses on another clock still get the clock hint.
+  const auto later = dir.write("later.tum", "100 0 0 0 0 0 0 1\n101 1 0 0 0 0 0 1\n");
+  EXPECT_THROW(
+      {
+        try {
+          evaluateFiles(ref, later, {});
+        } catch (const std::invalid_argument& e) {
+          EXPECT_NE(std::string(e.what()).find("same clock"), std::string::npos) << e.what();
+          throw;
+        }
+      },
+      std::invalid_argument);
 }
 
 Trajectory stamps(const std::vector<double>& t) {

@@ -81,6 +81,9 @@ struct EvaluationResult {
 // Throws std::invalid_argument when fewer than two poses match.
 EvaluationResult evaluate(const Trajectory& reference, const Trajectory& estimate,
                           const EvaluateOptions& options);
+// readTum of both files, then evaluate; throws InputError naming a file without poses.
+EvaluationResult evaluateFiles(const std::filesystem::path& reference, const std::filesystem::path& estimate,
+                               const EvaluateOptions& options);
 
 std::string formatTable(const EvaluationResult& result);
 void writeJson(const EvaluationResult& result, const std::filesystem::path& path);
