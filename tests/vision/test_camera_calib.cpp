@@ -139,6 +139,10 @@ TEST(CameraCalib, FloorPointsFileErrors) {
   const auto bad = dir.write("bad.csv", "x,y,z,u,v\n0,0,0,1,2\n1,0,0,3,4\n0,1,0,5,q6\n1,1,0,7,8\n");
   test::expectError<data::InputError>([&] { readFloorPoints(bad); },
                                       bad.string() + ":4: v: not a finite number: \"q6\"");
+  // Found while writing the floor_points fuzz target: a trailing comma was read as 5 fields.
+  const auto trailing = dir.write("trailing.csv", "x,y,z,u,v\n0,0,0,1,2\n1,0,0,3,4,\n0,1,0,5,6\n1,1,0,7,8\n");
+  test::expectError<data::InputError>([&] { readFloorPoints(trailing); },
+                                      trailing.string() + ":3: expected 5 fields, got 6");
   const auto few = dir.write("few.csv", "x,y,z,u,v\n0,0,0,1,2\n");
   test::expectError<data::InputError>([&] { readFloorPoints(few); },
                                       few.string() + ": 1 points; the extrinsic needs at least 4");
