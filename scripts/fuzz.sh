@@ -17,7 +17,8 @@ while [ $# -gt 0 ]; do
     *) targets+=("$1"); shift ;;
   esac
 done
-[ ${#targets[@]} -gt 0 ] || targets=(encoders frames tum platform camera calib optiodom_run optiodom_meta live_line)
+[ ${#targets[@]} -gt 0 ] || targets=(encoders frames tum platform camera calib optiodom_run optiodom_meta live_line
+                                    floor_points sim_config)
 bin="$build/bin/omniloc_fuzz"
 [ -x "$bin" ] || { echo "fuzz.sh: $bin missing: cmake --preset asan && cmake --build --preset asan --target omniloc_fuzz" >&2; exit 2; }
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1}

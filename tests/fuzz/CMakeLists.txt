@@ -3,10 +3,12 @@
 #   of every target, scripts/fuzz.sh a long run (>= 10^6 inputs each).
 # - OMNILOC_LIBFUZZER=ON (clang only): one libFuzzer binary fuzz_<target> per target.
 add_library(omniloc_fuzz_targets STATIC targets.cpp)
-target_link_libraries(omniloc_fuzz_targets PUBLIC omniloc::data omniloc::odometry)
+target_link_libraries(omniloc_fuzz_targets PUBLIC omniloc::data omniloc::odometry omniloc::vision omniloc::sim
+                      omniloc::live PRIVATE spdlog::spdlog)
 omniloc_warnings(omniloc_fuzz_targets)
 
-set(OMNILOC_FUZZ_TARGETS encoders frames tum platform camera calib optiodom_run optiodom_meta live_line)
+set(OMNILOC_FUZZ_TARGETS encoders frames tum platform camera calib optiodom_run optiodom_meta live_line
+    floor_points sim_config)
 set(OMNILOC_FUZZ_SLICE_RUNS 3000 CACHE STRING "Mutated inputs per target in the ctest fuzz slice")
 
 if(OMNILOC_LIBFUZZER)

@@ -8,16 +8,22 @@
 #include <omniloc/data/optiodom.h>
 #include <omniloc/data/platform.h>
 #include <omniloc/data/trajectory.h>
+#include <omniloc/live/sources.h>
 #include <omniloc/odometry/odometry.h>
+#include <omniloc/sim/simulator.h>
+#include <omniloc/vision/camera_calib.h>
 
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
+#include <fstream>
+#include <iterator>
 #include <random>
 #include <string>
 
 #include <Eigen/Core>
+#include <spdlog/spdlog.h>
 #include <unistd.h>
 
 namespace omniloc::fuzz {
@@ -214,12 +220,76 @@ Outcome optiodomMeta(const fs::path& file) {
   return Outcome::kParsed;
 }
 
-// HOOK(live encoder line protocol): the live app (live/, being written) reads lines
-// `t,enc1,...,encN`, the grammar of an encoders.csv row. Until its parser lands, this target
-// parses each input as the rows of a 4-wheel encoders.csv (fixed header prepended) with the
-// live rule for time (non-increasing t reported by the decoder, not fatal). When live/ has a
-// line parser, call it here on each line of the input instead (same Outcome contract).
-Outcome liveEncoderLines(const fs::path& file) { return encoders(file, true); }
+// The live encoder protocol: live::EncoderLineParser on each line of the input, cut at '\n'
+// as the serial and UDP sources do (a last line without '\n' included, as the file source
+// reads it), for a 4-wheel platform with 3 malformed lines in a row fatal.
+Outcome liveEncoderLines(const fs::path& file) {
+  spdlog::set_level(spdlog::level::off);  // one warning per skipped line otherwise
+  std::ifstream in(file, std::ios::binary);
+  const std::string bytes{std::istreambuf_iterator<char>(in), {}};
+  live::EncoderLineParser parser(file.string(), 4, 3);
+  size_t fed = 0, samples = 0;
+  double last_t = 0;
+  try {
+    for (size_t start = 0; start < bytes.size();) {
+      const size_t end = std::min(bytes.find('\n', start), bytes.size());
+      const std::optional<live::EncoderSample> s = parser.parse(std::string_view(bytes).substr(start, end - start));
+      ++fed;
+      start = end + 1;
+      if (!s) continue;
+      require(s->ticks.size() == 4, file, "sample without 4 counters");
+      require(finite(s->t_encoder_s), file, "sample t not finite");
+      if (samples++ > 0) require(s->t_encoder_s > last_t, file, "sample t does not increase");
+      last_t = s->t_encoder_s;
+    }
+  } catch (const data::InputError& e) {
+    require(e.line() == static_cast<int>(fed + 1), file, "InputError names another line than the one parsed");
+    throw;
+  }
+  require(parser.lines() == fed, file, "parser line count differs from the lines fed");
+  require(samples + parser.malformed() <= fed, file, "more samples and malformed lines than lines");
+  return Outcome::kParsed;
+}
+
+Outcome floorPoints(const fs::path& file) {
+  const std::vector<vision::FloorPoint> points = vision::readFloorPoints(file);
+  require(points.size() >= 4, file, "fewer than 4 floor points accepted");
+  for (const vision::FloorPoint& p : points)
+    require(p.p_world.allFinite() && p.px.allFinite(), file, "floor point not finite");
+  return Outcome::kParsed;
+}
+
+// A --config file applied to a scenario: every value that it can set stays finite and within
+// the documented ranges and cross-checks.
+Outcome simConfig(const fs::path& file) {
+  static const sim::ScenarioConfig kBase = sim::makeScenario("square", 1);
+  sim::ScenarioConfig c = kBase;
+  sim::applyConfigFile(c, file);
+  const sim::PlantParams& p = c.plant;
+  require(finite(p.friction.mu_static) && finite(p.friction.mu_kinetic) && p.friction.mu_kinetic >= 0 &&
+              p.friction.mu_kinetic <= p.friction.mu_static,
+          file, "friction");
+  for (const auto& w : p.wheels)
+    require(w.radius_m > 0 && finite(w.radius_m) && finite(w.toe_rad) && finite(w.ripple) && finite(w.floor_height_m) &&
+                w.spring_N_per_m > 0 && finite(w.spring_N_per_m),
+            file, "wheel parameters");
+  require(finite(p.half_base_m) && p.half_base_m > 0, file, "half_base");
+  require(p.chassis.arm_com_body_m.allFinite() && finite(p.chassis.arm_mass_kg) &&
+              finite(p.chassis.arm_com_height_m),
+          file, "arm");
+  require(c.physics_substeps >= 1 && c.physics_substeps <= 100, file, "physics_substeps");
+  require(c.encoders.rate_hz > 0 && c.encoders.jitter_s >= 0 && 2 * c.encoders.jitter_s * c.encoders.rate_hz < 1, file,
+          "encoder rate and jitter");
+  require(c.camera.fps > 0 && finite(c.camera.fps) && finite(c.camera.time_offset_s), file, "camera");
+  for (size_t k = 0; k < c.arm_moves.size(); ++k) {
+    const sim::ArmMove& m = c.arm_moves[k];
+    require(m.t_start_s >= 0 && m.t_end_s >= m.t_start_s && m.arm_com_body_m.allFinite(), file, "arm move");
+    if (k > 0) require(m.t_start_s >= c.arm_moves[k - 1].t_end_s, file, "arm moves overlap");
+  }
+  for (const auto& o : c.camera.occlusions)
+    require(o.t_end_s > o.t_start_s && o.index >= 1 && o.index <= 3, file, "occlusion");
+  return Outcome::kParsed;
+}
 
 const std::vector<Target> kTargets = {
     {"encoders", "encoders.csv", encodersBoth},
@@ -230,7 +300,9 @@ const std::vector<Target> kTargets = {
     {"calib", "calib.yaml", calibration},
     {"optiodom_run", "run-01.csv", optiodomRun},
     {"optiodom_meta", "metadata.csv", optiodomMeta},
-    {"live_line", "encoders.csv", liveEncoderLines},
+    {"live_line", "encoders.txt", liveEncoderLines},
+    {"floor_points", "floor_points.csv", floorPoints},
+    {"sim_config", "sim.cfg", simConfig},
 };
 
 }  // namespace
@@ -248,7 +320,6 @@ Outcome runOne(const Target& target, const fs::path& scratch, const uint8_t* dat
   {
     std::FILE* f = std::fopen(file.c_str(), "wb");
     if (!f) bug(file, "cannot write the scratch file");
-    if (std::string_view(target.name) == "live_line") std::fputs("t,enc1,enc2,enc3,enc4\n", f);
     if (size > 0 && std::fwrite(data, 1, size, f) != size) bug(file, "short write");
     std::fclose(f);
   }
