@@ -30,6 +30,7 @@ Command addCameraCalibCommand(CLI::App& app);
 Command addLiveCommand(CLI::App& app);
 Command addCrossvalCommand(CLI::App& app);
 Command addSlipcheckCommand(CLI::App& app);
+Command addBatchCommand(CLI::App& app);
 
 // --slip-noise, --radius-tolerance, --slip-window, --false-alarms-per-hour (replay, slipcheck).
 void addSlipFlags(CLI::App* cmd, odometry::SlipOptions& slip);

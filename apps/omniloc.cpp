@@ -57,6 +57,7 @@ int main(int argc, char** argv) {
       omniloc::apps::addLiveCommand(app),
       omniloc::apps::addCrossvalCommand(app),
       omniloc::apps::addSlipcheckCommand(app),
+      omniloc::apps::addBatchCommand(app),
   };
 
   try {

@@ -36,5 +36,8 @@ target_link_libraries(bench_live PRIVATE omniloc::live omniloc::sim opencv_video
 omniloc_warnings(bench_live)
 # replay (issue 8): the whole replay vs decoding the video alone.
 add_executable(bench_replay bench_replay.cpp)
-target_link_libraries(bench_replay PRIVATE omniloc::replay omniloc::sim opencv_videoio spdlog::spdlog benchmark::benchmark)
+target_link_libraries(bench_replay PRIVATE omniloc::replay omniloc::sim opencv_videoio spdlog::spdlog benchmark::benchmark
+  nlohmann_json::nlohmann_json)
+target_compile_definitions(bench_replay PRIVATE OMNILOC_BINARY="$<TARGET_FILE:omniloc>")
+add_dependencies(bench_replay omniloc)
 omniloc_warnings(bench_replay)

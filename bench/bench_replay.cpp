@@ -12,9 +12,12 @@
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
+#include <fstream>
 #include <random>
+#include <string>
 
 #include <benchmark/benchmark.h>
+#include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 #include <opencv2/videoio.hpp>
 
@@ -115,6 +118,51 @@ BENCHMARK(BM_ReplayCalibrate)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime()
     ->Iterations(2);
+
+// `omniloc batch` over eight simulated 8 s square recordings with video (made once): -j 1, then
+// -j 2; ratio_to_singles = the -j 2 wall time over the sum of the single replays' wall times
+// (status.json of the -j 1 run). Issue 18's bound: 0.6 on 2 cores.
+const fs::path& batchRecordings() {
+  static const fs::path dir = [] {
+    const fs::path d = dataset() / "batch";
+    for (int i = 1; i <= 8; ++i) {
+      omniloc::sim::ScenarioConfig c = omniloc::sim::makeScenario("square", static_cast<uint64_t>(i));
+      c.duration_s = 8.0;
+      const omniloc::sim::SimResult r = omniloc::sim::simulate(c);
+      const fs::path rec = d / "recs" / ("rec-" + std::to_string(i));
+      omniloc::sim::writeDataset(c, r, rec);
+      omniloc::sim::writeVideo(c, r, rec, false);
+    }
+    return d;
+  }();
+  return dir;
+}
+
+double g_batch_singles_s = 0;
+
+void BM_Batch8(benchmark::State& state) {
+  const int j = static_cast<int>(state.range(0));
+  const fs::path d = batchRecordings(), out = d / ("out-j" + std::to_string(j));
+  Wall wall;
+  for (auto _ : state) {
+    const Wall::Scope scope(wall);
+    const std::string cmd = std::string(OMNILOC_BINARY) + " batch " + (d / "recs").string() + " --out " + out.string() +
+                            " -j " + std::to_string(j) + " --replay-flags=--robust > /dev/null 2>&1";
+    if (std::system(cmd.c_str()) != 0) state.SkipWithError("omniloc batch failed");
+  }
+  const double mean = wall.s / static_cast<double>(std::max<size_t>(wall.n, 1));
+  state.counters["wall_s"] = mean;
+  if (j == 1) {
+    g_batch_singles_s = 0;
+    for (const fs::directory_entry& e : fs::directory_iterator(out))
+      if (fs::exists(e.path() / "status.json"))
+        g_batch_singles_s += nlohmann::json::parse(std::ifstream(e.path() / "status.json"))["wall_s"].get<double>();
+    state.counters["sum_of_singles_s"] = g_batch_singles_s;
+  } else if (g_batch_singles_s > 0) {
+    state.counters["ratio_to_singles"] = mean / g_batch_singles_s;
+  }
+}
+BENCHMARK(BM_Batch8)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
 
 }  // namespace
 

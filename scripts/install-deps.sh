@@ -14,6 +14,7 @@ packages=(
   libapriltag-dev
   libmrpt-obs-dev libmrpt-bayes-dev
   gnuplot-nox xvfb xauth
+  parallel
 )
 if [ "${1:-}" = --browser ]; then
   packages+=(chromium fonts-dejavu-core)

@@ -108,7 +108,7 @@ add_dependencies(test_control_sim omniloc)
 add_test(NAME cli.help_control COMMAND omniloc control --help)
 # replay pipeline and report (issue 8)
 omniloc_test(test_replay
-  SOURCES replay/test_replay.cpp replay/test_slip_camera.cpp replay/test_rawlog.cpp
+  SOURCES replay/test_replay.cpp replay/test_slip_camera.cpp replay/test_rawlog.cpp replay/test_batch.cpp
   LIBS omniloc::replay mrpt::obs opencv_imgcodecs nlohmann_json::nlohmann_json fmt::fmt)
 add_dependencies(test_replay omniloc)
 # omniloc live (issue 9)
