@@ -122,7 +122,7 @@ TEST(Batch, BrokenRecordingReportedOthersCompleteAnyEngine) {
   // GNU parallel over the manifest, one recording per job, then the summary from the folder alone.
   ASSERT_EQ(std::system("command -v parallel > /dev/null"), 0) << "GNU parallel (Debian 'parallel', install-deps.sh)";
   const fs::path o3 = dir.path() / "parallel";
-  run(fmt::format("grep -v '^#' {} | parallel -j 2 {} batch {{}} --out {} --no-summary --replay-flags=--robust",
+  run(fmt::format("grep -v '^#' {} | parallel --will-cite -j 2 {} batch {{}} --out {} --no-summary --replay-flags=--robust",
                   manifest.string(), bin, o3.string()),
       dir.path() / "parallel.log");
   EXPECT_EQ(run(fmt::format("{} batch --summarize --out {}", bin, o3.string()), dir.path() / "sum.log"), 1)
