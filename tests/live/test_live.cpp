@@ -25,12 +25,7 @@
 namespace omniloc {
 namespace {
 
-std::string slurp(const std::filesystem::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using test::slurp;
 
 // Runs the omniloc binary with `args`; stdout and stderr into dir/NAME.out and .err.
 int omniloc(const test::TempDir& dir, const std::string& name, const std::string& args) {

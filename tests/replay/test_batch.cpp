@@ -20,11 +20,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string slurp(const fs::path& p) {
-  std::stringstream s;
-  s << std::ifstream(p).rdbuf();
-  return s.str();
-}
+using test::slurp;
 
 int run(const std::string& cmd, const fs::path& log) {
   const int rc = std::system((cmd + " > " + log.string() + " 2>&1").c_str());

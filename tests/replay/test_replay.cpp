@@ -30,11 +30,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string slurp(const fs::path& p) {
-  std::stringstream s;
-  s << std::ifstream(p).rdbuf();
-  return s.str();
-}
+using test::slurp;
 
 int run(const std::string& args, const fs::path& log) {
   const std::string cmd = std::string(OMNILOC_BINARY) + " " + args + " > " + log.string() + " 2>&1";

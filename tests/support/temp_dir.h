@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <sstream>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -34,6 +35,14 @@ class TempDir {
  private:
   std::filesystem::path path_;
 };
+
+// A file's whole content ("" when it cannot be read).
+inline std::string slurp(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
 
 inline std::filesystem::path sourceDir() { return OMNILOC_SOURCE_DIR; }
 inline std::filesystem::path optiodomDir() { return sourceDir() / "data/examples/optiodom-omni4-square"; }
