@@ -20,18 +20,9 @@
 namespace omniloc::odometry {
 namespace {
 
-double maxPositionError(const data::Trajectory& truth, const data::Trajectory& est) {
-  double m = 0;
-  for (size_t k = 0; k < truth.size(); ++k)
-    m = std::max(m, std::hypot(truth.T_world_body[k].x - est.T_world_body[k].x,
-                               truth.T_world_body[k].y - est.T_world_body[k].y));
-  return m;
-}
+using test::maxPositionError;
 
-std::vector<test::SlipEvent> fourSlips() {
-  // spin, skid, reverse spin, strong skid; one per wheel.
-  return {{8.0, 9.5, 0, 1.0, 4.0}, {20.0, 21.0, 1, 0.4, 0.0}, {33.0, 35.0, 2, 1.0, -3.0}, {47.0, 47.8, 3, 0.2, 0.0}};
-}
+using test::fourSlips;
 
 TEST(Slip, FindsInjectedIntervalsAndWheels) {
   int right_wheel = 0, cases = 0;

@@ -25,13 +25,7 @@ struct Outcome {
   bool right = false;
 };
 
-double maxPositionError(const data::Trajectory& truth, const data::Trajectory& est) {
-  double m = 0;
-  for (size_t k = 0; k < truth.size(); ++k)
-    m = std::max(m, std::hypot(truth.T_world_body[k].x - est.T_world_body[k].x,
-                               truth.T_world_body[k].y - est.T_world_body[k].y));
-  return m;
-}
+using test::maxPositionError;
 
 // Four events per 60 s log, 12 s apart: spin (extra rate 1-4 rad/s, either sign), skid (rate
 // scale 0-0.6) or creep (0.85-0.95), 0.3-1.5 s long, on a random wheel.

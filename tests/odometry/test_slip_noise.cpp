@@ -18,9 +18,7 @@
 namespace omniloc::odometry {
 namespace {
 
-std::vector<test::SlipEvent> fourSlips() {
-  return {{8.0, 9.5, 0, 1.0, 4.0}, {20.0, 21.0, 1, 0.4, 0.0}, {33.0, 35.0, 2, 1.0, -3.0}, {47.0, 47.8, 3, 0.2, 0.0}};
-}
+using test::fourSlips;
 
 SlipOptions withNoise(SlipNoise kind) {
   SlipOptions o;

@@ -12,6 +12,7 @@
 #include <omniloc/data/trajectory.h>
 #include <omniloc/odometry/integrator.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <vector>
@@ -130,6 +131,20 @@ inline SimLog simulate(const data::Platform& nominal, const SimOptions& o) {
     record(static_cast<double>(k) * dt);
   }
   return out;
+}
+
+// Spin, skid, reverse spin, strong skid: one per wheel, on a 60 s log.
+inline std::vector<SlipEvent> fourSlips() {
+  return {{8.0, 9.5, 0, 1.0, 4.0}, {20.0, 21.0, 1, 0.4, 0.0}, {33.0, 35.0, 2, 1.0, -3.0}, {47.0, 47.8, 3, 0.2, 0.0}};
+}
+
+// Max position error of est against truth, pose by pose (same stamps).
+inline double maxPositionError(const data::Trajectory& truth, const data::Trajectory& est) {
+  double m = 0;
+  for (size_t k = 0; k < truth.size(); ++k)
+    m = std::max(m, std::hypot(truth.T_world_body[k].x - est.T_world_body[k].x,
+                               truth.T_world_body[k].y - est.T_world_body[k].y));
+  return m;
 }
 
 }  // namespace omniloc::test
