@@ -2,7 +2,9 @@
 #include <omniloc/data/encoders.h>
 #include <omniloc/sim/closed_loop.h>
 
+#include <array>
 #include <cmath>
+#include <map>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -94,7 +96,7 @@ TEST(ControlLoop, WatchdogStopsOnStaleEstimate) {
 }
 
 struct AllocationRow {
-  double slip_time_s, peak_utilisation, rms_tracking_m;
+  double slip_time_s, peak_utilisation, rms_tracking_m, final_error_m;
 };
 
 std::vector<AllocationRow> allocationRows(const std::string& name, controller::ForceLimit limit,
@@ -105,7 +107,7 @@ std::vector<AllocationRow> allocationRows(const std::string& name, controller::F
   cfg.max_utilisation = max_utilisation;
   for (Allocation a : {Allocation::kLeastNorm, Allocation::kPaper, Allocation::kMinMax}) {
     const ClosedLoopResult r = run(name, Feedback::kFused, ControlLaw::kTorque, a, cfg);
-    rows.push_back({r.slip_time_s, r.peak_utilisation, r.rms_tracking_error_m});
+    rows.push_back({r.slip_time_s, r.peak_utilisation, r.rms_tracking_error_m, r.final_error.head<2>().norm()});
     std::printf("[control] %s %s %s: slip time %.3f s, peak friction utilisation %.3f (planned %.3f), "
                 "tracking rms %.2f mm, final error %.2f mm\n",
                 name.c_str(), std::string(controller::forceLimitName(limit)).c_str(),
@@ -132,6 +134,10 @@ TEST(ControlLoop, MinMaxAllocationNeverWorseThanLeastNorm) {
       EXPECT_GT(rows[1].peak_utilisation, rows[0].peak_utilisation + 0.1);  // the paper's alpha acts
     }
     for (const AllocationRow& r : rows) EXPECT_EQ(r.slip_time_s, 0.0) << name;  // the limit holds (slip: below)
+    // The README's table (seed 1): peak true utilisation least-norm / paper / min-max.
+    const std::map<std::string, std::array<double, 3>> readme = {
+        {"uneven-floor", {0.301, 0.744, 0.236}}, {"slippery", {0.844, 0.844, 0.843}}, {"square+arm-offset", {0.602, 0.602, 0.318}}};
+    for (size_t a = 0; a < 3; ++a) EXPECT_NEAR(rows[a].peak_utilisation, readme.at(n)[a], 0.005) << name << " " << a;
     EXPECT_LE(rows[2].peak_utilisation, rows[0].peak_utilisation + 1e-9) << name;
     if (n == "square+arm-offset") {
       EXPECT_LT(rows[2].peak_utilisation, 0.6 * rows[0].peak_utilisation);
@@ -145,6 +151,11 @@ TEST(ControlLoop, MinMaxAllocationNeverWorseThanLeastNorm) {
 TEST(ControlLoop, PerAllocationLimitLetsMinMaxDeliverMoreForce) {
   const std::vector<AllocationRow> rows = allocationRows("slippery", controller::ForceLimit::kPerAllocation);
   EXPECT_LT(rows[2].rms_tracking_m, rows[0].rms_tracking_m - 4e-3);  // 327.54 against 332.69 mm
+  EXPECT_NEAR(rows[2].rms_tracking_m, 0.3275, 0.001);                  // README: 327.5 against 332.7 mm rms
+  EXPECT_NEAR(rows[0].rms_tracking_m, 0.3327, 0.001);
+  EXPECT_NEAR(rows[2].final_error_m, 0.0197, 0.001);                   // final 19.7 against 24.2 mm
+  EXPECT_NEAR(rows[0].final_error_m, 0.0242, 0.001);
+  EXPECT_NEAR(rows[2].peak_utilisation, 0.893, 0.005);
   for (const AllocationRow& r : rows) EXPECT_EQ(r.slip_time_s, 0.0);
 }
 

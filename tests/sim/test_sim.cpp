@@ -331,6 +331,11 @@ TEST(Sim, PaperExperimentsShortfallAndOverconstraintSlip) {
   // The finding of docs/simulator.md: one wheel sheds the fight both ways (no alternation
   // between the 1-3 and 2-4 pairs), so the slip moves the pose by no more than its redundant part.
   EXPECT_LE(poseOfSlip(e2.s_m), e2.max_redundant_m + 1e-9);
+  // The README's simulator table (seed 1, deterministic): 39.0 cm; 1.2 cm, 3.2 mm of slip in 20 intervals.
+  EXPECT_NEAR(e1.true_travel_m, 0.390, 0.001);
+  EXPECT_NEAR(e2.odometry_error_m, 0.012, 0.001);
+  EXPECT_NEAR(e2.slip_m, 3.2e-3, 0.3e-3);
+  EXPECT_EQ(e2.slip_intervals, 20u);
   std::printf("[sim] paper-exp1: true travel %.1f cm, odometry %.1f cm, error %.1f cm (paper: 37.7 cm of 40 cm)\n",
               e1.true_travel_m * 100, e1.odometry_travel_m * 100, e1.odometry_error_m * 100);
   std::printf("[sim] paper-exp2: odometry error %.1f cm after %.1f cm, slip %.1f mm in %zu intervals (paper: 8.8 cm after 56.6 cm)\n",
@@ -442,6 +447,11 @@ TEST(Sim, PaperExp2FarWorseAboveCriticalIntegralGain) {
   // Below: exp2 stays at exp1's level and its slip within the redundant part (no walk).
   EXPECT_LT(e2l.odometry_error_m, 1.5 * e1.odometry_error_m);
   EXPECT_LE(poseOfSlip(e2l.s_m), e2l.max_redundant_m + 1e-9);
+  // The README's figures: ki_crit 72.8, at 2 ki_crit (145.5) exp1 1.00 cm, exp2 5.67 cm with 191 intervals.
+  EXPECT_NEAR(ki_crit, 72.8, 0.05);
+  EXPECT_NEAR(e1h.odometry_error_m, 0.0100, 0.0002);
+  EXPECT_NEAR(e2h.odometry_error_m, 0.0567, 0.003);
+  EXPECT_NEAR(static_cast<double>(e2h.slip_intervals), 191.0, 20.0);
 
   std::printf("[sim] servo sensitivity: ki_crit = g^2 eta kp kv / J = %.1f N m/(rad s), discrete 1 kHz loop %.1f (default ki %.0f)\n",
               ki_crit, ki_crit_discrete, c.servo.ki_Nm_per_rad_s);
