@@ -4,7 +4,6 @@
 #include <cctype>
 #include <filesystem>
 #include <fstream>
-#include <regex>
 #include <set>
 #include <sstream>
 #include <string>
@@ -113,25 +112,45 @@ TEST(Docs, EveryReadmeFigureHasARow) {
     EXPECT_TRUE(listed.count(f)) << "README states " << f << " but docs/figures.md has no row listing it";
 
   // Every test the table names exists (Suite.Name, or Suite.Prefix* / Suite.*).
-  std::string sources;
-  for (const fs::directory_entry& e : fs::recursive_directory_iterator(src / "tests"))
-    if (e.path().extension() == ".cpp") sources += slurp(e.path());
-  const std::regex defined(R"(TEST(?:_F)?\((\w+), (\w+)\))");
+  const auto word = [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; };
   std::set<std::string> tests;
-  for (auto it = std::sregex_iterator(sources.begin(), sources.end(), defined); it != std::sregex_iterator(); ++it)
-    tests.insert((*it)[1].str() + "." + (*it)[2].str());
-  const std::regex named(R"(`([A-Z]\w+)\.([A-Z]\w*\*?|\*)`)");
+  for (const fs::directory_entry& e : fs::recursive_directory_iterator(src / "tests")) {
+    if (e.path().extension() != ".cpp") continue;
+    const std::string text = slurp(e.path());
+    for (size_t p = text.find("TEST"); p != std::string::npos; p = text.find("TEST", p + 4)) {
+      size_t q = p + 4;
+      if (text.compare(q, 2, "_F") == 0) q += 2;
+      if (q >= text.size() || text[q] != '(') continue;
+      const size_t comma = text.find(", ", q), close = text.find(')', q);
+      if (comma == std::string::npos || close == std::string::npos || comma > close) continue;
+      tests.insert(text.substr(q + 1, comma - q - 1) + "." + text.substr(comma + 2, close - comma - 2));
+    }
+  }
   size_t checked = 0;
-  for (const auto& r : rows)
-    for (auto it = std::sregex_iterator(r[2].begin(), r[2].end(), named); it != std::sregex_iterator(); ++it) {
-      std::string name = (*it)[1].str() + "." + (*it)[2].str();
-      const bool prefix = name.back() == '*';
+  for (const auto& r : rows) {
+    const std::string& cell = r[2];
+    for (size_t open = cell.find('`'); open != std::string::npos; open = cell.find('`', open + 1)) {
+      const size_t close = cell.find('`', open + 1);
+      if (close == std::string::npos) break;
+      std::string name = cell.substr(open + 1, close - open - 1);
+      open = close;
+      const size_t dot = name.find('.');
+      if (dot == std::string::npos || dot == 0 || !std::isupper(static_cast<unsigned char>(name[0])) ||
+          !std::all_of(name.begin(), name.begin() + static_cast<std::ptrdiff_t>(dot), word))
+        continue;
+      const std::string tail = name.substr(dot + 1);
+      const bool prefix = !tail.empty() && tail.back() == '*';
+      const std::string body = prefix ? tail.substr(0, tail.size() - 1) : tail;
+      if (!std::all_of(body.begin(), body.end(), word) || (!prefix && (body.empty() || !std::isupper(static_cast<unsigned char>(body[0])))))
+        continue;
       if (prefix) name.pop_back();
       const bool found = prefix ? std::any_of(tests.begin(), tests.end(), [&](const std::string& t) { return t.rfind(name, 0) == 0; })
                                 : tests.count(name) > 0;
-      EXPECT_TRUE(found) << "docs/figures.md names " << (*it)[0] << ", which no test defines";
+      EXPECT_TRUE(found) << "docs/figures.md names `" << cell.substr(0, 0) << name << (prefix ? "*" : "")
+                         << "`, which no test defines";
       ++checked;
     }
+  }
   EXPECT_GT(checked, 25u);
 }
 
