@@ -145,6 +145,8 @@ VideoReader::VideoReader(const std::filesystem::path& video, size_t expected_fra
   Impl& m = *impl_;
   m.video = video;
   m.tracking_image = o.tracking_image;
+  // Not handed to OpenCV's other backends: they probe USB cameras for a name that is no file.
+  if (!std::filesystem::is_regular_file(video)) throw data::InputError(video.string(), 0, "", "no such video file");
   std::unique_ptr<cv::VideoCapture> first = openCapture(video);
   if (!first->isOpened()) throw data::InputError(video.string(), 0, "", "cannot open video");
   const int code = static_cast<int>(first->get(cv::CAP_PROP_FOURCC));
