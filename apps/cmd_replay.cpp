@@ -125,10 +125,15 @@ Command addReplayCommand(CLI::App& app) {
                 "Testing only: write OUT/fused.tum fusing groundtruth.tum instead of the camera track");
   auto decoders = std::make_shared<int>(0);
   cmd->add_option("--decoders", *decoders,
-                  "Video decoding threads: 0 one per hardware thread for intra-only codecs (FFV1, MJPG: chunks\n"
-                  "of frames decoded in parallel, handed to the tracker in order, the same poses as one decoder);\n"
-                  "1 one decoder. Other codecs always get one (the report says which was used)")
+                  "Video decoding threads: 0 one per hardware thread for intra-only codecs (FFV1: chunks of\n"
+                  "frames decoded in parallel; MJPG: frame k by decoder k mod N; handed to the tracker in order,\n"
+                  "the same poses as one decoder); 1 one decoder. Other codecs always get one (the report says\n"
+                  "which was used)")
       ->capture_default_str()->check(CLI::Range(0, 64));
+  auto mjpg_colour = std::make_shared<bool>(false);
+  cmd->add_flag("--mjpg-colour", *mjpg_colour,
+                "MJPG: decode colour frames with FFmpeg and track their brightest channel (coloured LEDs: a red\n"
+                "LED's luma is 0.3 of its red). Default: track the JPEG luma, decoded alone (2.3x faster)");
   auto allow_fallback = std::make_shared<bool>(false);
   cmd->add_flag("--allow-fallback", *allow_fallback,
                 "Exit 0 when replay cannot do what the recording was expected to give (a video with no pose, a\n"
@@ -156,6 +161,7 @@ Command addReplayCommand(CLI::App& app) {
     ro.rawlog = *rawlog;
     ro.allow_fallback = *allow_fallback;
     ro.decoders = *decoders;
+    ro.mjpg_luma = !*mjpg_colour;
     ro.progress = !*quiet && isatty(STDERR_FILENO);
     ro.stop = &stopOnSignals(true);  // first Ctrl-C: write what was processed; a second one kills
     const replay::ReplayResult r = replay::runReplay(ro);

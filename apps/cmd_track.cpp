@@ -52,6 +52,10 @@ Command addTrackCommand(CLI::App& app) {
                   "Video decoding threads: 0 one per hardware thread for intra-only codecs (FFV1, MJPG), 1 one\n"
                   "(the poses are the same)")
       ->capture_default_str()->check(CLI::Range(0, 64));
+  auto mjpg_colour = std::make_shared<bool>(false);
+  cmd->add_flag("--mjpg-colour", *mjpg_colour,
+                "MJPG: decode colour frames with FFmpeg and track their brightest channel (coloured LEDs: a red\n"
+                "LED's luma is 0.3 of its red). Default: track the JPEG luma, decoded alone (2.3x faster)");
   return {cmd, [=]() {
     namespace fs = std::filesystem;
     const fs::path folder = *dataset;
@@ -78,7 +82,9 @@ Command addTrackCommand(CLI::App& app) {
     warnClockJumps(frames, frames_file);
     vision::TrackSummary summary;
     const data::Trajectory trajectory = vision::trackVideo(*video, frames, frames_file, camera, camera_file,
-                                                           platform, time_offset, {}, &summary, *decoders);
+                                                           platform, time_offset, {}, &summary,
+                                                           vision::VideoReaderOptions{.decoders = *decoders,
+                                                                                      .mjpg_luma = !*mjpg_colour});
     if (fs::path(*out).has_parent_path()) fs::create_directories(fs::path(*out).parent_path());
     data::writeTum(trajectory, *out);
     if (!log->empty()) {

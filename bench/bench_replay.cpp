@@ -3,9 +3,12 @@
 // replay bound by one decoder costs at least), on the simulator's 48 s `calibration` recording
 // (made once in a temporary folder) as FFV1 (what `omniloc sim` writes) and transcoded to MJPG
 // (what USB cameras deliver). Replay with one decoder (--decoders 1) and with one per core
-// (--decoders 0, vision/video_reader.h). Wall clock; counters: wall_s, realtime_factor and
-// ratio_to_decode (the replay over the one-thread decode of the same file, measured in the same
-// run). Issue 18's bounds: FFV1 <= 0.75, MJPG <= 0.8 with one decoder per core on 2 cores.
+// (--decoders 0, vision/video_reader.h); MJPG tracked on its JPEG luma (the default) and with
+// --mjpg-colour. Wall clock; counters: wall_s, realtime_factor and ratio_to_decode (the replay
+// over the one-thread FFmpeg decode of the same file, measured in the same run); for MJPG also
+// ratio_to_luma_decode, over decoding the JPEG luma alone on one thread (cv::imdecode
+// IMREAD_GRAYSCALE on the packets: the cheapest decoding of what the default replay tracks).
+// Issue 18's bounds: FFV1 <= 0.75, MJPG <= 0.8 with one decoder per core on 2 cores.
 #include <omniloc/replay/replay.h>
 #include <omniloc/sim/simulator.h>
 
@@ -19,6 +22,7 @@
 #include <benchmark/benchmark.h>
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 
 namespace {
@@ -64,6 +68,7 @@ struct Wall {
 };
 
 double g_decode_s[2] = {0, 0};  // mean wall time of BM_DecodeOneThread per codec (runs first)
+double g_luma_decode_s = 0;      // BM_DecodeMjpgLumaOneThread
 
 void report(benchmark::State& state, const Wall& w, int codec, bool decode) {
   const double mean = w.s / static_cast<double>(std::max<size_t>(w.n, 1));
@@ -71,6 +76,7 @@ void report(benchmark::State& state, const Wall& w, int codec, bool decode) {
   state.counters["realtime_factor"] = kRecordingS / mean;
   if (decode) g_decode_s[codec] = mean;
   else if (g_decode_s[codec] > 0) state.counters["ratio_to_decode"] = mean / g_decode_s[codec];
+  if (!decode && codec == 1 && g_luma_decode_s > 0) state.counters["ratio_to_luma_decode"] = mean / g_luma_decode_s;
 }
 
 void BM_DecodeOneThread(benchmark::State& state) {
@@ -90,7 +96,23 @@ void BM_DecodeOneThread(benchmark::State& state) {
 }
 BENCHMARK(BM_DecodeOneThread)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
 
-// range(0): codec; range(1): decoders (1, or 0 = one per core).
+void BM_DecodeMjpgLumaOneThread(benchmark::State& state) {
+  const fs::path video = dataset() / kCodec[1] / kVideo[1];
+  Wall wall;
+  for (auto _ : state) {
+    const Wall::Scope scope(wall);
+    cv::VideoCapture cap(video.string(), cv::CAP_FFMPEG);
+    if (!cap.set(cv::CAP_PROP_FORMAT, -1)) state.SkipWithError("no raw stream");
+    size_t n = 0;
+    for (cv::Mat packet; cap.read(packet); ++n) benchmark::DoNotOptimize(cv::imdecode(packet, cv::IMREAD_GRAYSCALE).data);
+    benchmark::DoNotOptimize(n);
+  }
+  g_luma_decode_s = wall.s / static_cast<double>(std::max<size_t>(wall.n, 1));
+  state.counters["wall_s"] = g_luma_decode_s;
+}
+BENCHMARK(BM_DecodeMjpgLumaOneThread)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
+
+// range(0): codec; range(1): decoders (1, or 0 = one per core); range(2): 1 = --mjpg-colour.
 void BM_ReplayCalibrate(benchmark::State& state) {
   const int codec = static_cast<int>(state.range(0));
   omniloc::replay::ReplayOptions o;
@@ -99,6 +121,7 @@ void BM_ReplayCalibrate(benchmark::State& state) {
   o.robust = true;
   o.calibrate = omniloc::replay::CalibrateMode::kAlways;
   o.decoders = static_cast<int>(state.range(1));
+  o.mjpg_luma = state.range(2) == 0;
   Wall wall;
   std::string decoding;
   for (auto _ : state) {
@@ -111,10 +134,11 @@ void BM_ReplayCalibrate(benchmark::State& state) {
   report(state, wall, codec, false);
 }
 BENCHMARK(BM_ReplayCalibrate)
-    ->Args({0, 1})
-    ->Args({0, 0})
-    ->Args({1, 1})
-    ->Args({1, 0})
+    ->Args({0, 1, 0})
+    ->Args({0, 0, 0})
+    ->Args({1, 1, 0})
+    ->Args({1, 0, 0})
+    ->Args({1, 0, 1})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime()
     ->Iterations(2);

@@ -13,6 +13,7 @@
 #include <cstdio>
 #include <exception>
 #include <fstream>
+#include <future>
 
 #include <fmt/format.h>
 #include <fmt/os.h>
@@ -105,19 +106,24 @@ class ProgressBar {
   clock::time_point start_, last_;
 };
 
+vision::VideoReaderOptions videoOptions(const ReplayOptions& opt) {
+  vision::VideoReaderOptions v;
+  v.decoders = opt.decoders;
+  v.mjpg_luma = opt.mjpg_luma;
+  return v;
+}
+
 }  // namespace
 
 data::Trajectory trackVideoPipelined(const data::Dataset& d, vision::TrackSummary& s, const std::atomic<bool>* stop,
                                      bool progress, const std::filesystem::path* save_frames_dir,
-                                     std::pair<size_t, cv::Mat>* report_frame, int decoders,
+                                     std::pair<size_t, cv::Mat>* report_frame, vision::VideoReaderOptions ro,
                                      std::string* decoding) {
   if (!d.video || !d.frames || !d.camera) throw std::invalid_argument("trackVideoPipelined: dataset without video");
   if (!d.platform.led_positions_body_m)
     throw data::InputError((d.folder / "platform.yaml").string(), 0, "led_positions", "needed to track the LEDs");
   const fs::path video = *d.video, frames_file = d.folder / "frames.csv", camera_file = d.folder / "camera.yaml";
-  vision::VideoReaderOptions ro;
-  ro.decoders = decoders;
-  ro.tracking_image = !save_frames_dir;  // the tracker sees the brightest channel either way
+  ro.tracking_image = true;
   vision::VideoReader reader(video, d.frames->size(), ro);
   if (decoding) *decoding = reader.describe();
   vision::LedTracker tracker(*d.camera, d.platform, vision::TrackerOptions{});
@@ -196,6 +202,16 @@ ReplayResult runReplay(const ReplayOptions& opt) {
     note(r, fmt::format("slip detection needs 4 wheels; platform has {}: no slip.csv", r.platform.wheelCount()));
   }
 
+  // The calibration leaves out the slip intervals of a first odometry pass: it needs the encoders
+  // only, so it runs beside the video (again after it if the recording is cut there).
+  const bool have_offset = given && given->camera_time_offset_s;
+  odometry::OdometryOptions first_pass = o;
+  first_pass.covariance = false;
+  const auto slipPass = [&] { return slipIntervals(odometry::robustOdometry(r.platform, d.encoders, first_pass).slips); };
+  std::future<std::vector<fusion::TimeInterval>> slip_pass;
+  if (d.video && (opt.calibrate == CalibrateMode::kAlways || !given || !have_offset))
+    slip_pass = std::async(std::launch::async, slipPass);
+
   // Camera track on the camera clock; moved to the encoder clock once the offset is known.
   data::Trajectory camera_clock;
   if (d.video) {
@@ -206,7 +222,7 @@ ReplayResult runReplay(const ReplayOptions& opt) {
     if (opt.rawlog) fs::create_directories(images);
     const auto t_video = std::chrono::steady_clock::now();
     camera_clock = trackVideoPipelined(d, *r.track, opt.stop, opt.progress, opt.rawlog ? &images : nullptr,
-                                       &r.report_frame, opt.decoders, &r.decoding);
+                                       &r.report_frame, videoOptions(opt), &r.decoding);
     r.times.video_s = secondsSince(t_video);
     note(r, "video decoding: " + r.decoding);
     r.times.decode_s = r.track->decode_s;
@@ -215,6 +231,7 @@ ReplayResult runReplay(const ReplayOptions& opt) {
       // Interrupted or a truncated video: cut the recording at the last tracked frame (camera clock + the known
       // offset).
       r.interrupted = !r.track->truncated;
+      if (slip_pass.valid()) slip_pass.wait(), slip_pass = {};  // on the whole recording: redone below
       // Unknown offset: keep the encoders up to the offset search range beyond, for the calibration.
       const double t_cut = (r.track->frames ? d.frames->t_camera_s[r.track->frames - 1] : d.frames->t_camera_s.front()) +
                            (given && given->camera_time_offset_s ? *given->camera_time_offset_s
@@ -239,7 +256,6 @@ ReplayResult runReplay(const ReplayOptions& opt) {
   auto t_stage = std::chrono::steady_clock::now();
 
   // Calibration: full, offset only, or none.
-  const bool have_offset = given && given->camera_time_offset_s;
   bool full = opt.calibrate == CalibrateMode::kAlways ||
               (opt.calibrate == CalibrateMode::kAuto && !given && d.video && !camera_clock.empty());
   if (opt.calibrate == CalibrateMode::kAuto && full)
@@ -250,10 +266,7 @@ ReplayResult runReplay(const ReplayOptions& opt) {
     fusion::CalibrationRecording rec;
     rec.name = d.folder.string();
     rec.encoders = &d.encoders;
-    // Slip intervals of a first odometry pass are left out of the residuals.
-    odometry::OdometryOptions first = o;
-    first.covariance = false;
-    rec.excluded = slipIntervals(odometry::robustOdometry(r.platform, d.encoders, first).slips);
+    rec.excluded = slip_pass.valid() ? slip_pass.get() : slipPass();
     if (!camera_clock.empty()) {
       rec.reference = camera_clock;
       rec.estimate_time_offset = true;
@@ -412,39 +425,25 @@ ReplayResult runReplay(const ReplayOptions& opt) {
   r.times.fusion_s = secondsSince(t_stage);
   t_stage = std::chrono::steady_clock::now();
 
-  if (opt.exports) {
-    const std::pair<const char*, const data::Trajectory*> all[] = {
-        {"camera", r.camera ? &*r.camera : nullptr}, {"odometry", &r.odometry_world}, {"fused", r.fused ? &*r.fused : nullptr}};
-    for (const auto& [name, t] : all) {
-      if (!t) continue;
-      const std::string n(name);
-      const fs::path kitti = opt.out / (n + "_kitti.txt"), times = opt.out / (n + "_times.txt");
-      writeKitti(*t, kitti.string() + ".tmp", times.string() + ".tmp");
-      fs::rename(kitti.string() + ".tmp", kitti);
-      fs::rename(times.string() + ".tmp", times);
-      r.written.push_back(kitti);
-      r.written.push_back(times);
-      writeAtomically(opt.out / (n + "_euroc.csv"), [&](const fs::path& p) { writeEurocCsv(*t, p); }, r.written);
-    }
-  }
-
-  if (opt.rawlog) {
-    std::vector<std::string> files;
-    data::FrameLog frames;
-    if (r.track && d.frames) {
-      for (size_t k = 0; k < r.track->frames; ++k) {
-        frames.frame.push_back(d.frames->frame[k]);
-        frames.t_camera_s.push_back(d.frames->t_camera_s[k]);
-        files.push_back(fmt::format("frame_{:06d}.png", d.frames->frame[k]));
+  // Exports are written beside the metrics (they read only the .tum files already written).
+  std::vector<fs::path> exported;
+  std::future<void> exports;
+  if (opt.exports)
+    exports = std::async(std::launch::async, [&] {
+      const std::pair<const char*, const data::Trajectory*> all[] = {
+          {"camera", r.camera ? &*r.camera : nullptr}, {"odometry", &r.odometry_world}, {"fused", r.fused ? &*r.fused : nullptr}};
+      for (const auto& [name, t] : all) {
+        if (!t) continue;
+        const std::string n(name);
+        const fs::path kitti = opt.out / (n + "_kitti.txt"), times = opt.out / (n + "_times.txt");
+        writeKitti(*t, kitti.string() + ".tmp", times.string() + ".tmp");
+        fs::rename(kitti.string() + ".tmp", kitti);
+        fs::rename(times.string() + ".tmp", times);
+        exported.push_back(kitti);
+        exported.push_back(times);
+        writeAtomically(opt.out / (n + "_euroc.csv"), [&](const fs::path& p) { writeEurocCsv(*t, p); }, exported);
       }
-    }
-    writeAtomically(opt.out / "replay.rawlog",
-                    [&](const fs::path& p) {
-                      writeRawlog(r.odometry_world, frames, r.time_offset_s, d.camera ? *d.camera : data::CameraModel{},
-                                  files, p);
-                    },
-                    r.written);
-  }
+    });
 
   // Metrics from the files as written (so they equal `omniloc evaluate` on them).
   if (d.groundtruth) {
@@ -470,6 +469,27 @@ ReplayResult runReplay(const ReplayOptions& opt) {
       }
     }
   }
+  if (exports.valid()) exports.get();
+  r.written.insert(r.written.end(), exported.begin(), exported.end());
+
+  if (opt.rawlog) {
+    std::vector<std::string> files;
+    data::FrameLog frames;
+    if (r.track && d.frames) {
+      for (size_t k = 0; k < r.track->frames; ++k) {
+        frames.frame.push_back(d.frames->frame[k]);
+        frames.t_camera_s.push_back(d.frames->t_camera_s[k]);
+        files.push_back(fmt::format("frame_{:06d}.png", d.frames->frame[k]));
+      }
+    }
+    writeAtomically(opt.out / "replay.rawlog",
+                    [&](const fs::path& p) {
+                      writeRawlog(r.odometry_world, frames, r.time_offset_s, d.camera ? *d.camera : data::CameraModel{},
+                                  files, p);
+                    },
+                    r.written);
+  }
+
   r.times.outputs_s = secondsSince(t_stage);
   r.times.wall_s = secondsSince(t_start);
   writeAtomically(opt.out / "metrics.json", [&](const fs::path& p) { writeMetricsJson(r, p, opt.allow_fallback); },

@@ -12,6 +12,8 @@
 
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
 #include "support/temp_dir.h"
@@ -77,9 +79,10 @@ TEST(VideoReader, ChunkedDecodersGiveTheFramesOfOneDecoder) {
                 std::string::npos)
           << text;
     }
-    // tracking_image: the brightest channel of what one decoder gives.
+    // tracking_image: the brightest channel of what one decoder gives (MJPG: with --mjpg-colour).
     VideoReaderOptions t = decoders(2, 9);
     t.tracking_image = true;
+    t.mjpg_luma = false;
     const std::vector<cv::Mat> gray = readAll(v, 100, t);
     ASSERT_EQ(gray.size(), one.size());
     for (size_t k = 0; k < gray.size(); ++k) {
@@ -87,6 +90,71 @@ TEST(VideoReader, ChunkedDecodersGiveTheFramesOfOneDecoder) {
       EXPECT_EQ(cv::norm(gray[k], one[k].channels() == 3 ? brightestChannel(one[k]) : one[k], cv::NORM_INF), 0.0);
     }
   }
+}
+
+// The JPEG luma of every packet, decoded on this thread.
+std::vector<cv::Mat> lumaOfPackets(const fs::path& video) {
+  cv::VideoCapture cap(video.string(), cv::CAP_FFMPEG);
+  EXPECT_TRUE(cap.set(cv::CAP_PROP_FORMAT, -1));
+  std::vector<cv::Mat> frames;
+  for (cv::Mat packet; cap.read(packet);) frames.push_back(cv::imdecode(packet, cv::IMREAD_GRAYSCALE));
+  return frames;
+}
+
+TEST(VideoReader, MjpgLumaFrameParallelGivesTheLumaOfEveryPacketInOrder) {
+  test::TempDir dir;
+  const fs::path v = writeVideo(dir.path() / "mjpg.avi", "MJPG", 100, true);
+  const std::vector<cv::Mat> luma = lumaOfPackets(v);
+  ASSERT_EQ(luma.size(), 100u);
+  for (int k : {1, 2, 3}) {
+    SCOPED_TRACE(std::to_string(k) + " decoders");
+    VideoReaderOptions o = decoders(k, 0);
+    o.tracking_image = true;
+    std::string text;
+    expectSameFrames(readAll(v, 100, o, &text), luma);
+    EXPECT_NE(text.find(std::to_string(k) + " JPEG luma decoder"), std::string::npos) << text;
+  }
+  // Cut at 70 % of its bytes: what one luma decoder gives, whatever the number of decoders.
+  const fs::path cut = dir.path() / "cut.avi";
+  fs::copy_file(v, cut);
+  fs::resize_file(cut, fs::file_size(v) * 7 / 10);
+  VideoReaderOptions one = decoders(1, 0), two = decoders(2, 0);
+  one.tracking_image = two.tracking_image = true;
+  const std::vector<cv::Mat> first = readAll(cut, 100, one);
+  EXPECT_GT(first.size(), 55u);
+  EXPECT_LT(first.size(), 80u);
+  expectSameFrames(readAll(cut, 100, two), first);
+}
+
+TEST(VideoReader, MjpgLumaOfAGrayVideoIsItsBrightestChannelWithinJpegRounding) {
+  // A gray scene (as the simulator renders it) coded as MJPG: luma and the brightest channel of
+  // FFmpeg's colour frames agree to the rounding of the chroma (at most 1 DN).
+  test::TempDir dir;
+  const fs::path v = dir.path() / "gray.avi";
+  {
+    cv::VideoWriter w(v.string(), cv::CAP_FFMPEG, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 30.0, cv::Size(96, 64),
+                      true);
+    for (int k = 0; k < 20; ++k) {
+      cv::Mat g(64, 96, CV_8UC1, cv::Scalar(20));
+      cv::circle(g, cv::Point(20 + 2 * k, 30), 6, cv::Scalar(250), cv::FILLED, cv::LINE_AA);
+      cv::Mat bgr;
+      cv::cvtColor(g, bgr, cv::COLOR_GRAY2BGR);
+      w.write(bgr);
+    }
+  }
+  VideoReaderOptions luma = decoders(2, 0), colour = decoders(2, 0);
+  luma.tracking_image = colour.tracking_image = true;
+  colour.mjpg_luma = false;
+  const std::vector<cv::Mat> a = readAll(v, 20, luma), b = readAll(v, 20, colour);
+  ASSERT_EQ(a.size(), 20u);
+  ASSERT_EQ(b.size(), 20u);
+  double worst = 0, mean = 0;
+  for (size_t k = 0; k < a.size(); ++k) {
+    worst = std::max(worst, cv::norm(a[k], b[k], cv::NORM_INF));
+    mean += cv::norm(a[k], b[k], cv::NORM_L1) / static_cast<double>(a[k].total() * a.size());
+  }
+  EXPECT_LE(worst, 1.0);  // measured 1 DN
+  EXPECT_LE(mean, 0.01);  // measured 0.0019 DN
 }
 
 TEST(VideoReader, TruncatedAndLongerFilesAsOneDecoderSeesThem) {

@@ -13,11 +13,9 @@ data::Trajectory trackVideo(const std::filesystem::path& video, const data::Fram
                             const std::filesystem::path& frames_file, const data::CameraModel& camera,
                             const std::filesystem::path& camera_file, const data::Platform& platform,
                             double time_offset_s, const TrackerOptions& options, TrackSummary* summary,
-                            int decoders) {
+                            VideoReaderOptions ro) {
   if (!platform.led_positions_body_m)
     throw data::InputError("platform.yaml", 0, "led_positions", "needed to track the LEDs");
-  VideoReaderOptions ro;
-  ro.decoders = decoders;
   ro.tracking_image = true;
   VideoReader reader(video, frames.size(), ro);
   LedTracker tracker(camera, platform, options);

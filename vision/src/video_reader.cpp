@@ -16,12 +16,19 @@
 #include <vector>
 
 #include <fmt/format.h>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 
 namespace omniloc::vision {
 namespace {
 
 // Codecs whose every frame is a key frame (FourCC as OpenCV reports it).
+bool isMjpeg(const std::string& fourcc) {
+  for (const char* c : {"MJPG", "mjpg", "MJPA", "AVRn"})
+    if (fourcc == c) return true;
+  return false;
+}
+
 bool intraOnly(const std::string& fourcc) {
   for (const char* c : {"FFV1", "MJPG", "mjpg", "MJPA", "AVRn", "png ", "MPNG", "HFYU", "FFVH", "Y800", "GREY", "I420",
                         "IYUV", "YUY2", "raw ", "\0\0\0\0"})
@@ -79,7 +86,7 @@ std::unique_ptr<cv::VideoCapture> openCapture(const std::filesystem::path& video
 struct VideoReader::Impl {
   std::filesystem::path video;
   std::string fourcc, why_one;
-  bool tracking_image = false;
+  bool tracking_image = false, packets = false;
   int K = 1;
   size_t C = 0, chunks = 1;  // chunk length (0: the whole file), number of chunks
   std::vector<std::unique_ptr<Queue>> queues;
@@ -123,6 +130,30 @@ struct VideoReader::Impl {
     }
   }
 
+  // JPEG luma: every decoder demuxes the whole stream (packets only, about 6 us each) and
+  // decodes frames d, d + K, d + 2K, ... into its own queue.
+  void decodePackets(int d, std::unique_ptr<cv::VideoCapture> cap) {
+    using clock = std::chrono::steady_clock;
+    try {
+      cv::Mat packet;
+      for (size_t k = 0; !stop && cap->read(packet); ++k) {
+        if (k % static_cast<size_t>(K) != static_cast<size_t>(d)) continue;
+        const auto t1 = clock::now();
+        cv::Mat frame = cv::imdecode(packet, cv::IMREAD_GRAYSCALE);
+        busy_s[d] = busy_s[d] + std::chrono::duration<double>(clock::now() - t1).count();
+        if (frame.empty())
+          throw std::runtime_error(fmt::format("{}: frame {} ({} bytes) is no JPEG that libjpeg decodes (run with "
+                                               "--mjpg-colour to decode it with FFmpeg)",
+                                               video.string(), k, packet.total()));
+        queues[static_cast<size_t>(d)]->push({Item::kFrame, std::move(frame)});
+      }
+      queues[static_cast<size_t>(d)]->push({Item::kEnd, {}});
+    } catch (...) {
+      errors[static_cast<size_t>(d)] = std::current_exception();
+      queues[static_cast<size_t>(d)]->push({Item::kError, {}});
+    }
+  }
+
   // Positions cap at frame `start`; returns the position reached (start, or past the end of the
   // file). A seek that lands elsewhere inside the file is redone by reading from the start.
   size_t seek(std::unique_ptr<cv::VideoCapture>& cap, size_t start) {
@@ -157,23 +188,33 @@ VideoReader::VideoReader(const std::filesystem::path& video, size_t expected_fra
   const double frame_bytes = (w > 0 && h > 0 ? w * h : 640.0 * 480.0) * (o.tracking_image ? 1 : 3);
   size_t C = o.chunk_frames ? o.chunk_frames
                             : std::max<size_t>(32, static_cast<size_t>(static_cast<double>(o.chunk_bytes) / frame_bytes));
-  if (K > 1 && first->getBackendName() != "FFMPEG") m.why_one = first->getBackendName() + " backend", K = 1;
-  if (K > 1 && !intraOnly(m.fourcc)) m.why_one = "not intra-only", K = 1;
-  if (K > 1 && expected_frames <= C) m.why_one = "one chunk", K = 1;
+  // MJPG tracked on its luma: the packets as the file stores them (OpenCV's raw stream mode).
+  m.packets = o.tracking_image && o.mjpg_luma && isMjpeg(m.fourcc) && first->getBackendName() == "FFMPEG" &&
+              first->set(cv::CAP_PROP_FORMAT, -1);
+  if (!m.packets) {
+    if (K > 1 && first->getBackendName() != "FFMPEG") m.why_one = first->getBackendName() + " backend", K = 1;
+    if (K > 1 && !intraOnly(m.fourcc)) m.why_one = "not intra-only", K = 1;
+    if (K > 1 && expected_frames <= C) m.why_one = "one chunk", K = 1;
+  }
   if (K == 1 && m.why_one.empty()) m.why_one = o.decoders == 1 ? "asked for" : "one hardware thread";
   m.K = K;
-  m.C = K > 1 ? C : 0;
-  m.chunks = K > 1 ? (expected_frames + C - 1) / C : 1;
+  m.C = K > 1 && !m.packets ? C : 0;
+  m.chunks = K > 1 && !m.packets ? (expected_frames + C - 1) / C : 1;
   m.errors.resize(static_cast<size_t>(K));
   m.busy_s = std::make_unique<std::atomic<double>[]>(static_cast<size_t>(K));
   for (int d = 0; d < K; ++d) {
     m.busy_s[d] = 0.0;
-    m.queues.push_back(std::make_unique<Queue>(K > 1 ? C + 1 : 8));
+    m.queues.push_back(std::make_unique<Queue>(K > 1 && !m.packets ? C + 1 : 8));
   }
   for (int d = 0; d < K; ++d) {
     std::unique_ptr<cv::VideoCapture> cap = d == 0 ? std::move(first) : openCapture(video);
     if (!cap->isOpened()) throw data::InputError(video.string(), 0, "", "cannot open video a second time");
-    m.threads.emplace_back([&m, d, c = std::move(cap)]() mutable { m.decode(d, std::move(c)); });
+    if (d > 0 && m.packets && !cap->set(cv::CAP_PROP_FORMAT, -1))
+      throw data::InputError(video.string(), 0, "", "the second reader gives no raw stream");
+    m.threads.emplace_back([&m, d, c = std::move(cap)]() mutable {
+      if (m.packets) m.decodePackets(d, std::move(c));
+      else m.decode(d, std::move(c));
+    });
   }
 }
 
@@ -185,7 +226,19 @@ VideoReader::~VideoReader() {
 
 bool VideoReader::read(cv::Mat& frame) {
   Impl& m = *impl_;
-  while (!m.ended) {
+  if (m.packets && !m.ended) {  // frame k from decoder k mod K; the first end in that order ends the stream
+    const size_t d = m.in_chunk++ % static_cast<size_t>(m.K);
+    Item item = m.queues[d]->pop();
+    if (item.kind == Item::kError) {
+      m.ended = true;
+      std::rethrow_exception(m.errors[d]);
+    }
+    if (item.kind == Item::kFrame) {
+      frame = std::move(item.frame);
+      return true;
+    }
+  }
+  while (!m.ended && !m.packets) {
     const size_t d = m.chunk % static_cast<size_t>(m.K);
     Item item = m.queues[d]->pop();
     if (item.kind == Item::kError) {
@@ -213,6 +266,9 @@ std::string VideoReader::describe() const {
   const Impl& m = *impl_;
   std::string code;
   for (char c : m.fourcc) code += std::isprint(static_cast<unsigned char>(c)) ? c : '?';
+  if (m.packets)
+    return fmt::format("{} JPEG luma decoder{} ({}; libjpeg on the stream's packets{})", m.K, m.K > 1 ? "s" : "", code,
+                       m.K > 1 ? ", frame-parallel" : "; " + m.why_one);
   if (m.K == 1) return fmt::format("1 decoder ({}; {})", code, m.why_one);
   return fmt::format("{} decoders, chunks of {} frames ({}, intra-only){}", m.K, m.C, code,
                      m.reopened ? fmt::format("; {} seeks redone from the start", m.reopened.load()) : "");

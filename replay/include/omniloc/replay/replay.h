@@ -73,6 +73,8 @@ struct ReplayOptions {
   const std::atomic<bool>* stop = nullptr;
   // Video decoders (vision/video_reader.h): 0 one per hardware thread (intra-only codecs), 1 one.
   int decoders = 0;
+  // MJPG tracked on its JPEG luma (VideoReaderOptions::mjpg_luma); false: colour, brightest channel.
+  bool mjpg_luma = true;
   // Failures (see above) become warnings: nominal parameters, offset 0 or no scores are accepted.
   bool allow_fallback = false;
 };
@@ -114,19 +116,20 @@ struct ReplayResult {
   std::vector<std::filesystem::path> written;
 };
 
-// Video decoding (vision::VideoReader: several threads for intra-only codecs, `decoders` as
-// ReplayOptions::decoders) feeding the LED tracker (the caller's thread) in file order: the
+// Video decoding (vision::VideoReader: several threads for intra-only codecs; `reader` as
+// vision::VideoReaderOptions, tracking_image set) feeding the LED tracker (the caller's thread) in file order: the
 // dataset's frames as vision::trackVideo (same checks and messages), poses on the camera clock.
 // decoding (optional): VideoReader::describe(). Stops after the current frame when *stop becomes true (summary->frames says how
 // far it got). progress: a bar on stderr.
 // report_frame (optional): a copy of the first frame at or after the middle of the video with all
 // three LEDs tracked, and its index in frames.csv order (for the report, without decoding twice).
-// save_frames_dir (optional): every frame also written there as frame_NNNNNN.png (the frame
-// index of frames.csv).
+// save_frames_dir (optional): every frame the tracker sees also written there as
+// frame_NNNNNN.png (the frame index of frames.csv).
 data::Trajectory trackVideoPipelined(const data::Dataset& dataset, vision::TrackSummary& summary,
                                      const std::atomic<bool>* stop = nullptr, bool progress = false,
                                      const std::filesystem::path* save_frames_dir = nullptr,
-                                     std::pair<size_t, cv::Mat>* report_frame = nullptr, int decoders = 0,
+                                     std::pair<size_t, cv::Mat>* report_frame = nullptr,
+                                     vision::VideoReaderOptions reader = {},
                                      std::string* decoding = nullptr);
 
 // Runs every stage and writes the outputs. Throws data::InputError for bad input files and

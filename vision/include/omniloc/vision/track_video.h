@@ -9,6 +9,7 @@
 #include <omniloc/data/platform.h>
 #include <omniloc/data/trajectory.h>
 #include <omniloc/vision/tracker.h>
+#include <omniloc/vision/video_reader.h>
 
 #include <filesystem>
 #include <optional>
@@ -29,11 +30,12 @@ struct TrackSummary {
 // from frames.csv / camera.yaml. A video that ends before frames.csv does (truncated file) is
 // thrown too without a summary; with one, the frames read are tracked and returned and the
 // error is left in summary->truncated for the caller to report. Decoding: vision::VideoReader
-// (`decoders` as VideoReaderOptions::decoders); the poses do not depend on it.
+// (`reader`; tracking_image is set); the poses do not depend on its
+// decoders.
 data::Trajectory trackVideo(const std::filesystem::path& video, const data::FrameLog& frames,
                             const std::filesystem::path& frames_file, const data::CameraModel& camera,
                             const std::filesystem::path& camera_file, const data::Platform& platform,
                             double time_offset_s, const TrackerOptions& options,
-                            TrackSummary* summary = nullptr, int decoders = 0);
+                            TrackSummary* summary = nullptr, VideoReaderOptions reader = {});
 
 }  // namespace omniloc::vision

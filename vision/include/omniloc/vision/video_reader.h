@@ -8,6 +8,7 @@
 // seek: the position must be the chunk's first frame), so whatever consumes them gives the same
 // results (tests/vision/test_video_reader.cpp). Other codecs (H.264, ...: inter-frame
 // prediction) get one decoder without seeking; describe() says which and why.
+// MJPG with VideoReaderOptions::mjpg_luma: see there.
 // Cost of a seek: OpenCV's FFmpeg backend decodes up to about 16 frames to land exactly, so
 // chunks are long (VideoReaderOptions::chunk_bytes of decoded frames per decoder).
 
@@ -24,7 +25,13 @@ struct VideoReaderOptions {
   int decoders = 0;                    // 0: one per hardware thread, at most 4; 1: one decoder, no seeking
   size_t chunk_bytes = size_t{64} << 20;  // decoded frames buffered per decoder; sets the chunk length
   size_t chunk_frames = 0;             // chunk length in frames (overrides chunk_bytes; tests)
-  bool tracking_image = false;         // hand out brightestChannel(frame) (detector.h) instead of BGR
+  bool tracking_image = false;         // hand out the image the tracker sees (below) instead of BGR
+  // With tracking_image, MJPG (JPEG frames: full-resolution luma, chroma at half resolution) is
+  // tracked on its luma Y, decoded alone by libjpeg (cv::imdecode IMREAD_GRAYSCALE on the
+  // stream's packets, frame k by decoder k mod K, no seeking): 2.3 times faster than colour
+  // decoding by FFmpeg. false: FFmpeg's colour frames and their brightest channel, as for every
+  // other codec (for coloured LEDs: a red one has Y = 0.30 R).
+  bool mjpg_luma = true;
 };
 
 class VideoReader {
