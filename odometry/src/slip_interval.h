@@ -35,6 +35,7 @@ class WindowTest {
     const double z = slipThreshold(opt.false_alarms_per_hour, static_cast<double>(W) * dt_med);
     z2_ = z * z;
     change_point_end = opt.change_point_end;
+    attribution_temperature = opt.attribution_temperature;
   }
 
   // Increments per window of window_s, from the median sample period (of at most ~4096 evenly
@@ -113,6 +114,7 @@ class WindowTest {
 
   double n[4];        // null vector
   bool change_point_end = false;  // SlipOptions::change_point_end
+  double attribution_temperature = 1.0;  // SlipOptions::attribution_temperature
   Eigen::Index W = 1; // window [samples]
   Sums sums;          // of the windows pushed so far
 
@@ -235,10 +237,13 @@ inline void identifyWheel(const DecodedEncoders& dec, const WindowTest& test, Ei
     best = std::max(best, logp[i]);
   }
   double sum = 0;
+  iv.wheel_log_likelihood.assign(logp, logp + 4);
+  iv.roughness_terms = m;
   iv.wheel_probability.assign(4, 0.0);
   iv.confidence = 0;
   iv.wheel = 0;
-  for (int i = 0; i < 4; ++i) sum += (iv.wheel_probability[static_cast<size_t>(i)] = std::exp(logp[i] - best));
+  const double tau = test.attribution_temperature;
+  for (int i = 0; i < 4; ++i) sum += (iv.wheel_probability[static_cast<size_t>(i)] = std::exp(tau * (logp[i] - best)));
   for (int i = 0; i < 4; ++i) {
     iv.wheel_probability[static_cast<size_t>(i)] /= sum;
     if (iv.wheel_probability[static_cast<size_t>(i)] > iv.confidence) {

@@ -1,9 +1,10 @@
 // Slip attribution without video on simulated encoder logs (tests/support/slip_sim.h): many
 // spins, skids and creeps on every wheel, speeds drawn at random, radii 1.5 % off nominal.
-// Measures how well `confidence` (slip.h: leave-one-out roughness of the encoder history) is
-// calibrated (reliability table, expected calibration error) and what excluding the named wheel
-// does to the dead reckoning against plain least squares. Issue 20: these are the figures of
-// the current method (docs/slip-real.md), asserted so that a change shows; not its targets.
+// Measures how well `confidence` (slip.h: leave-one-out roughness of the encoder history,
+// tempered by SlipOptions::attribution_temperature) is calibrated (reliability table, expected
+// calibration error) and what excluding the named wheel does to the dead reckoning against plain
+// least squares, on seeds 100-119; the temperature is fitted on seeds 120-399 (held out from the
+// figures; docs/slip-real.md).
 
 #include <omniloc/odometry/odometry.h>
 #include <omniloc/odometry/slip.h>
@@ -11,6 +12,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -50,21 +52,72 @@ std::vector<test::SlipEvent> drawEvents(std::mt19937& rng) {
   return ev;
 }
 
+// Seed s of the benchmark: a 60 s log, radii 1.5 % off, speeds drawn, four events.
+test::SimLog benchmarkLog(const data::Platform& p, unsigned seed, std::vector<test::SlipEvent>& events) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  test::SimOptions o;
+  o.seed = seed;
+  o.radius_sigma = 0.015;
+  o.speed_m_s = 0.1 + 0.4 * U(rng);
+  o.yaw_rate_rad_s = 0.1 + 0.5 * U(rng);
+  o.slips = events = drawEvents(rng);
+  return test::simulate(p, o);
+}
+
+// The detected interval that overlaps event e most, or nullptr.
+const SlipInterval* matchingInterval(const std::vector<SlipInterval>& slips, const test::SlipEvent& e) {
+  const SlipInterval* best = nullptr;
+  double overlap = 0;
+  for (const SlipInterval& iv : slips) {
+    const double ov = std::min(iv.t_end_s, e.t_end_s) - std::max(iv.t_start_s, e.t_start_s);
+    if (ov > overlap) overlap = ov, best = &iv;
+  }
+  return best;
+}
+
+// The default temperature is what the fit on other seeds gives: tau minimising the negative
+// log-likelihood of the true wheel, sum -log softmax(tau L)_true, over the events of seeds
+// 120-399 (L = wheel_log_likelihood, which does not depend on tau).
+TEST(SlipAttribution, TemperatureFittedOnOtherSeedsIsTheDefault) {
+  const data::Platform p = test::simPlatform();
+  std::vector<std::pair<std::vector<double>, int>> events;
+  for (unsigned seed = 120; seed < 400; ++seed) {
+    std::vector<test::SlipEvent> truth;
+    const test::SimLog sim = benchmarkLog(p, seed, truth);
+    OdometryOptions o;
+    o.covariance = false;
+    const OdometryResult r = robustOdometry(p, sim.log, o);
+    for (const test::SlipEvent& e : truth)
+      if (const SlipInterval* iv = matchingInterval(r.slips, e)) events.emplace_back(iv->wheel_log_likelihood, e.wheel);
+  }
+  double best_tau = 0, best_nll = std::numeric_limits<double>::infinity();
+  for (int k = 10; k <= 100; ++k) {
+    const double tau = k / 100.0;
+    double nll = 0;
+    for (const auto& [L, truth] : events) {
+      const double top = *std::max_element(L.begin(), L.end());
+      double z = 0;
+      for (double l : L) z += std::exp(tau * (l - top));
+      nll -= tau * (L[static_cast<size_t>(truth)] - top) - std::log(z);
+    }
+    if (nll < best_nll) best_nll = nll, best_tau = tau;
+  }
+  std::printf("%zu events in 280 logs: tau %.2f, mean NLL %.4f\n", events.size(), best_tau,
+              best_nll / static_cast<double>(events.size()));
+  // Measured 2026-12-18: 987 events, tau 0.39, mean NLL 0.1787 (5-fold choices 0.37-0.41).
+  EXPECT_EQ(events.size(), 987u);
+  EXPECT_NEAR(best_tau, SlipOptions{}.attribution_temperature, 0.015);
+}
+
 TEST(SlipAttribution, EncoderOnlyReliabilityAndExclusionAgainstLeastSquares) {
   const data::Platform p = test::simPlatform();
   std::vector<Outcome> out;
   size_t events = 0, found = 0, worse = 0, logs = 0;
   double sum_ratio = 0;
   for (unsigned seed = 100; seed < 120; ++seed) {
-    std::mt19937 rng(seed);
-    std::uniform_real_distribution<double> U(0.0, 1.0);
-    test::SimOptions o;
-    o.seed = seed;
-    o.radius_sigma = 0.015;
-    o.speed_m_s = 0.1 + 0.4 * U(rng);
-    o.yaw_rate_rad_s = 0.1 + 0.5 * U(rng);
-    o.slips = drawEvents(rng);
-    const test::SimLog sim = test::simulate(p, o);
+    std::vector<test::SlipEvent> truth;
+    const test::SimLog sim = benchmarkLog(p, seed, truth);
     OdometryOptions robust;
     robust.covariance = false;
     const OdometryResult r = robustOdometry(p, sim.log, robust);
@@ -75,14 +128,9 @@ TEST(SlipAttribution, EncoderOnlyReliabilityAndExclusionAgainstLeastSquares) {
     sum_ratio += e_robust / e_plain;
     worse += e_robust > e_plain;
     ++logs;
-    for (const test::SlipEvent& e : o.slips) {
+    for (const test::SlipEvent& e : truth) {
       ++events;
-      const SlipInterval* best = nullptr;
-      double overlap = 0;
-      for (const SlipInterval& iv : r.slips) {
-        const double ov = std::min(iv.t_end_s, e.t_end_s) - std::max(iv.t_start_s, e.t_start_s);
-        if (ov > overlap) overlap = ov, best = &iv;
-      }
+      const SlipInterval* best = matchingInterval(r.slips, e);
       if (!best) continue;
       ++found;
       out.push_back({best->confidence, best->wheel == e.wheel});
@@ -107,14 +155,15 @@ TEST(SlipAttribution, EncoderOnlyReliabilityAndExclusionAgainstLeastSquares) {
   std::printf("%zu events in %zu logs, %zu detected, wheel right %zu, ECE %.3f, wrong above 0.9: %zu; "
               "robust/plain max error: mean %.3f, worse on %zu logs\n",
               events, logs, found, right, ece, sure_wrong, sum_ratio / static_cast<double>(logs), worse);
-  // Measured 2026-12-18: 80 events in 20 logs, 72 detected, wheel right 66; ECE 0.059; 2 wrong
-  // above 0.9; robust / plain max error 0.285 on average, never worse. Bounds about 25 % off
-  // (upper bounds on the errors: an improvement does not fail).
+  // Measured 2026-12-18: 80 events in 20 logs, 72 detected, wheel right 66; ECE 0.026 (plain
+  // likelihood, tau = 1: 0.059); none wrong above 0.9 (tau = 1: 2); robust / plain max error
+  // 0.285 on average, never worse. Issue 20 asks ECE <= 0.05, none wrong above 0.9. Bounds
+  // about 25-35 % off (upper bounds on the errors: an improvement does not fail).
   EXPECT_EQ(events, 80u);
   EXPECT_GE(found, 66u);
   EXPECT_GE(right, 60u);
-  EXPECT_LT(ece, 0.075);
-  EXPECT_LE(sure_wrong, 3u);
+  EXPECT_LT(ece, 0.035);
+  EXPECT_EQ(sure_wrong, 0u);
   EXPECT_LT(sum_ratio / static_cast<double>(logs), 0.36);
   EXPECT_EQ(worse, 0u);
 }
@@ -165,3 +214,4 @@ TEST(SlipAttribution, ExclusionGateByConfidence) {
 
 }  // namespace
 }  // namespace omniloc::odometry
+

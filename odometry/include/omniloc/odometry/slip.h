@@ -26,8 +26,8 @@
 // predicts wheel rates J xi^(-i) = omega - (sigma / n_i) e_i (sigma = s / dt); its roughness
 // R_i = sum_k |Delta (J xi^(-i))_k|^2 over the interval plus one window each side. With
 // Gaussian roughness of unknown variance the profile likelihood of "wheel i slipped" is
-// R_i^(-m/2) (m differences), so with a uniform prior
-//   confidence_i = R_i^(-m/2) / sum_j R_j^(-m/2);
+// R_i^(-m/2) (m differences), so with a uniform prior and the temperature tau of SlipOptions
+//   confidence_i = R_i^(-tau m/2) / sum_j R_j^(-tau m/2);
 // the named wheel has the largest; 1/N means the history cannot tell the wheels apart.
 //
 // Learned noise (SlipNoise::learned, slipNoiseModel): a real robot's residual is not the
@@ -78,6 +78,13 @@ struct SlipOptions {
   // simulator's calibration slips the ends are within 0.06 s of truth.json's detectable
   // intervals (trim alone: one 0.15 s early); docs/odometry-speed.md.
   bool change_point_end = true;
+  // Temperature tau of the wheel posterior (above): the m roughness terms are not independent
+  // (differences of rates; slip models the profile likelihood does not know), so the plain
+  // likelihood is over-confident. tau = 0.39 minimises the negative log-likelihood of the true
+  // wheel over 987 detected events in 280 simulated logs (test_slip_attribution.cpp, seeds
+  // 120-399; 5-fold choices 0.37-0.41); on the held-out seeds 100-119 the expected calibration
+  // error is 0.026 with no wrong wheel above 0.9 (tau = 1: 0.059, two). 1: the plain likelihood.
+  double attribution_temperature = 0.39;
 };
 
 struct SlipInterval {
@@ -87,6 +94,8 @@ struct SlipInterval {
   double peak_rad = 0;                // largest |e_k| in the interval
   double confidence = 0;              // probability of `wheel` (see above)
   std::vector<double> wheel_probability;  // per wheel, sums to 1
+  std::vector<double> wheel_log_likelihood;  // per wheel: -(m/2) log R_i, before tau (-inf: not in n)
+  int roughness_terms = 0;                   // m
 };
 
 // The noise model the test used: nominal (b = 0, s0 = 0, s1 = radius_tolerance) or learned.
