@@ -1,5 +1,5 @@
 omniloc_module(controller
   SOURCES src/pid.cpp src/trajectory.cpp src/position_control.cpp src/allocation.cpp
           src/statics.cpp src/torque_control.cpp src/feedback.cpp
-  PUBLIC_DEPS omniloc::fusion omniloc::data
+  PUBLIC_DEPS omniloc::data
   PRIVATE_DEPS fmt::fmt)

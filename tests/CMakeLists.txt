@@ -130,3 +130,28 @@ omniloc_test(test_faults
   SOURCES faults/test_faults.cpp
   LIBS omniloc::vision mrpt::poses)
 add_dependencies(test_faults omniloc)
+# Build edges = include edges (issue 17, cmake/build_edges.cmake): every module is checked when it
+# is configured; these show that the check fails on a needed link removed, an unused one added or
+# a public include linked privately, and passes on the edges as they are.
+function(omniloc_edges_test test module public private regex)
+  string(REPLACE ";" "|" public "${public}")
+  string(REPLACE ";" "|" private "${private}")
+  get_property(dir GLOBAL PROPERTY OMNILOC_EDGES_DIR_${module})
+  add_test(NAME ${test} COMMAND ${CMAKE_COMMAND} -DNAME=${module} -DDIR=${dir} "-DPUBLIC=${public}"
+    "-DPRIVATE=${private}" -P ${PROJECT_SOURCE_DIR}/cmake/check_build_edges.cmake)
+  set_tests_properties(${test} PROPERTIES PASS_REGULAR_EXPRESSION "${regex}")
+endfunction()
+get_property(sim_public GLOBAL PROPERTY OMNILOC_EDGES_PUBLIC_sim)
+get_property(sim_private GLOBAL PROPERTY OMNILOC_EDGES_PRIVATE_sim)
+omniloc_edges_test(BuildEdges.SimAsConfiguredMatches sim "${sim_public}" "${sim_private}"
+  "build edges of sim match its includes")
+set(without_fusion ${sim_private})
+list(REMOVE_ITEM without_fusion omniloc::fusion)
+omniloc_edges_test(BuildEdges.NeededLinkRemovedFails sim "${sim_public}" "${without_fusion}"
+  "sim: src/closed_loop.cpp includes omniloc/fusion/ but omniloc::fusion is not in PRIVATE_DEPS")
+omniloc_edges_test(BuildEdges.UnusedLinkAddedFails sim "${sim_public}" "${sim_private};omniloc::live"
+  "sim: links omniloc::live but no file of sim includes omniloc/live/")
+set(data_private ${sim_public})
+list(REMOVE_ITEM data_private omniloc::data)
+omniloc_edges_test(BuildEdges.PublicIncludeLinkedPrivatelyFails sim "${data_private}" "${sim_private};omniloc::data"
+  "sim: include/omniloc/sim/[a-z_]+.h \\(a public header\\) includes omniloc/data/: omniloc::data belongs in PUBLIC_DEPS")

@@ -1,4 +1,5 @@
 # omniloc::render: synthetic ceiling-camera frames of the platform's LEDs (tests, simulator).
+omniloc_check_build_edges(render "${CMAKE_CURRENT_SOURCE_DIR}" PUBLIC omniloc::data)
 add_library(omniloc_render src/camera_render.cpp)
 target_include_directories(omniloc_render PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
