@@ -93,7 +93,7 @@ Command addCalibrateCommand(CLI::App& app) {
         spdlog::info("tracking {} ...", d.video->string());
         vision::TrackSummary summary;
         r.reference = vision::trackVideo(*d.video, *d.frames, d.folder / "frames.csv", *d.camera,
-                                         d.folder / "camera.yaml", d.platform, 0.0, vision::TrackerOptions{}, &summary);
+                                         d.folder / "camera.yaml", d.platform, {}, &summary);
         if (summary.truncated) throw *summary.truncated;  // calibration uses whole recordings only
         spdlog::info("{} frames, {} with a pose", summary.frames, r.reference.size());
         if (!tracks_out->empty()) {

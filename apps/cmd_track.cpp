@@ -81,10 +81,12 @@ Command addTrackCommand(CLI::App& app) {
     }
     warnClockJumps(frames, frames_file);
     vision::TrackSummary summary;
-    const data::Trajectory trajectory = vision::trackVideo(*video, frames, frames_file, camera, camera_file,
-                                                           platform, time_offset, {}, &summary,
-                                                           vision::VideoReaderOptions{.decoders = *decoders,
-                                                                                      .mjpg_luma = !*mjpg_colour});
+    vision::TrackVideoOptions to;
+    to.reader.decoders = *decoders;
+    to.reader.mjpg_luma = !*mjpg_colour;
+    to.time_offset_s = time_offset;
+    const data::Trajectory trajectory =
+        vision::trackVideo(*video, frames, frames_file, camera, camera_file, platform, to, &summary);
     if (fs::path(*out).has_parent_path()) fs::create_directories(fs::path(*out).parent_path());
     data::writeTum(trajectory, *out);
     if (!log->empty()) {

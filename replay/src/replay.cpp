@@ -106,10 +106,11 @@ class ProgressBar {
   clock::time_point start_, last_;
 };
 
-vision::VideoReaderOptions videoOptions(const ReplayOptions& opt) {
-  vision::VideoReaderOptions v;
-  v.decoders = opt.decoders;
-  v.mjpg_luma = opt.mjpg_luma;
+vision::TrackVideoOptions videoOptions(const ReplayOptions& opt) {
+  vision::TrackVideoOptions v;
+  v.tracker = opt.tracker;
+  v.reader.decoders = opt.decoders;
+  v.reader.mjpg_luma = opt.mjpg_luma;
   return v;
 }
 
@@ -117,61 +118,26 @@ vision::VideoReaderOptions videoOptions(const ReplayOptions& opt) {
 
 data::Trajectory trackVideoPipelined(const data::Dataset& d, vision::TrackSummary& s, const std::atomic<bool>* stop,
                                      bool progress, const std::filesystem::path* save_frames_dir,
-                                     std::pair<size_t, cv::Mat>* report_frame, vision::VideoReaderOptions ro,
+                                     std::pair<size_t, cv::Mat>* report_frame, vision::TrackVideoOptions to,
                                      std::string* decoding) {
   if (!d.video || !d.frames || !d.camera) throw std::invalid_argument("trackVideoPipelined: dataset without video");
   if (!d.platform.led_positions_body_m)
     throw data::InputError((d.folder / "platform.yaml").string(), 0, "led_positions", "needed to track the LEDs");
-  const fs::path video = *d.video, frames_file = d.folder / "frames.csv", camera_file = d.folder / "camera.yaml";
-  ro.tracking_image = true;
-  vision::VideoReader reader(video, d.frames->size(), ro);
-  if (decoding) *decoding = reader.describe();
-  vision::LedTracker tracker(*d.camera, d.platform, vision::TrackerOptions{});
-  s = {};
-  using clock = std::chrono::steady_clock;
-  data::Trajectory out;
+  to.stop = stop;
   ProgressBar bar(progress, d.frames->size());
-  for (size_t k = 0;; ++k) {
-    if (stop && stop->load()) break;
-    cv::Mat frame;
-    if (!reader.read(frame)) {
-      // Truncated video: the frames read are kept (the caller cuts the recording there) and the error is left in
-      // the summary for the caller to report.
-      if (k < d.frames->size())
-        s.truncated.emplace(video.string(), 0, "",
-                            fmt::format("video ends after {} frames but {} lists {}", k, frames_file.filename().string(),
-                                        d.frames->size()));
-      break;
-    }
-    if (k >= d.frames->size())
-      throw data::InputError(frames_file.string(), static_cast<int>(d.frames->size()) + 1, "frame",
-                             fmt::format("{} has more frames than the {} listed", video.filename().string(),
-                                         d.frames->size()));
-    if (frame.cols != d.camera->image_width || frame.rows != d.camera->image_height)
-      throw data::InputError(camera_file.string(), 0, "image_width",
-                             fmt::format("{}x{} but {} frame {} is {}x{}", d.camera->image_width,
-                                         d.camera->image_height, video.filename().string(), k, frame.cols,
-                                         frame.rows));
-    const double t = d.frames->t_camera_s[k];
-    if (save_frames_dir && !cv::imwrite((*save_frames_dir / fmt::format("frame_{:06d}.png", d.frames->frame[k])).string(), frame))
+  to.on_frame = [&](size_t k, const cv::Mat& frame, const vision::TrackResult& r) {
+    if (save_frames_dir &&
+        !cv::imwrite((*save_frames_dir / fmt::format("frame_{:06d}.png", d.frames->frame[k])).string(), frame))
       throw std::runtime_error(fmt::format("{}: cannot write frame {}", save_frames_dir->string(), d.frames->frame[k]));
-    const auto t1 = clock::now();
-    vision::TrackResult r = tracker.track(frame, t);
-    s.track_s += std::chrono::duration<double>(clock::now() - t1).count();
-    ++s.frames;
-    s.full_searches += r.full_search;
-    if (r.status == vision::TrackStatus::kThreeLeds) ++s.three_leds;
-    else if (r.status == vision::TrackStatus::kTwoLeds) ++s.two_leds;
-    else ++s.no_pose;
-    if (r.has_pose()) out.push_back(t, r.T_world_body);
     if (report_frame && report_frame->second.empty() && 2 * k >= d.frames->size() &&
         r.status == vision::TrackStatus::kThreeLeds)
       *report_frame = {k, frame};
-    s.results.push_back(std::move(r));
-    bar.update(s.frames);
-  }
+    bar.update(k + 1);
+  };
+  data::Trajectory out = vision::trackVideo(*d.video, *d.frames, d.folder / "frames.csv", *d.camera,
+                                            d.folder / "camera.yaml", d.platform, to, &s);
   bar.finish();
-  s.decode_s = reader.decodeSeconds();
+  if (decoding) *decoding = s.decoding;
   return out;
 }
 

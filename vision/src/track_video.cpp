@@ -12,13 +12,13 @@ namespace omniloc::vision {
 data::Trajectory trackVideo(const std::filesystem::path& video, const data::FrameLog& frames,
                             const std::filesystem::path& frames_file, const data::CameraModel& camera,
                             const std::filesystem::path& camera_file, const data::Platform& platform,
-                            double time_offset_s, const TrackerOptions& options, TrackSummary* summary,
-                            VideoReaderOptions ro) {
+                            const TrackVideoOptions& options, TrackSummary* summary) {
   if (!platform.led_positions_body_m)
     throw data::InputError("platform.yaml", 0, "led_positions", "needed to track the LEDs");
+  VideoReaderOptions ro = options.reader;
   ro.tracking_image = true;
   VideoReader reader(video, frames.size(), ro);
-  LedTracker tracker(camera, platform, options);
+  LedTracker tracker(camera, platform, options.tracker);
   TrackSummary local;
   TrackSummary& s = summary ? *summary : local;
   s = {};
@@ -26,6 +26,7 @@ data::Trajectory trackVideo(const std::filesystem::path& video, const data::Fram
   cv::Mat frame;
   using clock = std::chrono::steady_clock;
   for (size_t k = 0;; ++k) {
+    if (options.stop && options.stop->load()) break;
     const bool ok = reader.read(frame);
     const auto t1 = clock::now();
     if (!ok) {
@@ -53,7 +54,8 @@ data::Trajectory trackVideo(const std::filesystem::path& video, const data::Fram
     if (r.status == TrackStatus::kThreeLeds) ++s.three_leds;
     else if (r.status == TrackStatus::kTwoLeds) ++s.two_leds;
     else ++s.no_pose;
-    if (r.has_pose()) out.push_back(t + time_offset_s, r.T_world_body);
+    if (r.has_pose()) out.push_back(t + options.time_offset_s, r.T_world_body);
+    if (options.on_frame) options.on_frame(k, frame, r);
     s.results.push_back(std::move(r));
   }
   s.decode_s = reader.decodeSeconds();

@@ -75,6 +75,7 @@ struct ReplayOptions {
   int decoders = 0;
   // MJPG tracked on its JPEG luma (VideoReaderOptions::mjpg_luma); false: colour, brightest channel.
   bool mjpg_luma = true;
+  vision::TrackerOptions tracker;  // the LED tracker's options (vision/tracker.h)
   // Failures (see above) become warnings: nominal parameters, offset 0 or no scores are accepted.
   bool allow_fallback = false;
 };
@@ -116,8 +117,8 @@ struct ReplayResult {
   std::vector<std::filesystem::path> written;
 };
 
-// Video decoding (vision::VideoReader: several threads for intra-only codecs; `reader` as
-// vision::VideoReaderOptions, tracking_image set) feeding the LED tracker (the caller's thread) in file order: the
+// vision::trackVideo (decoding threads, tracker and options as `video`; its stop and on_frame
+// are set here) feeding the LED tracker (the caller's thread) in file order: the
 // dataset's frames as vision::trackVideo (same checks and messages), poses on the camera clock.
 // decoding (optional): VideoReader::describe(). Stops after the current frame when *stop becomes true (summary->frames says how
 // far it got). progress: a bar on stderr.
@@ -129,7 +130,7 @@ data::Trajectory trackVideoPipelined(const data::Dataset& dataset, vision::Track
                                      const std::atomic<bool>* stop = nullptr, bool progress = false,
                                      const std::filesystem::path* save_frames_dir = nullptr,
                                      std::pair<size_t, cv::Mat>* report_frame = nullptr,
-                                     vision::VideoReaderOptions reader = {},
+                                     vision::TrackVideoOptions video = {},
                                      std::string* decoding = nullptr);
 
 // Runs every stage and writes the outputs. Throws data::InputError for bad input files and

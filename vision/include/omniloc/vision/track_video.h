@@ -11,7 +11,9 @@
 #include <omniloc/vision/tracker.h>
 #include <omniloc/vision/video_reader.h>
 
+#include <atomic>
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -26,16 +28,25 @@ struct TrackSummary {
   std::optional<data::InputError> truncated;  // the video ended before frames.csv: frames read are kept
 };
 
-// Throws data::InputError naming the file: video unreadable, frame count or size different
-// from frames.csv / camera.yaml. A video that ends before frames.csv does (truncated file) is
-// thrown too without a summary; with one, the frames read are tracked and returned and the
-// error is left in summary->truncated for the caller to report. Decoding: vision::VideoReader
-// (`reader`; tracking_image is set); the poses do not depend on its
-// decoders.
+struct TrackVideoOptions {
+  TrackerOptions tracker;
+  VideoReaderOptions reader;  // decoding (tracking_image is set); the poses do not depend on its decoders
+  double time_offset_s = 0;   // added to the camera times of the poses
+  // Checked before each frame: tracking stops there when it is true (summary->frames says where).
+  const std::atomic<bool>* stop = nullptr;
+  // Called after each frame is tracked: frame k of the file (the image the tracker saw) and its result.
+  std::function<void(size_t k, const cv::Mat& frame, const TrackResult& result)> on_frame;
+};
+
+// The one video-tracking loop of omniloc (track, calibrate, replay): decoding threads
+// (VideoReader) feed the LED tracker on the caller's thread in file order. Throws
+// data::InputError naming the file: video unreadable, frame count or size different from
+// frames.csv / camera.yaml. A video that ends before frames.csv does (truncated file) is thrown
+// too without a summary; with one, the frames read are tracked and returned and the error is
+// left in summary->truncated for the caller to report.
 data::Trajectory trackVideo(const std::filesystem::path& video, const data::FrameLog& frames,
                             const std::filesystem::path& frames_file, const data::CameraModel& camera,
                             const std::filesystem::path& camera_file, const data::Platform& platform,
-                            double time_offset_s, const TrackerOptions& options,
-                            TrackSummary* summary = nullptr, VideoReaderOptions reader = {});
+                            const TrackVideoOptions& options = {}, TrackSummary* summary = nullptr);
 
 }  // namespace omniloc::vision
