@@ -226,27 +226,22 @@ VideoReader::~VideoReader() {
 
 bool VideoReader::read(cv::Mat& frame) {
   Impl& m = *impl_;
-  if (m.packets && !m.ended) {  // frame k from decoder k mod K; the first end in that order ends the stream
-    const size_t d = m.in_chunk++ % static_cast<size_t>(m.K);
+  // The next item of decoder d: true with a frame, false at its end; rethrows its error.
+  const auto take = [&](size_t d) {
     Item item = m.queues[d]->pop();
     if (item.kind == Item::kError) {
       m.ended = true;
       std::rethrow_exception(m.errors[d]);
     }
-    if (item.kind == Item::kFrame) {
-      frame = std::move(item.frame);
-      return true;
-    }
+    if (item.kind != Item::kFrame) return false;
+    frame = std::move(item.frame);
+    return true;
+  };
+  if (m.packets && !m.ended) {  // frame k from decoder k mod K; the first end in that order ends the stream
+    if (take(m.in_chunk++ % static_cast<size_t>(m.K))) return true;
   }
   while (!m.ended && !m.packets) {
-    const size_t d = m.chunk % static_cast<size_t>(m.K);
-    Item item = m.queues[d]->pop();
-    if (item.kind == Item::kError) {
-      m.ended = true;
-      std::rethrow_exception(m.errors[d]);
-    }
-    if (item.kind == Item::kFrame) {
-      frame = std::move(item.frame);
+    if (take(m.chunk % static_cast<size_t>(m.K))) {
       ++m.in_chunk;
       return true;
     }
