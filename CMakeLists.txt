@@ -37,6 +37,7 @@ find_package(spdlog CONFIG REQUIRED)
 
 include(cmake/omniloc.cmake)
 
+add_subdirectory(core)
 add_subdirectory(data)
 add_subdirectory(odometry)
 add_subdirectory(vision)

@@ -9,8 +9,11 @@ function(omniloc_module name)
     target_link_libraries(omniloc_${name} PUBLIC ${ARG_PUBLIC_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
     omniloc_warnings(omniloc_${name})
   else()
-    # A module without content yet: the target exists so that dependants can link it.
+    # Header-only (or empty): the target exists so that dependants can link it.
     add_library(omniloc_${name} INTERFACE)
+    if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/include)
+      target_include_directories(omniloc_${name} INTERFACE $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+    endif()
     target_link_libraries(omniloc_${name} INTERFACE ${ARG_PUBLIC_DEPS})
   endif()
   add_library(omniloc::${name} ALIAS omniloc_${name})
