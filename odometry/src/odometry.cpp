@@ -156,12 +156,12 @@ class Integration {
       for (int i = 0; i < m; ++i) {
         double x0, x1, x2, s_a, c_a;
         twist(F, d + 4 * i, x0, x1, x2);
-        ArcIntegrator::seriesTerms(x2, s_a, c_a);
+        se2::vSeries(x2, s_a, c_a);
         const ArcIntegrator::Increment u = ArcIntegrator::fromTerms(x0, x1, x2, s_a, c_a);
         v.bx[i] = u.bx, v.by[i] = u.by, v.a[i] = u.a, v.ca[i] = u.ca, v.sa[i] = u.sa;
       }
       for (int i = 0; i < m; ++i) {  // beyond the series (rare): exact terms
-        if (v.a[i] * v.a[i] < ArcIntegrator::kSeriesMaxA2) [[likely]] continue;
+        if (v.a[i] * v.a[i] < se2::kSeriesMaxA2) [[likely]] continue;
         double x0, x1, x2;
         twist(F, d + 4 * i, x0, x1, x2);
         const ArcIntegrator::Increment u = ArcIntegrator::increment(x0, x1, x2);

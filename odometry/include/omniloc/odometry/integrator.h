@@ -1,12 +1,12 @@
 #pragma once
 // Dead reckoning on SE(2): each body increment xi = (dx, dy, dphi) is treated as a constant
-// body twist over the sample, so T_world_body(k) = T_world_body(k-1) * exp(xi) (exact arc):
-//   exp(xi) = (V(dphi) [dx dy]^T, dphi),
-//   V = [sin(a)/a, -(1-cos(a))/a; (1-cos(a))/a, sin(a)/a],  a = dphi.
+// body twist over the sample, so T_world_body(k) = T_world_body(k-1) * exp(xi) (exact arc;
+// exp, log and V(a) of omniloc/core/se2.h).
 
 #include <omniloc/data/encoders.h>
 #include <omniloc/data/platform.h>
 #include <omniloc/data/trajectory.h>
+#include <omniloc/core/se2.h>
 
 #include <cmath>
 
@@ -19,7 +19,7 @@ namespace omniloc::odometry {
 mrpt::math::TPose2D composeArc(const mrpt::math::TPose2D& T_world_body, const Eigen::Vector3d& xi_body);
 
 // The body increment xi with composeArc(a, xi) = b (exact SE(2) log of a^-1 b; heading
-// difference wrapped to (-pi, pi]).
+// difference wrapped to [-pi, pi]).
 Eigen::Vector3d logRelative(const mrpt::math::TPose2D& a, const mrpt::math::TPose2D& b);
 
 // First-order Jacobians of composeArc at (T_world_body, xi_body):
@@ -27,9 +27,12 @@ Eigen::Vector3d logRelative(const mrpt::math::TPose2D& a, const mrpt::math::TPos
 void composeArcJacobians(const mrpt::math::TPose2D& T_world_body, const Eigen::Vector3d& xi_body,
                          Eigen::Matrix3d& J_out_pose, Eigen::Matrix3d& J_out_xi);
 
+// Conversions to the scalar-templated core (omniloc/core/se2.h).
+inline se2::Pose<double> toSe2(const mrpt::math::TPose2D& p) { return {p.x, p.y, p.phi}; }
+inline mrpt::math::TPose2D toTPose(const se2::Pose<double>& p) { return {p.x, p.y, p.phi}; }
+
 // composeArc without per-sample trigonometry: the heading's (cos, sin) is carried and rotated
-// by each increment (series for |dphi| < 0.1, renormalised every 16 steps), phi is summed
-// unwrapped. Agrees with chained composeArc to rounding.
+// by each increment (se2::vTerms, renormalised every 16 steps), phi is summed unwrapped. Agrees with chained composeArc to rounding.
 class ArcIntegrator {
  public:
   explicit ArcIntegrator(const mrpt::math::TPose2D& start);
@@ -37,28 +40,12 @@ class ArcIntegrator {
   struct Increment {
     double bx, by, a, ca, sa;  // V(a) [dx dy]^T, a = dphi, cos(a), sin(a)
   };
-  static constexpr double kSeriesMaxA2 = 1e-2;  // series for a^2 below
-  // sin(a)/a and (1 - cos(a))/a by their series; truncation below 3e-18 and 2e-20 for
-  // a^2 < kSeriesMaxA2. Branch-free (vectorisable).
-  [[gnu::always_inline]] static void seriesTerms(double a, double& s_a, double& c_a) {
-    // Horner form with reciprocal constants (no divisions in the hot loop).
-    constexpr double k6 = 1.0 / 6, k20 = 1.0 / 20, k42 = 1.0 / 42, k72 = 1.0 / 72;
-    constexpr double k12 = 1.0 / 12, k30 = 1.0 / 30, k56 = 1.0 / 56, k90 = 1.0 / 90;
-    const double a2 = a * a;
-    s_a = 1.0 - a2 * k6 * (1.0 - a2 * k20 * (1.0 - a2 * k42 * (1.0 - a2 * k72)));
-    c_a = 0.5 * a * (1.0 - a2 * k12 * (1.0 - a2 * k30 * (1.0 - a2 * k56 * (1.0 - a2 * k90))));
-  }
-  static void exactTerms(double a, double& s_a, double& c_a) {
-    s_a = std::sin(a) / a;
-    c_a = (1.0 - std::cos(a)) / a;
-  }
   [[gnu::always_inline]] static Increment fromTerms(double dx, double dy, double a, double s_a, double c_a) {
     return {s_a * dx - c_a * dy, c_a * dx + s_a * dy, a, 1.0 - a * c_a, a * s_a};
   }
   [[gnu::always_inline]] static Increment increment(double dx, double dy, double dphi) {
     double s_a, c_a;
-    if (dphi * dphi < kSeriesMaxA2) seriesTerms(dphi, s_a, c_a);
-    else exactTerms(dphi, s_a, c_a);
+    se2::vTerms(dphi, s_a, c_a);
     return fromTerms(dx, dy, dphi, s_a, c_a);
   }
   [[gnu::always_inline]] void apply(const Increment& v) {
