@@ -2,6 +2,7 @@
 
 #include <omniloc/odometry/encoder_decoder.h>
 #include <omniloc/odometry/travel_model.h>
+#include <omniloc/core/se2.h>
 
 #include <algorithm>
 #include <cmath>
@@ -140,11 +141,11 @@ CalibrationResult calibrate(const data::Platform& platform,
     const double t_lo = in.encoders->t_encoder_s.front() + margin, t_hi = in.encoders->t_encoder_s.back() - margin;
     const data::Trajectory& ref = in.reference;
     for (size_t k = 1; k < ref.size(); ++k)
-      total_rotation += std::abs(std::remainder(ref.T_world_body[k].phi - ref.T_world_body[k - 1].phi, 2 * M_PI));
+      total_rotation += std::abs(se2::wrapToPi(ref.T_world_body[k].phi - ref.T_world_body[k - 1].phi));
     // Unwrapped reference heading, so that segments may turn by more than pi.
     std::vector<double> heading(ref.size(), 0.0);
     for (size_t k = 1; k < ref.size(); ++k)
-      heading[k] = heading[k - 1] + std::remainder(ref.T_world_body[k].phi - ref.T_world_body[k - 1].phi, 2 * M_PI);
+      heading[k] = heading[k - 1] + se2::wrapToPi(ref.T_world_body[k].phi - ref.T_world_body[k - 1].phi);
     const double stride = options.stride_s > 0 && options.objective == Objective::kSegments ? options.stride_s : options.segment_s;
     int excluded = 0;
     double next_start = -std::numeric_limits<double>::infinity();

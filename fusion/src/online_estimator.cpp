@@ -1,5 +1,6 @@
 #include <omniloc/fusion/online_estimator.h>
 #include <omniloc/odometry/integrator.h>
+#include <omniloc/core/se2.h>
 
 #include <algorithm>
 #include <cmath>
@@ -13,8 +14,6 @@
 namespace omniloc::fusion {
 namespace {
 
-double wrapAngle(double a) { return std::remainder(a, 2.0 * M_PI); }
-
 // J_m^+ of the wheels not in `mask` (rows of masked wheels zero in the result's columns).
 Eigen::Matrix3Xd maskedPinv(const Eigen::MatrixX3d& J, uint32_t mask) {
   Eigen::MatrixX3d Jm = J;
@@ -24,22 +23,6 @@ Eigen::Matrix3Xd maskedPinv(const Eigen::MatrixX3d& J, uint32_t mask) {
   Eigen::FullPivLU<Eigen::Matrix3d> lu(JtJ);
   if (!lu.isInvertible()) return Eigen::Matrix3Xd::Zero(3, J.rows());
   return lu.inverse() * Jm.transpose();
-}
-
-// Body increment xi with exp(xi) = T_a^-1 T_b (inverse of composeArc's exp).
-Eigen::Vector3d logRelative(const mrpt::math::TPose2D& a, const mrpt::math::TPose2D& b) {
-  const double c = std::cos(a.phi), s = std::sin(a.phi);
-  const double dxw = b.x - a.x, dyw = b.y - a.y;
-  const double rx = c * dxw + s * dyw, ry = -s * dxw + c * dyw;
-  const double phi = wrapAngle(b.phi - a.phi);
-  double s_a = 1.0, c_a = 0.5 * phi;
-  if (std::abs(phi) > 1e-6) {
-    s_a = std::sin(phi) / phi;
-    c_a = (1.0 - std::cos(phi)) / phi;
-  }
-  // V = [s_a, -c_a; c_a, s_a], det = s_a^2 + c_a^2.
-  const double det = s_a * s_a + c_a * c_a;
-  return {(s_a * rx + c_a * ry) / det, (-c_a * rx + s_a * ry) / det, phi};
 }
 
 }  // namespace
@@ -79,7 +62,7 @@ std::vector<OdometryIncrement> odometryIncrements(const data::Platform& platform
     const Eigen::VectorXd dtheta = d.dtheta.col(static_cast<Eigen::Index>(k));
     OdometryIncrement inc;
     inc.t_s = t1;
-    inc.xi_body = logRelative(traj.T_world_body[k - 1], traj.T_world_body[k]);
+    inc.xi_body = odometry::logRelative(traj.T_world_body[k - 1], traj.T_world_body[k]);
     const Eigen::Matrix3Xd G = Jp * dtheta.asDiagonal();
     inc.covariance = var_q * Jp * Jp.transpose() + var_r * G * G.transpose();
     if (slip) {
@@ -149,7 +132,7 @@ void predict(PoseBelief& belief, const Eigen::Vector3d& xi_body, const Eigen::Ma
 bool cameraUpdate(PoseBelief& belief, const Eigen::Vector3d& z_world, const Eigen::Matrix3d& R,
                   double gate_d2, double* d2_out) {
   Eigen::Vector3d y = z_world - belief.x_world;
-  y(2) = wrapAngle(y(2));
+  y(2) = se2::wrapToPi(y(2));
   const Eigen::Matrix3d S = belief.covariance + R;
   const Eigen::LLT<Eigen::Matrix3d> llt(S);
   const double d2 = y.dot(llt.solve(y));

@@ -8,12 +8,9 @@
 #include <vector>
 
 #include <ceres/jet.h>
+#include <omniloc/core/se2.h>
 
 namespace omniloc::fusion::detail {
-
-inline double scalarOf(double x) { return x; }
-template <typename T, int N>
-double scalarOf(const ceres::Jet<T, N>& j) { return j.a; }
 
 // Nominal geometry of the wheels that the parameters act on.
 // Row i of J_wheels_twist is [a_eff, s * (p_i x a_eff)] / r_i with a_eff = d_i + rho tan(gamma_i) d_i^perp
@@ -22,34 +19,6 @@ double scalarOf(const ceres::Jet<T, N>& j) { return j.a; }
 struct WheelModel {
   std::vector<double> dx, dy, px, py, tan_roller;
 };
-
-// (x, y, phi) <- (x, y, phi) * (dx, dy, dphi): SE(2) composition with a relative motion.
-template <typename T>
-void compose(T& x, T& y, T& phi, const T& dx, const T& dy, const T& dphi) {
-  using std::cos;
-  using std::sin;
-  const T c = cos(phi), s = sin(phi);
-  x += c * dx - s * dy;
-  y += s * dx + c * dy;
-  phi += dphi;
-}
-
-// T_a_b <- T_a_b * exp(xi), exact arc.
-template <typename T>
-void composeArc(T& x, T& y, T& phi, const T& dx, const T& dy, const T& dphi) {
-  T s_over_a, one_minus_c_over_a;
-  if (std::abs(scalarOf(dphi)) < 1e-4) {
-    const T a2 = dphi * dphi;
-    s_over_a = T(1.0) - a2 / 6.0 + a2 * a2 / 120.0;
-    one_minus_c_over_a = dphi / 2.0 - dphi * a2 / 24.0;
-  } else {
-    using std::cos;
-    using std::sin;
-    s_over_a = sin(dphi) / dphi;
-    one_minus_c_over_a = (T(1.0) - cos(dphi)) / dphi;
-  }
-  compose(x, y, phi, s_over_a * dx - one_minus_c_over_a * dy, one_minus_c_over_a * dx + s_over_a * dy, dphi);
-}
 
 // J_twist_wheels = J^+ for the parametrised wheel rows
 // [a_x, a_y, (s p_i - b) x a] / (r_i cos gamma_i), b = terms[0..1] the reference point in the
@@ -105,21 +74,21 @@ Eigen::Matrix<T, 3, 1> sampleMotion(const Eigen::Matrix<T, 3, Eigen::Dynamic>& J
   return xi;
 }
 
-// Odometry motion (x, y, phi) from encoder time ta to tb (ta < tb, both inside the log):
-// sample k covers (t[k-1], t[k]] with a constant twist, so partial samples are partial arcs.
+// Odometry motion T_a_b from encoder time ta to tb (ta < tb, both inside the log): sample k
+// covers (t[k-1], t[k]] with a constant twist, so partial samples are partial arcs (se2::exp).
 // Returns false when [ta, tb] leaves the log.
 template <typename T>
 bool odometryMotion(const Eigen::Matrix<T, 3, Eigen::Dynamic>& J_twist_wheels, const Eigen::MatrixXd& dtheta,
                     const std::vector<double>& t, const T* terms, const TravelTerms& travel, const T& ta,
-                    const T& tb, T& x, T& y, T& phi) {
-  const double ta_d = scalarOf(ta), tb_d = scalarOf(tb);
+                    const T& tb, se2::Pose<T>& T_a_b) {
+  const double ta_d = se2::scalarPart(ta), tb_d = se2::scalarPart(tb);
   if (!(ta_d > t.front() && tb_d <= t.back() && ta_d < tb_d)) return false;
   const size_t j = static_cast<size_t>(std::upper_bound(t.begin(), t.end(), ta_d) - t.begin());
-  x = T(0.0), y = T(0.0), phi = T(0.0);
+  T_a_b = se2::identity<T>();
   auto step = [&](size_t k, const T& u) {
     Eigen::Matrix<T, 3, 1> xi = sampleMotion(J_twist_wheels, dtheta, static_cast<Eigen::Index>(k), terms, travel);
     xi *= u;
-    composeArc(x, y, phi, xi(0), xi(1), xi(2));
+    T_a_b = se2::compose(T_a_b, se2::exp(xi));
   };
   if (t[j] >= tb_d) {  // both ends inside one sample
     step(j, (tb - ta) / (t[j] - t[j - 1]));
@@ -147,13 +116,12 @@ class SegmentCost {
   bool operator()(T const* const* p, T* residual) const {
     const Eigen::Matrix<T, 3, Eigen::Dynamic> J_twist_wheels = leastSquaresMap(*model_, p[0], p[1], p[2]);
     const T offset = has_offset_ ? p[3][0] : T(fixed_offset_);
-    T x, y, phi;
-    if (!odometryMotion(J_twist_wheels, *dtheta_, *t_enc_, p[2], travel_, T(t_a_) + offset, T(t_b_) + offset, x,
-                        y, phi))
+    se2::Pose<T> T_a_b;
+    if (!odometryMotion(J_twist_wheels, *dtheta_, *t_enc_, p[2], travel_, T(t_a_) + offset, T(t_b_) + offset, T_a_b))
       return false;
-    residual[0] = (x - z_(0)) * inv_sigma_xy_;
-    residual[1] = (y - z_(1)) * inv_sigma_xy_;
-    residual[2] = (phi - z_(2)) * inv_sigma_phi_;
+    residual[0] = (T_a_b.x - z_(0)) * inv_sigma_xy_;
+    residual[1] = (T_a_b.y - z_(1)) * inv_sigma_xy_;
+    residual[2] = (T_a_b.phi - z_(2)) * inv_sigma_phi_;
     return true;
   }
 
@@ -191,16 +159,16 @@ class TrajectoryCost {
   bool operator()(T const* const* p, T* residual) const {
     const Eigen::Matrix<T, 3, Eigen::Dynamic> J_twist_wheels = leastSquaresMap(*model_, p[0], p[1], p[2]);
     const T offset = has_offset_ ? p[3][0] : T(fixed_offset_);
-    T x(0.0), y(0.0), phi(0.0);
+    se2::Pose<T> T_0_k = se2::identity<T>();
     for (size_t k = 0; k < z_.size(); ++k) {
-      T dx, dy, dphi;
+      se2::Pose<T> T_k_next;
       if (!odometryMotion(J_twist_wheels, *dtheta_, *t_enc_, p[2], travel_, T(t_ref_[k]) + offset,
-                          T(t_ref_[k + 1]) + offset, dx, dy, dphi))
+                          T(t_ref_[k + 1]) + offset, T_k_next))
         return false;
-      compose(x, y, phi, dx, dy, dphi);
-      residual[3 * k] = (x - z_[k](0)) * inv_sigma_xy_;
-      residual[3 * k + 1] = (y - z_[k](1)) * inv_sigma_xy_;
-      residual[3 * k + 2] = (phi - z_[k](2)) * inv_sigma_phi_;
+      T_0_k = se2::compose(T_0_k, T_k_next);
+      residual[3 * k] = (T_0_k.x - z_[k](0)) * inv_sigma_xy_;
+      residual[3 * k + 1] = (T_0_k.y - z_[k](1)) * inv_sigma_xy_;
+      residual[3 * k + 2] = (T_0_k.phi - z_[k](2)) * inv_sigma_phi_;
     }
     return true;
   }

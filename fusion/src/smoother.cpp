@@ -1,4 +1,5 @@
 #include <omniloc/fusion/smoother.h>
+#include <omniloc/core/se2.h>
 #include <omniloc/odometry/integrator.h>
 
 #include <cmath>
@@ -123,7 +124,7 @@ SmootherResult smoothTrajectory(const std::vector<OdometryIncrement>& increments
     const Node& b = nodes[n + 1];
     const Eigen::Matrix3d G = a.P_filt * b.A.transpose() * b.P_pred.inverse();
     Eigen::Vector3d d = xs[n + 1] - b.x_pred;
-    d(2) = std::remainder(d(2), 2.0 * M_PI);
+    d(2) = se2::wrapToPi(d(2));
     xs[n] = a.x_filt + G * d;
     Ps[n] = a.P_filt + G * (Ps[n + 1] - b.P_pred) * G.transpose();
     Ps[n] = 0.5 * (Ps[n] + Ps[n].transpose()).eval();
