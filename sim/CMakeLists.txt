@@ -2,4 +2,4 @@ omniloc_module(sim
   SOURCES src/plant.cpp src/scenario.cpp src/config.cpp src/simulator.cpp src/writer.cpp src/video.cpp
           src/closed_loop.cpp
   PUBLIC_DEPS omniloc::data omniloc::controller opencv_core
-  PRIVATE_DEPS omniloc::render opencv_videoio fmt::fmt nlohmann_json::nlohmann_json)
+  PRIVATE_DEPS omniloc::core omniloc::render opencv_videoio fmt::fmt nlohmann_json::nlohmann_json)

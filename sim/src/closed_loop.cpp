@@ -3,6 +3,7 @@
 #include <omniloc/controller/position_control.h>
 #include <omniloc/controller/statics.h>
 #include <omniloc/controller/torque_control.h>
+#include <omniloc/core/se2.h>
 #include <omniloc/fusion/online_estimator.h>
 #include <omniloc/render/camera_render.h>
 #include <omniloc/vision/tracker.h>
@@ -33,8 +34,6 @@ Eigen::Vector3d worldTwist(const Eigen::Vector3d& xi_body, double phi, double dt
   const double c = std::cos(phi), s = std::sin(phi);
   return Eigen::Vector3d(c * xi_body.x() - s * xi_body.y(), s * xi_body.x() + c * xi_body.y(), xi_body.z()) / dt;
 }
-
-double wrap(double a) { return std::remainder(a, 2.0 * std::numbers::pi); }
 
 struct CameraFrame {
   int64_t index;
@@ -268,7 +267,7 @@ ClosedLoopResult runClosedLoop(const ScenarioConfig& scenario_in, const ClosedLo
       camera_est.covariance = p.R;
       const double span = p.t_capture_s - camera_prev->t_s;
       camera_est.xd_world = span > 0 ? Eigen::Vector3d((p.z - camera_prev->x_world) / span) : Eigen::Vector3d::Zero();
-      camera_est.xd_world.z() = span > 0 ? wrap(p.z.z() - camera_prev->x_world.z()) / span : 0.0;
+      camera_est.xd_world.z() = span > 0 ? se2::wrapToPi(p.z.z() - camera_prev->x_world.z()) / span : 0.0;
       pending.pop_front();
     }
     // The estimate the controller sees.
@@ -360,7 +359,7 @@ ClosedLoopResult runClosedLoop(const ScenarioConfig& scenario_in, const ClosedLo
   // The row of the last encoder sample (end of the run): the last estimate and command.
   out.control.push_back({out.sim.duration_s, sc.reference.sample(out.sim.duration_s).x_world, last_estimate,
                          Eigen::Vector3d(last.x, last.y, last.phi), tau_cmd, out.stop != controller::StopReason::kNone});
-  out.final_error = Eigen::Vector3d(end.x() - last.x, end.y() - last.y, wrap(end.z() - last.phi));
+  out.final_error = Eigen::Vector3d(end.x() - last.x, end.y() - last.y, se2::wrapToPi(end.z() - last.phi));
   return out;
 }
 

@@ -1,4 +1,5 @@
 #include <omniloc/sim/plant.h>
+#include <omniloc/core/se2.h>
 
 #include <Eigen/Dense>
 #include <algorithm>
@@ -280,11 +281,10 @@ void Plant::step(double dt, const DriveArray& drive) {
   omega_radps_ = omega;
   const Eigen::Vector2d v_origin = v + omega * Eigen::Vector2d(c_body_.y(), -c_body_.x());
   const double a = omega * dt;
-  const double A = std::abs(a) < 1e-9 ? 1.0 - a * a / 6 : std::sin(a) / a;
-  const double B = std::abs(a) < 1e-9 ? a / 2 : (1.0 - std::cos(a)) / a;
-  const Eigen::Vector2d step_body(dt * (A * v_origin.x() - B * v_origin.y()), dt * (B * v_origin.x() + A * v_origin.y()));
-  T_world_body_.head<2>() += rotation(T_world_body_.z()) * step_body;
-  T_world_body_.z() += a;
+  const se2::Pose<double> T_world_next =
+      se2::compose(se2::Pose<double>{T_world_body_.x(), T_world_body_.y(), T_world_body_.z()},
+                   se2::exp(Eigen::Vector3d(dt * v_origin.x(), dt * v_origin.y(), a)));
+  T_world_body_ << T_world_next.x, T_world_next.y, T_world_next.phi;
   for (size_t i = 0; i < kWheels; ++i) {
     dtheta_radps_[i] = rate[i];
     theta_rad_[i] += dt * rate[i];

@@ -1,4 +1,5 @@
 #include <omniloc/vision/led_pose.h>
+#include <omniloc/core/se2.h>
 
 #include <Eigen/Geometry>
 #include <Eigen/LU>
@@ -149,7 +150,7 @@ std::optional<PoseFit> fitPose(const Eigen::Matrix<double, 3, 2>& P,
   }
   linearise();  // residual and information at the optimum
   PoseFit fit;
-  fit.T_world_body = mrpt::math::TPose2D(t.x(), t.y(), std::remainder(phi, 2 * M_PI));
+  fit.T_world_body = mrpt::math::TPose2D(t.x(), t.y(), se2::wrapToPi(phi));
   fit.covariance = H.inverse();
   fit.chi2 = chi2;
   if (!fit.covariance.allFinite()) return std::nullopt;

@@ -1,4 +1,5 @@
 #include <omniloc/vision/tracker.h>
+#include <omniloc/core/se2.h>
 
 #include <Eigen/Geometry>
 #include <algorithm>
@@ -13,8 +14,6 @@ namespace {
 // 99.99 % quantiles of chi2 with 1 and 3 degrees of freedom (2 and 3 LEDs).
 constexpr double kChi2Gate1 = 15.137;
 constexpr double kChi2Gate3 = 21.108;
-
-double wrapAngle(double a) { return std::remainder(a, 2 * M_PI); }
 
 }  // namespace
 
@@ -36,7 +35,7 @@ mrpt::math::TPose2D LedTracker::predict(double t_s) const {
   const double dt = t_s - last_t_s_;
   if (!have_velocity_) return last_pose_;
   return {last_pose_.x + velocity_.x() * dt, last_pose_.y + velocity_.y() * dt,
-          wrapAngle(last_pose_.phi + velocity_.z() * dt)};
+          se2::wrapToPi(last_pose_.phi + velocity_.z() * dt)};
 }
 
 // Bounds on |position| [m] and |heading| [rad] of the deviation from predict(t_s).
@@ -61,7 +60,7 @@ double LedTracker::motionScore(const PoseFit& fit, double t_s) const {
   const double margin_rad = s * std::sqrt(lever * lever * last_cov_(2, 2) + fit.covariance(2, 2)) +
                             s * options_.led_model_sigma_m / leds_body_m_.rowwise().norm().maxCoeff();
   const double dp = std::hypot(fit.T_world_body.x - pred.x, fit.T_world_body.y - pred.y);
-  const double dphi = std::abs(wrapAngle(fit.T_world_body.phi - pred.phi));
+  const double dphi = std::abs(se2::wrapToPi(fit.T_world_body.phi - pred.phi));
   return std::max(dp / (bound_m + margin_m), dphi / (bound_rad + margin_rad));
 }
 
@@ -241,7 +240,7 @@ void LedTracker::update(const TrackResult& r, double t_s) {
   const double dt = t_s - last_t_s_;
   if (track_valid_ && dt > 0 && dt <= options_.max_coast_s) {
     velocity_ = Eigen::Vector3d(r.T_world_body.x - last_pose_.x, r.T_world_body.y - last_pose_.y,
-                                wrapAngle(r.T_world_body.phi - last_pose_.phi)) / dt;
+                                se2::wrapToPi(r.T_world_body.phi - last_pose_.phi)) / dt;
     have_velocity_ = true;
     prev_dt_s_ = dt;
   } else {
