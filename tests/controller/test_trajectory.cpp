@@ -7,6 +7,8 @@
 
 #include <gtest/gtest.h>
 
+#include "support/numeric_jacobian.h"
+
 namespace omniloc::controller {
 namespace {
 
@@ -55,7 +57,7 @@ void checkPath(const Path& path, const MotionLimits& lim) {
     ASSERT_LE((r.xd_world - prev.xd_world).head<2>().norm(), lim.a_max_mps2 * dt * (1 + tol));
     prev = r;
     // x is C1 with Lipschitz velocity: the central difference is within a_max * h / 2.
-    const Eigen::Vector3d v_num = (p.x_world - m.x_world) / (2 * h);
+    const Eigen::Vector3d v_num = test::numericDerivative([&](double s) { return path.sample(s).x_world; }, t, h);
     ASSERT_LE((v_num - r.xd_world).head<2>().norm(), lim.a_max_mps2 * h) << "t=" << t;
     ASSERT_LE(std::abs(v_num.z() - r.xd_world.z()), lim.alpha_max_radps2 * h) << "t=" << t;
     // Acceleration jumps at phase switches; away from them the difference is tight.
@@ -64,7 +66,7 @@ void checkPath(const Path& path, const MotionLimits& lim) {
       continue;
     }
     ++accel_checked;
-    const Eigen::Vector3d a_num = (p.xd_world - m.xd_world) / (2 * h);
+    const Eigen::Vector3d a_num = test::numericDerivative([&](double s) { return path.sample(s).xd_world; }, t, h);
     ASSERT_LT((a_num - r.xdd_world).norm(), 1e-6) << "t=" << t;
   }
   EXPECT_GT(accel_checked, 50 * accel_skipped);

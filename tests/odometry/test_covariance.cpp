@@ -13,6 +13,7 @@
 #include <gtest/gtest.h>
 #include <mrpt/poses/CPosePDFGaussian.h>
 
+#include "support/numeric_jacobian.h"
 #include "support/slip_sim.h"
 
 namespace omniloc::odometry {
@@ -29,16 +30,12 @@ TEST(Covariance, ComposeArcJacobiansMatchCentralDifferences) {
     const TPose2D pose(u(rng), u(rng), 3 * u(rng));
     const double a = trial < 4 ? std::pow(10.0, -2 - trial) * u(rng) : (trial < 8 ? 0.005 * (trial - 4) : 2 * u(rng));
     const Eigen::Vector3d xi(u(rng), u(rng), a);
-    Eigen::Matrix3d A, B, An, Bn;
+    Eigen::Matrix3d A, B;
     composeArcJacobians(pose, xi, A, B);
-    const double h = 1e-5;  // composeArc rounds to ~1e-13 near its series switch
-    for (int c = 0; c < 3; ++c) {
-      Eigen::Vector3d e = Eigen::Vector3d::Zero();
-      e(c) = h;
-      const TPose2D pp(pose.x + e(0), pose.y + e(1), pose.phi + e(2)), pm(pose.x - e(0), pose.y - e(1), pose.phi - e(2));
-      An.col(c) = (vec(composeArc(pp, xi)) - vec(composeArc(pm, xi))) / (2 * h);
-      Bn.col(c) = (vec(composeArc(pose, xi + e)) - vec(composeArc(pose, xi - e))) / (2 * h);
-    }
+    const double h = 1e-5;
+    const Eigen::MatrixXd An = test::numericJacobian(
+        [&](const Eigen::Vector3d& p) { return vec(composeArc({p(0), p(1), p(2)}, xi)); }, vec(pose), h);
+    const Eigen::MatrixXd Bn = test::numericJacobian([&](const Eigen::Vector3d& x) { return vec(composeArc(pose, x)); }, xi, h);
     EXPECT_LT((A - An).cwiseAbs().maxCoeff(), 1e-7) << "trial " << trial;
     EXPECT_LT((B - Bn).cwiseAbs().maxCoeff(), 1e-7) << "trial " << trial;
   }

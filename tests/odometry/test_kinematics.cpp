@@ -7,6 +7,8 @@
 #include <Eigen/SVD>
 #include <gtest/gtest.h>
 
+#include "support/numeric_jacobian.h"
+
 namespace omniloc::odometry {
 namespace {
 
@@ -37,18 +39,10 @@ TEST(Kinematics, LeastSquaresIncrementMatchesNumericDifferences) {
       const Eigen::Vector3d xi = kin.bodyIncrement(dtheta);
       EXPECT_LT((xi - svdSolve(dtheta)).norm(), 1e-10);
       const double h = 1e-6;
-      for (int a = 0; a < 3; ++a) {
-        Eigen::Vector3d e = Eigen::Vector3d::Zero();
-        e(a) = h;
-        const double grad = ((dtheta - J * (xi + e)).squaredNorm() - (dtheta - J * (xi - e)).squaredNorm()) / (2 * h);
-        EXPECT_NEAR(grad, 0.0, 1e-6 * (1 + dtheta.squaredNorm()));
-      }
-      Eigen::Matrix3Xd J_num(3, J.rows());
-      for (int i = 0; i < J.rows(); ++i) {
-        Eigen::VectorXd e = Eigen::VectorXd::Zero(J.rows());
-        e(i) = h;
-        J_num.col(i) = (svdSolve(dtheta + e) - svdSolve(dtheta - e)) / (2 * h);
-      }
+      const Eigen::MatrixXd grad = test::numericJacobian(
+          [&](const Eigen::Vector3d& x) { return (dtheta - J * x).squaredNorm(); }, xi, h);
+      for (int a = 0; a < 3; ++a) EXPECT_NEAR(grad(0, a), 0.0, 1e-6 * (1 + dtheta.squaredNorm()));
+      const Eigen::MatrixXd J_num = test::numericJacobian(svdSolve, dtheta, h);
       EXPECT_LT((J_num - kin.J_twist_wheels()).norm(), 1e-6);
     }
   }

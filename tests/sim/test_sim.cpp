@@ -22,17 +22,6 @@ using test::slurp;
 
 int runCli(const std::string& args) { return std::system((std::string(OMNILOC_BINARY) + " " + args + " > /dev/null 2>&1").c_str()); }
 
-// SE(2) log of T_a^-1 T_b: body increment (dx, dy, dphi) of a constant-twist arc.
-Eigen::Vector3d bodyIncrement(const mrpt::math::TPose2D& a, const mrpt::math::TPose2D& b) {
-  const double c = std::cos(a.phi), s = std::sin(a.phi);
-  const double dx = c * (b.x - a.x) + s * (b.y - a.y), dy = -s * (b.x - a.x) + c * (b.y - a.y);
-  const double th = std::remainder(b.phi - a.phi, 2.0 * M_PI);
-  if (std::abs(th) < 1e-9) return {dx, dy, th};
-  const double A = std::sin(th) / th, B = (1.0 - std::cos(th)) / th;
-  const double det = A * A + B * B;  // V^-1 of the exact arc
-  return {(A * dx + B * dy) / det, (-B * dx + A * dy) / det, th};
-}
-
 TEST(Sim, EncodersAreByteIdenticalForASeed) {
   test::TempDir dir;
   const auto a = dir.path() / "a", b = dir.path() / "b", c = dir.path() / "c";
@@ -75,7 +64,7 @@ TEST(Sim, NoSlipEncodersMatchWheelJacobianKinematics) {
   double worst_counts = 0.0, travel = 0.0;
   for (size_t k = 1; k < r.groundtruth.size(); ++k) {
     for (size_t s = (k - 1) * per_sample; s < k * per_sample; ++s) {
-      const Eigen::Vector3d xi = bodyIncrement(r.truth_1khz.T_world_body[s], r.truth_1khz.T_world_body[s + 1]);
+      const Eigen::Vector3d xi = odometry::logRelative(r.truth_1khz.T_world_body[s], r.truth_1khz.T_world_body[s + 1]);
       travel += xi.head<2>().norm();
       predicted += J * xi;
     }

@@ -9,6 +9,8 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
 
+#include "support/numeric_jacobian.h"
+
 namespace omniloc::vision {
 namespace {
 
@@ -56,13 +58,7 @@ TEST(PlaneCamera, JacobianMatchesCentralDifferences) {
                                    Eigen::Vector2d(610, 450), Eigen::Vector2d(100, 400)}) {
     Eigen::Matrix2d J;
     ASSERT_TRUE(pc.pixelToPlane(px, &J));
-    Eigen::Matrix2d Jn;
-    const double h = 1e-4;
-    for (int k = 0; k < 2; ++k) {
-      Eigen::Vector2d d = Eigen::Vector2d::Zero();
-      d[k] = h;
-      Jn.col(k) = (*pc.pixelToPlane(px + d) - *pc.pixelToPlane(px - d)) / (2 * h);
-    }
+    const Eigen::MatrixXd Jn = test::numericJacobian([&](const Eigen::Vector2d& p) { return *pc.pixelToPlane(p); }, px, 1e-4);
     EXPECT_LT((J - Jn).norm(), 1e-9 * J.norm() + 1e-12) << J << "\n" << Jn;
   }
 }
