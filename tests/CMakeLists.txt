@@ -130,3 +130,7 @@ omniloc_test(test_faults
   SOURCES faults/test_faults.cpp
   LIBS omniloc::vision mrpt::poses)
 add_dependencies(test_faults omniloc)
+# SE(2) core (issue 17): group properties, Jacobians, double vs Jet, the replaced formulas
+omniloc_test(test_se2
+  SOURCES core/test_se2.cpp
+  LIBS omniloc::core Ceres::ceres mrpt::poses)
