@@ -14,8 +14,10 @@
 // (S) and a^9 (C) terms. The series alternate with decreasing terms, so the first omitted term
 // bounds the truncation: a^10 / 11! < 2.6e-18 relative to S and 2 a^10 / 12! < 4.2e-19
 // relative to C, with the derivatives' series (to a^9 and a^8) below 5.8e-19 and 4.6e-18:
-// all below 2^-53 = 1.1e-16, the rounding of the closed form (whose 1 - cos(a) cancels:
-// relative error up to 2^-53 / (a^2 / 2)). Up to a^2 = 1e-2 the series is exact to rounding.
+// all below 2^-53 = 1.1e-16: below the threshold the series is exact to rounding, while the
+// closed form's 1 - cos(a) cancels (relative error of C up to 2^-53 / (a^2 / 2)). Above it the
+// closed form, as the arc integrator always had it (its results are unchanged); C there is
+// within 2.2e-14 relative at a = 0.1, falling as 1 / a^2.
 
 #include <cmath>
 #include <numbers>
