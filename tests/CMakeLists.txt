@@ -155,3 +155,7 @@ set(data_private ${sim_public})
 list(REMOVE_ITEM data_private omniloc::data)
 omniloc_edges_test(BuildEdges.PublicIncludeLinkedPrivatelyFails sim "${data_private}" "${sim_private};omniloc::data"
   "sim: include/omniloc/sim/[a-z_]+.h \\(a public header\\) includes omniloc/data/: omniloc::data belongs in PUBLIC_DEPS")
+# SE(2) core (issue 17): group properties, Jacobians, double vs Jet, the replaced formulas
+omniloc_test(test_se2
+  SOURCES core/test_se2.cpp
+  LIBS omniloc::core Ceres::ceres mrpt::poses)
