@@ -1,6 +1,6 @@
 // omniloc/core/se2.h: group properties (exp(log(T)) = T, T T^-1 = I, the adjoint), Jacobians
 // against central differences, the V(a) series against a long-double reference, double and
-// ceres::Jet agreeing, and the formulas it replaced (legacy copies below) agreeing with it.
+// ceres::Jet agreeing, and the formulas it replaced (support/legacy_se2.h) agreeing with it.
 
 #include <omniloc/core/se2.h>
 
@@ -13,6 +13,7 @@
 #include <gtest/gtest.h>
 #include <mrpt/math/wrap2pi.h>
 
+#include "support/legacy_se2.h"
 #include "support/numeric_jacobian.h"
 
 namespace omniloc::se2 {
@@ -212,97 +213,6 @@ TEST(Se2, WrapToPiIsExactInsideTheRange) {
   EXPECT_EQ(w.v(0), 1.0);
 }
 
-// The copies that se2.h replaced, their arithmetic as on main before it.
-namespace legacy {
-
-// odometry/src/integrator.cpp composeArc and fusion/src/segment_cost.h composeArc: the same
-// V(a) (series below |a| = 1e-4), composed as x + c dx - s dy and as x += c dx - s dy.
-void vTerms1e4(double a, double& s_over_a, double& one_minus_c_over_a) {
-  if (std::abs(a) < 1e-4) {
-    const double a2 = a * a;
-    s_over_a = 1.0 - a2 / 6.0 + a2 * a2 / 120.0;
-    one_minus_c_over_a = a / 2.0 - a * a2 / 24.0;
-  } else {
-    s_over_a = std::sin(a) / a;
-    one_minus_c_over_a = (1.0 - std::cos(a)) / a;
-  }
-}
-void composeArcOdometry(double x, double y, double phi, const Eigen::Vector3d& xi, double out[3]) {
-  double s_over_a, one_minus_c_over_a;
-  vTerms1e4(xi.z(), s_over_a, one_minus_c_over_a);
-  const double dx = s_over_a * xi.x() - one_minus_c_over_a * xi.y();
-  const double dy = one_minus_c_over_a * xi.x() + s_over_a * xi.y();
-  const double c = std::cos(phi), s = std::sin(phi);
-  out[0] = x + c * dx - s * dy, out[1] = y + s * dx + c * dy, out[2] = phi + xi.z();
-}
-void composeArcSegmentCost(double& x, double& y, double& phi, const Eigen::Vector3d& xi) {
-  double s_over_a, one_minus_c_over_a;
-  vTerms1e4(xi.z(), s_over_a, one_minus_c_over_a);
-  const double dx = s_over_a * xi.x() - one_minus_c_over_a * xi.y(), dy = one_minus_c_over_a * xi.x() + s_over_a * xi.y();
-  const double c = std::cos(phi), s = std::sin(phi);
-  x += c * dx - s * dy;
-  y += s * dx + c * dy;
-  phi += xi.z();
-}
-
-void composeArcJacobians(double phi, const Eigen::Vector3d& xi, Eigen::Matrix3d& J_out_pose, Eigen::Matrix3d& J_out_xi) {
-  const double a = xi.z(), u = xi.x(), v = xi.y();
-  double S, C, dS, dC;
-  if (std::abs(a) < 1e-2) {
-    const double a2 = a * a;
-    S = 1.0 - a2 / 6.0 * (1.0 - a2 / 20.0 * (1.0 - a2 / 42.0));
-    C = a / 2.0 * (1.0 - a2 / 12.0 * (1.0 - a2 / 30.0 * (1.0 - a2 / 56.0)));
-    dS = -a / 3.0 * (1.0 - a2 / 10.0 * (1.0 - a2 / 28.0));
-    dC = 0.5 * (1.0 - a2 / 4.0 * (1.0 - a2 / 18.0 * (1.0 - a2 / 40.0)));
-  } else {
-    const double sa = std::sin(a), ca = std::cos(a);
-    S = sa / a;
-    C = (1.0 - ca) / a;
-    dS = (a * ca - sa) / (a * a);
-    dC = (a * sa - (1.0 - ca)) / (a * a);
-  }
-  const double bx = S * u - C * v, by = C * u + S * v;
-  const double c = std::cos(phi), s = std::sin(phi);
-  J_out_pose << 1, 0, -(s * bx + c * by), 0, 1, c * bx - s * by, 0, 0, 1;
-  const double bxa = dS * u - dC * v, bya = dC * u + dS * v;
-  J_out_xi << c * S - s * C, -c * C - s * S, c * bxa - s * bya, s * S + c * C, -s * C + c * S, s * bxa + c * bya, 0, 0, 1;
-}
-
-// sim/src/plant.cpp: one physics step of length dt at body velocity v, rate omega.
-Eigen::Vector3d plantStep(const Eigen::Vector3d& T, const Eigen::Vector2d& v, double omega, double dt) {
-  const double a = omega * dt;
-  const double A = std::abs(a) < 1e-9 ? 1.0 - a * a / 6 : std::sin(a) / a;
-  const double B = std::abs(a) < 1e-9 ? a / 2 : (1.0 - std::cos(a)) / a;
-  const Eigen::Vector2d step(dt * (A * v.x() - B * v.y()), dt * (B * v.x() + A * v.y()));
-  const double c = std::cos(T.z()), s = std::sin(T.z());
-  return {T.x() + (c * step.x() - s * step.y()), T.y() + (s * step.x() + c * step.y()), T.z() + a};
-}
-
-// odometry::logRelative (mrpt wrap, threshold 1e-6) and fusion's copy (remainder, division).
-Eigen::Vector3d logRelativeOdometry(const P& a, const P& b) {
-  const double c = std::cos(a.phi), s = std::sin(a.phi);
-  const double dx = c * (b.x - a.x) + s * (b.y - a.y), dy = -s * (b.x - a.x) + c * (b.y - a.y);
-  const double th = mrpt::math::wrapToPi(b.phi - a.phi);
-  double sa = 1, ca = 0.5 * th;
-  if (std::abs(th) > 1e-6) sa = std::sin(th) / th, ca = (1 - std::cos(th)) / th;
-  const double k = 1.0 / (sa * sa + ca * ca);
-  return {k * (sa * dx + ca * dy), k * (-ca * dx + sa * dy), th};
-}
-Eigen::Vector3d logRelativeFusion(const P& a, const P& b) {
-  const double c = std::cos(a.phi), s = std::sin(a.phi);
-  const double dxw = b.x - a.x, dyw = b.y - a.y;
-  const double rx = c * dxw + s * dyw, ry = -s * dxw + c * dyw;
-  const double phi = std::remainder(b.phi - a.phi, 2.0 * M_PI);
-  double s_a = 1.0, c_a = 0.5 * phi;
-  if (std::abs(phi) > 1e-6) {
-    s_a = std::sin(phi) / phi;
-    c_a = (1.0 - std::cos(phi)) / phi;
-  }
-  const double det = s_a * s_a + c_a * c_a;
-  return {(s_a * rx + c_a * ry) / det, (-c_a * rx + s_a * ry) / det, phi};
-}
-
-}  // namespace legacy
 
 // Old and new agree per step within 1e-12 (m, rad) plus, where an old copy used its closed
 // form below a = 0.1, that form's own rounding: eps / |a| in C (1 - cos(a) cancels) times
@@ -328,15 +238,15 @@ TEST(Se2Legacy, ReplacedFormulasAgreeWithin1e12) {
       const P now = compose(T, exp(xi));
       // odometry composeArc (1e-4) and segment_cost (1e-4, compose by +=).
       double old[3];
-      legacy::composeArcOdometry(T.x, T.y, T.phi, xi, old);
+      test::legacy::composeArcOdometry(T.x, T.y, T.phi, xi, old);
       EXPECT_LE((vec(now) - Eigen::Vector3d(old[0], old[1], old[2])).cwiseAbs().maxCoeff(), tol + cancellation(1e-4, a));
       double x = T.x, y = T.y, phi = T.phi;
-      legacy::composeArcSegmentCost(x, y, phi, xi);
+      test::legacy::composeArcSegmentCost(x, y, phi, xi);
       EXPECT_LE((vec(now) - Eigen::Vector3d(x, y, phi)).cwiseAbs().maxCoeff(), tol + cancellation(1e-4, a));
       // composeArcJacobians (series below 1e-2): its closed-form derivatives cancel as eps / a^2.
       Eigen::Matrix3d Jp, Jx, Jp_old, Jx_old;
       composeExpJacobians(T, xi, Jp, Jx);
-      legacy::composeArcJacobians(T.phi, xi, Jp_old, Jx_old);
+      test::legacy::composeArcJacobians(T.phi, xi, Jp_old, Jx_old);
       const double jac_cancel = std::abs(a) >= 1e-2 && std::abs(a) < 0.1 ? 4 * kEps / (a * a) * v_m : 0.0;
       EXPECT_LE((Jp - Jp_old).cwiseAbs().maxCoeff(), tol + cancellation(1e-2, a));
       EXPECT_LE((Jx - Jx_old).cwiseAbs().maxCoeff(), tol + cancellation(1e-2, a) + jac_cancel);
@@ -344,13 +254,13 @@ TEST(Se2Legacy, ReplacedFormulasAgreeWithin1e12) {
       const P b = compose(T, exp(xi));
       const double th = b.phi - T.phi;  // the heading change the old copies saw (rounded)
       const Eigen::Vector3d log_now = log(between(T, b));
-      EXPECT_LE((log_now - legacy::logRelativeOdometry(T, b)).cwiseAbs().maxCoeff(),
+      EXPECT_LE((log_now - test::legacy::logRelativeOdometry(T, b)).cwiseAbs().maxCoeff(),
                 tol + cancellation(1e-6, mrpt::math::wrapToPi(th)) + 4 * kEps);  // mrpt's wrap: to ulp(pi)
-      EXPECT_LE((log_now - legacy::logRelativeFusion(T, b)).cwiseAbs().maxCoeff(), tol + cancellation(1e-6, th));
+      EXPECT_LE((log_now - test::legacy::logRelativeFusion(T, b)).cwiseAbs().maxCoeff(), tol + cancellation(1e-6, th));
       // The plant (1e-9): a 1 ms step at up to scale_m * 1000 m/s.
       const double dt = 1e-3, omega = a / dt;
       const Eigen::Vector2d v = xi.head<2>() / dt;
-      const Eigen::Vector3d plant_old = legacy::plantStep(vec(T), v, omega, dt);
+      const Eigen::Vector3d plant_old = test::legacy::plantStep(vec(T), v, omega, dt);
       const P plant_now = compose(T, exp(Eigen::Vector3d(dt * v.x(), dt * v.y(), omega * dt)));
       EXPECT_LE((vec(plant_now) - plant_old).cwiseAbs().maxCoeff(), tol + cancellation(1e-9, a));
       // The new exp is the exact one to rounding (the closed form, beyond the series, to its

@@ -1,10 +1,18 @@
+#include <omniloc/odometry/encoder_decoder.h>
 #include <omniloc/odometry/integrator.h>
+#include <omniloc/odometry/kinematics.h>
+#include <omniloc/odometry/travel_model.h>
 
+#include <algorithm>
+#include <cstdio>
 #include <random>
 
 #include <gtest/gtest.h>
 #include <mrpt/poses/CPose2D.h>
 #include <unsupported/Eigen/MatrixFunctions>
+
+#include "support/legacy_se2.h"
+#include "support/optiodom_runs.h"
 
 namespace omniloc::odometry {
 namespace {
@@ -96,6 +104,30 @@ TEST(Integrator, AnchorPassesThroughPose) {
   EXPECT_NEAR(b.T_world_body[3].x, 1.0, 1e-12);
   EXPECT_NEAR(b.T_world_body[3].y, 2.0, 1e-12);
   EXPECT_THROW(anchorAt(odo, 2.0, anchor), std::invalid_argument);
+}
+
+// deadReckon on the bundled real runs against the same loop with the composeArc that se2.h
+// replaced (series below |a| = 1e-4): the trajectories agree within 1e-12 m (rad).
+TEST(Integrator, DeadReckoningAgreesWithTheReplacedComposeArcWithin1e12) {
+  test::TempDir dir;
+  for (const auto& folder : test::importOptiOdomRuns(dir.path())) {
+    const data::Dataset d = data::loadDataset(folder);
+    const data::Trajectory now = deadReckon(d.platform, d.encoders);
+    const LeastSquaresKinematics kin(d.platform.layout());
+    Eigen::MatrixXd dtheta = wheelIncrements(d.encoders, d.platform);
+    TravelModel(d.platform).applyAll(d.encoders.t_encoder_s, dtheta);
+    double pose[3] = {0, 0, 0}, worst = 0;
+    ASSERT_EQ(now.size(), d.encoders.size());
+    for (size_t k = 1; k < now.size(); ++k) {
+      double next[3];
+      test::legacy::composeArcOdometry(pose[0], pose[1], pose[2], kin.bodyIncrement(dtheta.col(static_cast<Eigen::Index>(k))), next);
+      std::copy(next, next + 3, pose);
+      const TPose2D& p = now.T_world_body[k];
+      worst = std::max({worst, std::abs(p.x - pose[0]), std::abs(p.y - pose[1]), std::abs(p.phi - pose[2])});
+    }
+    std::printf("%s: %zu samples, max |new - old| %.3g\n", folder.filename().c_str(), now.size(), worst);
+    EXPECT_LE(worst, 1e-12) << folder;
+  }
 }
 
 }  // namespace
