@@ -113,6 +113,8 @@ Command addReplayCommand(CLI::App& app) {
   cmd->add_flag("--lenient-time", *lenient,
                 "Accept encoders.csv rows whose t does not increase (reported in glitches.csv, dropped)");
   addSlipFlags(cmd, opt->slip);
+  auto tracker = std::make_shared<vision::TrackerOptions>();
+  addTrackerFlags(cmd, *tracker);
   cmd->add_option("--exclude-min-confidence", opt->exclude_min_confidence,
                   "With --robust: exclude a slipping wheel only when its confidence reaches this (else plain\n"
                   "least squares inside the interval)")
@@ -163,6 +165,7 @@ Command addReplayCommand(CLI::App& app) {
     ro.allow_fallback = *allow_fallback;
     ro.decoders = *decoders;
     ro.mjpg_luma = !*mjpg_colour;
+    ro.tracker = *tracker;
     ro.progress = !*quiet && isatty(STDERR_FILENO);
     ro.stop = &stopOnSignals(true);  // first Ctrl-C: write what was processed; a second one kills
     const replay::ReplayResult r = replay::runReplay(ro);

@@ -56,6 +56,8 @@ Command addTrackCommand(CLI::App& app) {
   cmd->add_flag("--mjpg-colour", *mjpg_colour,
                 "MJPG: decode colour frames with FFmpeg and track their brightest channel (coloured LEDs: a red\n"
                 "LED's luma is 0.3 of its red). Default: track the JPEG luma, decoded alone (2.3x faster)");
+  auto tracker = std::make_shared<vision::TrackerOptions>();
+  addTrackerFlags(cmd, *tracker);
   return {cmd, [=]() {
     namespace fs = std::filesystem;
     const fs::path folder = *dataset;
@@ -82,6 +84,7 @@ Command addTrackCommand(CLI::App& app) {
     warnClockJumps(frames, frames_file);
     vision::TrackSummary summary;
     vision::TrackVideoOptions to;
+    to.tracker = *tracker;
     to.reader.decoders = *decoders;
     to.reader.mjpg_luma = !*mjpg_colour;
     to.time_offset_s = time_offset;

@@ -4,6 +4,7 @@
 
 #include <omniloc/data/dataset.h>
 #include <omniloc/odometry/slip.h>
+#include <omniloc/vision/tracker.h>
 
 #include <atomic>
 #include <functional>
@@ -34,6 +35,8 @@ Command addBatchCommand(CLI::App& app);
 
 // --slip-noise, --radius-tolerance, --slip-window, --false-alarms-per-hour (replay, slipcheck).
 void addSlipFlags(CLI::App* cmd, odometry::SlipOptions& slip);
+// The LED tracker's motion bounds, gate and windows as --track-* options (replay, track).
+void addTrackerFlags(CLI::App* cmd, vision::TrackerOptions& tracker);
 
 // Installs a SIGINT/SIGTERM handler that sets the returned flag (cleared here), so that a long
 // command can finish the current item and close its files; with second_kills a second signal

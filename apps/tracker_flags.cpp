@@ -1,0 +1,23 @@
+#include <omniloc/vision/tracker.h>
+
+#include "commands.h"
+
+namespace omniloc::apps {
+
+void addTrackerFlags(CLI::App* cmd, vision::TrackerOptions& t) {
+  const char* group = "LED tracker (vision/tracker.h)";
+  cmd->add_option("--track-max-speed", t.max_speed_mps,
+                  "Platform speed limit for the tracker's motion-consistency bounds [m/s]")
+      ->capture_default_str()->check(CLI::PositiveNumber)->group(group);
+  cmd->add_option("--track-max-yaw-rate", t.max_yaw_rate_radps, "Platform yaw-rate limit for the same bounds [rad/s]")
+      ->capture_default_str()->check(CLI::PositiveNumber)->group(group);
+  cmd->add_option("--track-led-sigma", t.led_model_sigma_m,
+                  "LED position / calibration error that the gate allows [m]")
+      ->capture_default_str()->check(CLI::PositiveNumber)->group(group);
+  cmd->add_option("--track-window", t.window_half_px, "Half size of the window around a predicted LED [px]")
+      ->capture_default_str()->check(CLI::Range(2, 200))->group(group);
+  cmd->add_option("--track-max-coast", t.max_coast_s, "Track age beyond which it is dropped [s]")
+      ->capture_default_str()->check(CLI::PositiveNumber)->group(group);
+}
+
+}  // namespace omniloc::apps
