@@ -134,9 +134,7 @@ Command addReplayCommand(CLI::App& app) {
                   "which was used)")
       ->capture_default_str()->check(CLI::Range(0, 64));
   auto mjpg_colour = std::make_shared<bool>(false);
-  cmd->add_flag("--mjpg-colour", *mjpg_colour,
-                "MJPG: decode colour frames with FFmpeg and track their brightest channel (coloured LEDs: a red\n"
-                "LED's luma is 0.3 of its red). Default: track the JPEG luma, decoded alone (2.3x faster)");
+  addMjpgColourFlag(cmd, *mjpg_colour);
   auto allow_fallback = std::make_shared<bool>(false);
   cmd->add_flag("--allow-fallback", *allow_fallback,
                 "Exit 0 when replay cannot do what the recording was expected to give (a video with no pose, a\n"

@@ -53,9 +53,7 @@ Command addTrackCommand(CLI::App& app) {
                   "(the poses are the same)")
       ->capture_default_str()->check(CLI::Range(0, 64));
   auto mjpg_colour = std::make_shared<bool>(false);
-  cmd->add_flag("--mjpg-colour", *mjpg_colour,
-                "MJPG: decode colour frames with FFmpeg and track their brightest channel (coloured LEDs: a red\n"
-                "LED's luma is 0.3 of its red). Default: track the JPEG luma, decoded alone (2.3x faster)");
+  addMjpgColourFlag(cmd, *mjpg_colour);
   auto tracker = std::make_shared<vision::TrackerOptions>();
   addTrackerFlags(cmd, *tracker);
   return {cmd, [=]() {

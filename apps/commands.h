@@ -35,6 +35,8 @@ Command addBatchCommand(CLI::App& app);
 
 // --slip-noise, --radius-tolerance, --slip-window, --false-alarms-per-hour (replay, slipcheck).
 void addSlipFlags(CLI::App* cmd, odometry::SlipOptions& slip);
+// --mjpg-colour (vision::VideoReaderOptions::mjpg_luma = !colour; replay, track).
+void addMjpgColourFlag(CLI::App* cmd, bool& colour);
 // The LED tracker's motion bounds, gate and windows as --track-* options (replay, track).
 void addTrackerFlags(CLI::App* cmd, vision::TrackerOptions& tracker);
 

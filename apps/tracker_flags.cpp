@@ -4,6 +4,12 @@
 
 namespace omniloc::apps {
 
+void addMjpgColourFlag(CLI::App* cmd, bool& colour) {
+  cmd->add_flag("--mjpg-colour", colour,
+                "MJPG: decode colour frames with FFmpeg and track their brightest channel (coloured LEDs: a red\n"
+                "LED's luma is 0.3 of its red). Default: track the JPEG luma, decoded alone (2.3x faster)");
+}
+
 void addTrackerFlags(CLI::App* cmd, vision::TrackerOptions& t) {
   const char* group = "LED tracker (vision/tracker.h)";
   cmd->add_option("--track-max-speed", t.max_speed_mps,

@@ -238,7 +238,6 @@ inline void identifyWheel(const DecodedEncoders& dec, const WindowTest& test, Ei
   }
   double sum = 0;
   iv.wheel_log_likelihood.assign(logp, logp + 4);
-  iv.roughness_terms = m;
   iv.wheel_probability.assign(4, 0.0);
   iv.confidence = 0;
   iv.wheel = 0;

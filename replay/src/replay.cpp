@@ -118,8 +118,7 @@ vision::TrackVideoOptions videoOptions(const ReplayOptions& opt) {
 
 data::Trajectory trackVideoPipelined(const data::Dataset& d, vision::TrackSummary& s, const std::atomic<bool>* stop,
                                      bool progress, const std::filesystem::path* save_frames_dir,
-                                     std::pair<size_t, cv::Mat>* report_frame, vision::TrackVideoOptions to,
-                                     std::string* decoding) {
+                                     std::pair<size_t, cv::Mat>* report_frame, vision::TrackVideoOptions to) {
   if (!d.video || !d.frames || !d.camera) throw std::invalid_argument("trackVideoPipelined: dataset without video");
   if (!d.platform.led_positions_body_m)
     throw data::InputError((d.folder / "platform.yaml").string(), 0, "led_positions", "needed to track the LEDs");
@@ -137,7 +136,6 @@ data::Trajectory trackVideoPipelined(const data::Dataset& d, vision::TrackSummar
   data::Trajectory out = vision::trackVideo(*d.video, *d.frames, d.folder / "frames.csv", *d.camera,
                                             d.folder / "camera.yaml", d.platform, to, &s);
   bar.finish();
-  if (decoding) *decoding = s.decoding;
   return out;
 }
 
@@ -188,7 +186,8 @@ ReplayResult runReplay(const ReplayOptions& opt) {
     if (opt.rawlog) fs::create_directories(images);
     const auto t_video = std::chrono::steady_clock::now();
     camera_clock = trackVideoPipelined(d, *r.track, opt.stop, opt.progress, opt.rawlog ? &images : nullptr,
-                                       &r.report_frame, videoOptions(opt), &r.decoding);
+                                       &r.report_frame, videoOptions(opt));
+    r.decoding = r.track->decoding;
     r.times.video_s = secondsSince(t_video);
     note(r, "video decoding: " + r.decoding);
     r.times.decode_s = r.track->decode_s;

@@ -22,16 +22,17 @@
 namespace omniloc::vision {
 namespace {
 
-// Codecs whose every frame is a key frame (FourCC as OpenCV reports it).
+// Motion JPEG (FourCC as OpenCV reports it).
 bool isMjpeg(const std::string& fourcc) {
   for (const char* c : {"MJPG", "mjpg", "MJPA", "AVRn"})
     if (fourcc == c) return true;
   return false;
 }
 
+// Codecs whose every frame is a key frame.
 bool intraOnly(const std::string& fourcc) {
-  for (const char* c : {"FFV1", "MJPG", "mjpg", "MJPA", "AVRn", "png ", "MPNG", "HFYU", "FFVH", "Y800", "GREY", "I420",
-                        "IYUV", "YUY2", "raw ", "\0\0\0\0"})
+  if (isMjpeg(fourcc)) return true;
+  for (const char* c : {"FFV1", "png ", "MPNG", "HFYU", "FFVH", "Y800", "GREY", "I420", "IYUV", "YUY2", "raw ", "\0\0\0\0"})
     if (fourcc == std::string(c, 4)) return true;
   return false;
 }
@@ -198,13 +199,14 @@ VideoReader::VideoReader(const std::filesystem::path& video, size_t expected_fra
   }
   if (K == 1 && m.why_one.empty()) m.why_one = o.decoders == 1 ? "asked for" : "one hardware thread";
   m.K = K;
-  m.C = K > 1 && !m.packets ? C : 0;
-  m.chunks = K > 1 && !m.packets ? (expected_frames + C - 1) / C : 1;
+  const bool chunked = K > 1 && !m.packets;
+  m.C = chunked ? C : 0;
+  m.chunks = chunked ? (expected_frames + C - 1) / C : 1;
   m.errors.resize(static_cast<size_t>(K));
   m.busy_s = std::make_unique<std::atomic<double>[]>(static_cast<size_t>(K));
   for (int d = 0; d < K; ++d) {
     m.busy_s[d] = 0.0;
-    m.queues.push_back(std::make_unique<Queue>(K > 1 && !m.packets ? C + 1 : 8));
+    m.queues.push_back(std::make_unique<Queue>(chunked ? C + 1 : 8));
   }
   for (int d = 0; d < K; ++d) {
     std::unique_ptr<cv::VideoCapture> cap = d == 0 ? std::move(first) : openCapture(video);

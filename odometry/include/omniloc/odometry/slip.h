@@ -95,7 +95,6 @@ struct SlipInterval {
   double confidence = 0;              // probability of `wheel` (see above)
   std::vector<double> wheel_probability;  // per wheel, sums to 1
   std::vector<double> wheel_log_likelihood;  // per wheel: -(m/2) log R_i, before tau (-inf: not in n)
-  int roughness_terms = 0;                   // m
 };
 
 // The noise model the test used: nominal (b = 0, s0 = 0, s1 = radius_tolerance) or learned.

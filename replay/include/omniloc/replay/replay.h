@@ -117,11 +117,10 @@ struct ReplayResult {
   std::vector<std::filesystem::path> written;
 };
 
-// vision::trackVideo (decoding threads, tracker and options as `video`; its stop and on_frame
-// are set here) feeding the LED tracker (the caller's thread) in file order: the
-// dataset's frames as vision::trackVideo (same checks and messages), poses on the camera clock.
-// decoding (optional): VideoReader::describe(). Stops after the current frame when *stop becomes true (summary->frames says how
-// far it got). progress: a bar on stderr.
+// The dataset's video through vision::trackVideo (decoding threads, tracker and options as
+// `video`; its stop and on_frame are set here), poses on the camera clock; summary.decoding
+// says how it was decoded. Stops after the current frame when *stop becomes true
+// (summary.frames says how far it got). progress: a bar on stderr.
 // report_frame (optional): a copy of the first frame at or after the middle of the video with all
 // three LEDs tracked, and its index in frames.csv order (for the report, without decoding twice).
 // save_frames_dir (optional): every frame the tracker sees also written there as
@@ -130,8 +129,7 @@ data::Trajectory trackVideoPipelined(const data::Dataset& dataset, vision::Track
                                      const std::atomic<bool>* stop = nullptr, bool progress = false,
                                      const std::filesystem::path* save_frames_dir = nullptr,
                                      std::pair<size_t, cv::Mat>* report_frame = nullptr,
-                                     vision::TrackVideoOptions video = {},
-                                     std::string* decoding = nullptr);
+                                     vision::TrackVideoOptions video = {});
 
 // Runs every stage and writes the outputs. Throws data::InputError for bad input files and
 // std::invalid_argument for unusable options.
