@@ -15,6 +15,7 @@ packages=(
   libmrpt-obs-dev libmrpt-bayes-dev
   gnuplot-nox xvfb xauth
   parallel
+  python3
 )
 if [ "${1:-}" = --browser ]; then
   packages+=(chromium fonts-dejavu-core)

@@ -116,6 +116,10 @@ omniloc_test(test_live
   SOURCES live/test_live.cpp
   LIBS omniloc::live omniloc::sim opencv_videoio)
 add_dependencies(test_live omniloc)
+omniloc_test(test_robot_loop
+  SOURCES live/test_robot_loop.cpp
+  LIBS omniloc::live nlohmann_json::nlohmann_json fmt::fmt)
+add_dependencies(test_robot_loop omniloc)
 add_test(NAME cli.help_live COMMAND omniloc live --help)
 find_program(OMNILOC_XVFB_RUN xvfb-run)
 if(OMNILOC_XVFB_RUN)

@@ -1,7 +1,10 @@
 #include <omniloc/controller/trajectory.h>
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
+#include <numbers>
+#include <string>
 #include <limits>
 #include <stdexcept>
 
@@ -233,6 +236,53 @@ Path paperExp2(const MotionLimits& limits) {
   Path path(Eigen::Vector3d::Zero());
   path.moveTo(Eigen::Vector3d(0.4, 0.4, 0), limits);
   return path;
+}
+
+Path pathFromSpec(std::string_view spec, const Eigen::Vector3d& x0, const MotionLimits& limits) {
+  const size_t colon = spec.find(':');
+  const std::string_view kind = spec.substr(0, colon), args = colon == spec.npos ? "" : spec.substr(colon + 1);
+  auto fail = [&](const std::string& why) {
+    return std::invalid_argument(fmt::format("path \"{}\": {} (square:SIDE, line:DX,DY, spin:DEG, paper-exp1, paper-exp2)",
+                                             spec, why));
+  };
+  std::vector<double> values;
+  for (size_t pos = 0; colon != spec.npos;) {
+    const size_t comma = args.find(',', pos);
+    const std::string_view token = args.substr(pos, comma == args.npos ? args.npos : comma - pos);
+    double v = 0;
+    const auto r = std::from_chars(token.data(), token.data() + token.size(), v);
+    if (r.ec != std::errc() || r.ptr != token.data() + token.size() || !std::isfinite(v))
+      throw fail(fmt::format("not a finite number: \"{}\"", token));
+    values.push_back(v);
+    if (comma == args.npos) break;
+    pos = comma + 1;
+  }
+  auto want = [&](size_t n) {
+    if (values.size() != n) throw fail(fmt::format("{} takes {} number{}", kind, n, n == 1 ? "" : "s"));
+  };
+  Path path(x0);
+  path.wait(0.5);
+  try {
+    if (kind == "square") {
+      want(1);
+      path.square(values[0], limits);
+    } else if (kind == "line") {
+      want(2);
+      path.line(x0.head<2>() + Eigen::Vector2d(values[0], values[1]), limits);
+    } else if (kind == "spin") {
+      want(1);
+      path.spin(values[0] * std::numbers::pi / 180.0, limits);
+    } else if (kind == "paper-exp1" || kind == "paper-exp2") {
+      want(0);
+      path.line(x0.head<2>() + (kind == "paper-exp1" ? Eigen::Vector2d(0, 0.4) : Eigen::Vector2d(0.4, 0.4)), limits);
+    } else {
+      throw fail("unknown kind");
+    }
+  } catch (const std::invalid_argument& e) {
+    if (std::string_view(e.what()).starts_with("path \"")) throw;
+    throw fail(e.what());
+  }
+  return path.wait(0.5);
 }
 
 }  // namespace omniloc::controller

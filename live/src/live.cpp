@@ -6,6 +6,8 @@
 #include <omniloc/render/camera_render.h>
 #include <omniloc/vision/detector.h>
 
+#include "models.h"
+
 #include <chrono>
 #include <cmath>
 
@@ -21,9 +23,15 @@ using Clock = std::chrono::steady_clock;
 }
 
 LiveTracker::LiveTracker(const data::Platform& platform, const data::CameraModel& camera, const LiveOptions& options)
+    : LiveTracker(platform, options) {
+  tracker_.emplace(camera, platform, options.tracker);
+  prior_.reset();
+}
+
+LiveTracker::LiveTracker(const data::Platform& platform, const LiveOptions& options)
     : platform_(platform),
       options_(options),
-      tracker_(camera, platform, options.tracker),
+      prior_(std::make_pair(Eigen::Vector3d::Zero(), Eigen::Matrix3d::Zero())),
       estimator_(options.online),
       kinematics_(platform.layout()),
       travel_(platform) {
@@ -38,7 +46,8 @@ void LiveTracker::addEncoder(const EncoderSample& s) {
   if (static_cast<int>(s.ticks.size()) != n) throw std::invalid_argument("LiveTracker: wrong number of counters");
   if (!last_) {
     last_ = s;
-    estimator_.addOdometry(s.t_encoder_s, Eigen::Vector3d::Zero(), Eigen::Matrix3d::Zero());
+    if (prior_) estimator_.initialize(s.t_encoder_s, prior_->first, prior_->second);
+    else estimator_.addOdometry(s.t_encoder_s, Eigen::Vector3d::Zero(), Eigen::Matrix3d::Zero());
     return;
   }
   const double q = platform_.radPerCount();
@@ -72,10 +81,16 @@ void LiveTracker::addEncoder(const EncoderSample& s) {
   estimator_.addOdometry(s.t_encoder_s, xi, Q);
 }
 
+void LiveTracker::setPrior(const Eigen::Vector3d& x_world, const Eigen::Matrix3d& covariance) {
+  if (last_) throw std::logic_error("LiveTracker::setPrior after the first encoder sample");
+  prior_ = std::make_pair(x_world, covariance);
+}
+
 FrameResult LiveTracker::addFrame(const cv::Mat& frame, double t_camera_s) {
+  if (!tracker_) throw std::logic_error("LiveTracker::addFrame: made without a camera");
   FrameResult out;
   out.t_camera_s = t_camera_s;
-  out.track = tracker_.track(frame, t_camera_s);
+  out.track = tracker_->track(frame, t_camera_s);
   if (out.track.has_pose()) {
     const mrpt::math::TPose2D& p = out.track.T_world_body;
     const Eigen::Vector3d floor(options_.camera_sigma_xy_m, options_.camera_sigma_xy_m, options_.camera_sigma_phi_rad);
@@ -91,9 +106,9 @@ FrameResult LiveTracker::addFrame(const cv::Mat& frame, double t_camera_s) {
   return out;
 }
 
-Recorder::Recorder(const std::filesystem::path& dir, const data::Platform& platform, const data::CameraModel& camera,
-                   double fps)
-    : dir_(dir), camera_(camera), fps_(fps), wheels_(platform.wheelCount()) {
+Recorder::Recorder(const std::filesystem::path& dir, const data::Platform& platform,
+                   const std::optional<data::CameraModel>& camera, double fps)
+    : dir_(dir), fps_(fps), wheels_(platform.wheelCount()) {
   namespace fs = std::filesystem;
   for (const char* f : {"encoders.csv", "frames.csv", "video.mkv"})
     if (fs::exists(dir / f)) throw data::InputError((dir / f).string(), 0, "--record", "exists: record into a new folder");
@@ -101,23 +116,26 @@ Recorder::Recorder(const std::filesystem::path& dir, const data::Platform& platf
   fs::create_directories(dir, ec);
   if (ec) throw data::InputError(dir.string(), 0, "--record", ec.message());
   data::writePlatform(platform, dir / "platform.yaml");
-  data::writeCamera(camera, dir / "camera.yaml");
-  frames_file_ = std::fopen((dir / "frames.csv").c_str(), "w");
+  if (camera) {
+    data::writeCamera(*camera, dir / "camera.yaml");
+    frames_file_ = std::fopen((dir / "frames.csv").c_str(), "w");
+  }
   encoders_file_ = std::fopen((dir / "encoders.csv").c_str(), "w");
-  if (!frames_file_ || !encoders_file_) {
+  if ((camera && !frames_file_) || !encoders_file_) {
     close();
     throw data::InputError(dir.string(), 0, "--record", "cannot create frames.csv / encoders.csv");
   }
-  std::fputs("frame,t\n", frames_file_);
+  if (frames_file_) std::fputs("frame,t\n", frames_file_), std::fflush(frames_file_);
   std::fputs("t", encoders_file_);
   for (int i = 1; i <= wheels_; ++i) std::fprintf(encoders_file_, ",enc%d", i);
   std::fputs("\n", encoders_file_);
-  std::fflush(frames_file_), std::fflush(encoders_file_);
+  std::fflush(encoders_file_);
 }
 
 Recorder::~Recorder() { close(); }
 
 void Recorder::addFrame(const cv::Mat& frame, int64_t index, double t_camera_s) {
+  if (!frames_file_) throw std::logic_error("Recorder::addFrame: recording without a camera");
   if (!video_.isOpened()) {
     const std::filesystem::path path = dir_ / "video.mkv";
     video_.open(path.string(), cv::CAP_FFMPEG, cv::VideoWriter::fourcc('F', 'F', 'V', '1'), fps_, frame.size(),
@@ -222,7 +240,39 @@ cv::Mat drawOverlay(const cv::Mat& frame, const data::Platform& platform, const 
   return img;
 }
 
+LiveModels loadLiveModels(const LiveConfig& cfg, const SimRun* sim, bool with_camera) {
+  LiveModels m;
+  m.options = cfg.options;
+  if (sim) {
+    m.platform = sim->config.nominal;
+    m.camera = sim->camera;
+    m.options.time_offset_s = sim->config.camera.time_offset_s;
+  } else {
+    if (cfg.platform_file.empty()) throw data::InputError("--platform", 0, "", "needed unless --camera sim:SCENARIO");
+    m.platform = data::readPlatform(cfg.platform_file);
+    if (with_camera) {
+      if (cfg.camera_file.empty()) throw data::InputError("--camera-model", 0, "", "needed unless --camera sim:SCENARIO");
+      m.camera = data::readCamera(cfg.camera_file);
+    }
+  }
+  m.recorded_platform = m.platform;
+  // Calibrated radii: fusion::IncrementOptions. Uncalibrated: a radius error of
+  // slip_radius_tolerance (1 %) is systematic; the ~7 samples between frames add up coherently,
+  // so the white per-sample sigma is ~3x that (sqrt(7) ~ 2.6). At 0.01 the square scenario
+  // gates 65 of 300 frames (13 resets), at 0.03 none.
+  m.options.radius_sigma = cfg.radius_sigma.value_or(3 * m.options.slip_radius_tolerance);
+  if (!cfg.calib_file.empty()) {
+    const data::Calibration calib = data::readCalibration(cfg.calib_file);
+    m.platform = data::applyCalibration(m.platform, calib, cfg.calib_file);
+    m.options.radius_sigma = cfg.radius_sigma.value_or(fusion::IncrementOptions{}.radius_sigma);
+    if (calib.camera_time_offset_s) m.options.time_offset_s = *calib.camera_time_offset_s;
+  }
+  if (cfg.time_offset_s) m.options.time_offset_s = *cfg.time_offset_s;
+  return m;
+}
+
 int runLive(const LiveConfig& cfg, const std::atomic<bool>& stop) {
+  if (cfg.camera == "none" || !cfg.commands.empty()) return runRobotLoop(cfg, stop);
   std::shared_ptr<SimRun> sim;
   if (!cfg.control.empty()) {
     if (cfg.camera != "sim:" + cfg.control || cfg.encoders != "sim")
@@ -232,32 +282,11 @@ int runLive(const LiveConfig& cfg, const std::atomic<bool>& stop) {
   } else if (cfg.camera.starts_with("sim:")) {
     sim = makeSimRun(cfg.camera.substr(4), cfg.seed, cfg.speed);
   }
-  data::Platform platform;
-  data::CameraModel camera;
-  LiveOptions options = cfg.options;
-  if (sim) {
-    platform = sim->config.nominal;
-    camera = sim->camera;
-    options.time_offset_s = sim->config.camera.time_offset_s;
-  } else {
-    if (cfg.platform_file.empty()) throw data::InputError("--platform", 0, "", "needed unless --camera sim:SCENARIO");
-    if (cfg.camera_file.empty()) throw data::InputError("--camera-model", 0, "", "needed unless --camera sim:SCENARIO");
-    platform = data::readPlatform(cfg.platform_file);
-    camera = data::readCamera(cfg.camera_file);
-  }
-  const data::Platform recorded_platform = platform;  // the recording keeps the uncalibrated model
-  // Calibrated radii: fusion::IncrementOptions. Uncalibrated: a radius error of
-  // slip_radius_tolerance (1 %) is systematic; the ~7 samples between frames add up coherently,
-  // so the white per-sample sigma is ~3x that (sqrt(7) ~ 2.6). At 0.01 the square scenario
-  // gates 65 of 300 frames (13 resets), at 0.03 none.
-  options.radius_sigma = cfg.radius_sigma.value_or(3 * options.slip_radius_tolerance);
-  if (!cfg.calib_file.empty()) {
-    const data::Calibration calib = data::readCalibration(cfg.calib_file);
-    platform = data::applyCalibration(platform, calib, cfg.calib_file);
-    options.radius_sigma = cfg.radius_sigma.value_or(fusion::IncrementOptions{}.radius_sigma);
-    if (calib.camera_time_offset_s) options.time_offset_s = *calib.camera_time_offset_s;
-  }
-  if (cfg.time_offset_s) options.time_offset_s = *cfg.time_offset_s;
+  LiveModels models = loadLiveModels(cfg, sim.get(), true);
+  const data::Platform& platform = models.platform;
+  const data::Platform& recorded_platform = models.recorded_platform;
+  const data::CameraModel& camera = *models.camera;
+  const LiveOptions& options = models.options;
   if (!platform.led_positions_body_m)
     throw data::InputError(cfg.platform_file, 0, "led_positions", "missing: needed to track the LEDs");
   if (cfg.print != "camera" && cfg.print != "fused") throw data::InputError("--print", 0, cfg.print, "camera or fused");

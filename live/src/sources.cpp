@@ -1,10 +1,13 @@
 #include <omniloc/data/error.h>
-#include <omniloc/controller/position_control.h>
+#include <omniloc/controller/rate_control.h>
 #include <omniloc/live/sources.h>
+
+#include "serial_port.h"
 
 #include <arpa/inet.h>
 #include <fcntl.h>
 #include <netinet/in.h>
+#include <poll.h>
 #include <sys/socket.h>
 #include <termios.h>
 #include <unistd.h>
@@ -39,10 +42,15 @@ std::string_view trim(std::string_view s) {
 // A byte stream (serial port, UDP socket) cut into lines.
 class LineStream : public EncoderSource {
  public:
-  LineStream(std::string name, int fd, int wheels, int max_bad, bool sync)
-      : name_(std::move(name)), fd_(fd), parser_(name_, wheels, max_bad), synced_(!sync) {}
+  LineStream(std::string name, int fd, int wheels, int max_bad, bool sync, bool drop_late)
+      : name_(std::move(name)), fd_(fd), parser_(name_, wheels, max_bad, drop_late), synced_(!sync) {}
   ~LineStream() override { ::close(fd_); }
   size_t malformed() const override { return parser_.malformed(); }
+  size_t late() const override { return parser_.late(); }
+  void wait(double timeout_s) override {
+    pollfd p{fd_, POLLIN, 0};
+    ::poll(&p, 1, static_cast<int>(std::ceil(timeout_s * 1e3)));
+  }
   std::string name() const override { return name_; }
 
  protected:
@@ -231,8 +239,42 @@ speed_t baudConstant(int baud) {
 
 }  // namespace
 
-EncoderLineParser::EncoderLineParser(std::string source, int wheel_count, int max_consecutive_bad)
-    : source_(std::move(source)), wheel_count_(wheel_count), max_bad_(max_consecutive_bad) {}
+int openSerialPort(const std::string& spec, int flags, const std::string& option, std::string* device_out) {
+  std::string device = spec;
+  int baud = 115200;
+  if (const size_t c = spec.rfind(':'); c != std::string::npos) {
+    device = spec.substr(0, c);
+    const std::string b = spec.substr(c + 1);
+    const auto r = std::from_chars(b.data(), b.data() + b.size(), baud);
+    if (r.ec != std::errc() || r.ptr != b.data() + b.size() || !baudConstant(baud))
+      throw data::InputError(option, 0, "serial:" + spec,
+                             fmt::format("baud \"{}\" not one of 9600 19200 38400 57600 115200 230400 460800 921600", b));
+  }
+  const int fd = ::open(device.c_str(), flags);
+  if (fd < 0) throw data::InputError(device, 0, option, fmt::format("cannot open serial port: {}", std::strerror(errno)));
+  termios tio{};
+  if (::tcgetattr(fd, &tio) != 0) {
+    const int err = errno;
+    ::close(fd);
+    throw data::InputError(device, 0, option, fmt::format("not a serial port: {}", std::strerror(err)));
+  }
+  ::cfmakeraw(&tio);
+  tio.c_cflag |= CLOCAL | CREAD;
+  ::cfsetispeed(&tio, baudConstant(baud));
+  ::cfsetospeed(&tio, baudConstant(baud));
+  if (::tcsetattr(fd, TCSANOW, &tio) != 0) {
+    const int err = errno;
+    ::close(fd);
+    throw data::InputError(device, 0, option, fmt::format("cannot configure serial port: {}", std::strerror(err)));
+  }
+  *device_out = device;
+  return fd;
+}
+
+EncoderLineParser::EncoderLineParser(std::string source, int wheel_count, int max_consecutive_bad, bool drop_late)
+    : source_(std::move(source)), wheel_count_(wheel_count), max_bad_(max_consecutive_bad), drop_late_(drop_late) {}
+
+void EncoderSource::wait(double timeout_s) { std::this_thread::sleep_for(std::chrono::duration<double>(timeout_s)); }
 
 std::optional<EncoderSample> EncoderLineParser::parse(std::string_view raw) {
   ++lines_;
@@ -271,8 +313,13 @@ std::optional<EncoderSample> EncoderLineParser::parse(std::string_view raw) {
     const int fields = static_cast<int>(std::count(line.begin(), line.end(), ',')) + 1;
     if (fields != wheel_count_ + 1)
       fail("", fmt::format("{} fields, expected {} (t and {} counters)", fields, wheel_count_ + 1, wheel_count_));
-    else if (have_t_ && !(s.t_encoder_s > last_t_))
+    else if (have_t_ && !(s.t_encoder_s > last_t_)) {
+      if (drop_late_) {
+        ++late_;
+        return std::nullopt;
+      }
       fail("t", fmt::format("{} does not increase (last {})", s.t_encoder_s, last_t_));
+    }
   }
   if (reason.empty()) {
     consecutive_bad_ = 0;
@@ -297,10 +344,9 @@ double SimRun::now() {
 
 struct SimRun::Loop {
   Loop(const sim::ScenarioConfig& c, double gain)
-      : plant(c.plant, c.reference.sample(0).x_world), jacobian(c.nominal, controller::PidGains{1, 0, 0}), gain_per_s(gain) {}
+      : plant(c.plant, c.reference.sample(0).x_world), control(c.nominal, gain) {}
   sim::Plant plant;
-  controller::PositionController jacobian;  // for J(phi) only
-  double gain_per_s;
+  controller::WheelRateController control;
   double t_s = 0, end_s = 0;
   int64_t step = 0, log_every = 1, next_frame = 0;
   std::deque<std::pair<double, Eigen::Vector3d>> commands;  // (t, commanded world twist), last second
@@ -338,8 +384,8 @@ bool SimRun::advanceFrame() {
       for (const auto& [t_c, v] : L.commands)
         if (t_c >= t_e) x_hat += v * dt;
     }
-    const Eigen::Vector3d v = ref.xd_world + L.gain_per_s * controller::poseError(ref.x_world, x_hat);
-    const Eigen::VectorXd rates = L.jacobian.J_wheels_world(x_hat(2)) * v;
+    const Eigen::Vector3d v = L.control.worldTwist(ref, x_hat);
+    const Eigen::VectorXd rates = L.control.wheelRates(v, x_hat(2));
     sim::DriveArray drive;
     for (int i = 0; i < sim::kWheels; ++i) {
       drive[static_cast<size_t>(i)].mode = sim::WheelDrive::Mode::kIdealRate;
@@ -417,38 +463,13 @@ std::unique_ptr<EncoderSource> openEncoderSource(const std::string& spec, int wh
       throw data::InputError("--encoders", 0, spec,
                              fmt::format("cannot listen on UDP port {}: {}", port, std::strerror(err)));
     }
-    return std::make_unique<UdpSource>(spec, fd, wheels, max_bad, false);
+    return std::make_unique<UdpSource>(spec, fd, wheels, max_bad, false, true);
   }
   if (kind == "serial" && !rest.empty()) {
-    std::string device = rest;
-    int baud = 115200;
-    if (const size_t c = rest.rfind(':'); c != std::string::npos) {
-      device = rest.substr(0, c);
-      const std::string b = rest.substr(c + 1);
-      const auto r = std::from_chars(b.data(), b.data() + b.size(), baud);
-      if (r.ec != std::errc() || r.ptr != b.data() + b.size() || !baudConstant(baud))
-        throw data::InputError("--encoders", 0, spec,
-                               fmt::format("baud \"{}\" not one of 9600 19200 38400 57600 115200 230400 460800 921600", b));
-    }
-    const int fd = ::open(device.c_str(), O_RDONLY | O_NOCTTY | O_NONBLOCK);
-    if (fd < 0) throw data::InputError(device, 0, "--encoders", fmt::format("cannot open serial port: {}", std::strerror(errno)));
-    termios tio{};
-    if (::tcgetattr(fd, &tio) != 0) {
-      const int err = errno;
-      ::close(fd);
-      throw data::InputError(device, 0, "--encoders", fmt::format("not a serial port: {}", std::strerror(err)));
-    }
-    ::cfmakeraw(&tio);
-    tio.c_cflag |= CLOCAL | CREAD;
-    ::cfsetispeed(&tio, baudConstant(baud));
-    ::cfsetospeed(&tio, baudConstant(baud));
-    if (::tcsetattr(fd, TCSANOW, &tio) != 0) {
-      const int err = errno;
-      ::close(fd);
-      throw data::InputError(device, 0, "--encoders", fmt::format("cannot configure serial port: {}", std::strerror(err)));
-    }
+    std::string device;
+    const int fd = openSerialPort(rest, O_RDONLY | O_NOCTTY | O_NONBLOCK, "--encoders", &device);
     ::tcflush(fd, TCIFLUSH);
-    return std::make_unique<SerialSource>(device, fd, wheels, max_bad, true);
+    return std::make_unique<SerialSource>(device, fd, wheels, max_bad, true, false);
   }
   throw data::InputError("--encoders", 0, spec, "expected serial:DEVICE[:BAUD], udp:PORT, file:PATH or sim");
 }

@@ -1,4 +1,5 @@
 #include <omniloc/controller/position_control.h>
+#include <omniloc/controller/rate_control.h>
 
 #include <cmath>
 #include <numbers>
@@ -120,6 +121,30 @@ TEST(PositionControl, UpdateAppliesEq4PerWheel) {
   EXPECT_GT(saturated, 0);  // the case exercises the limit ...
   EXPECT_LT(saturated, 4);  // ... and the linear range
   EXPECT_THROW(PositionController(paperPlatform(0.0), gains), std::invalid_argument);
+}
+
+// Eq. (3) in rate form: the wheel rates are the paper's J(phi) (data::paperJacobianWorld) times
+// xd_d + gain (x_d - x_hat); on the reference they are the feedforward alone.
+TEST(WheelRateControl, RatesAreTheWorldJacobianTimesTheFeedbackTwist) {
+  const data::Platform platform = paperPlatform(2.0);
+  const WheelRateController ctrl(platform, 4.0);
+  ReferenceSample ref;
+  ref.x_world = Eigen::Vector3d(0.3, -0.2, 0.5);
+  ref.xd_world = Eigen::Vector3d(0.05, 0.02, 0.1);
+  const Eigen::Vector3d x_hat(0.31, -0.19, 0.5 + 2 * std::numbers::pi - 0.01);  // heading wraps
+  const Eigen::Vector3d v = ctrl.worldTwist(ref, x_hat);
+  EXPECT_NEAR(v.x(), 0.05 + 4.0 * -0.01, 1e-12);
+  EXPECT_NEAR(v.y(), 0.02 + 4.0 * -0.01, 1e-12);
+  EXPECT_NEAR(v.z(), 0.1 + 4.0 * 0.01, 1e-9);
+  const Eigen::Vector4d expected = data::paperJacobianWorld(0.1, 0.25, x_hat.z()) * v;
+  const Eigen::VectorXd rates = ctrl.wheelRates(ref, x_hat);
+  ASSERT_EQ(rates.size(), 4);
+  for (int i = 0; i < 4; ++i) EXPECT_NEAR(rates(i), expected(i), 1e-12) << "wheel " << i;
+  const Eigen::VectorXd ff = ctrl.wheelRates(ref, ref.x_world);
+  const Eigen::Vector4d ff_expected = data::paperJacobianWorld(0.1, 0.25, ref.x_world.z()) * ref.xd_world;
+  for (int i = 0; i < 4; ++i) EXPECT_NEAR(ff(i), ff_expected(i), 1e-12);
+  EXPECT_THROW(WheelRateController(platform, -1.0), std::invalid_argument);
+  EXPECT_THROW(WheelRateController(platform, std::nan("")), std::invalid_argument);
 }
 
 }  // namespace

@@ -168,5 +168,38 @@ TEST(Path, RejectsBadInput) {
   EXPECT_EQ(path.duration_s(), 0.0);
 }
 
+// pathFromSpec: each kind relative to the start, 0.5 s waits at both ends, errors that name the
+// spec and the problem.
+TEST(PathFromSpec, KindsAreRelativeToTheStartAndErrorsNameTheSpec) {
+  const MotionLimits limits{0.2, 0.5, 1.0, 2.0};
+  const Eigen::Vector3d x0(1.0, -2.0, 0.3);
+  const Path sq = pathFromSpec("square:0.5", x0, limits);
+  Path expected(x0);
+  expected.wait(0.5).square(0.5, limits).wait(0.5);
+  EXPECT_NEAR(sq.duration_s(), expected.duration_s(), 1e-12);
+  EXPECT_NEAR(sq.duration_s(), 1.0 + 4 * (0.5 / 0.2 + 0.2 / 0.5), 1e-9);  // trapezoids: d/v + v/a
+  for (double t : {0.0, 0.7, 3.1, 6.0, 9.9, 12.0})
+    EXPECT_LT((sq.sample(t).x_world - expected.sample(t).x_world).norm(), 1e-12) << t;
+  EXPECT_LT((sq.end() - x0).norm(), 1e-12);
+  EXPECT_LT((pathFromSpec("line:0.4,-0.1", x0, limits).end() - (x0 + Eigen::Vector3d(0.4, -0.1, 0))).norm(), 1e-12);
+  EXPECT_NEAR(pathFromSpec("spin:90", x0, limits).end().z(), 0.3 + std::numbers::pi / 2, 1e-12);
+  EXPECT_LT((pathFromSpec("paper-exp1", x0, limits).end() - (x0 + Eigen::Vector3d(0, 0.4, 0))).norm(), 1e-12);
+  EXPECT_LT((pathFromSpec("paper-exp2", x0, limits).end() - (x0 + Eigen::Vector3d(0.4, 0.4, 0))).norm(), 1e-12);
+  auto message = [&](const char* spec) {
+    try {
+      pathFromSpec(spec, x0, limits);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  const std::string kinds = " (square:SIDE, line:DX,DY, spin:DEG, paper-exp1, paper-exp2)";
+  EXPECT_EQ(message("square"), "path \"square\": square takes 1 number" + kinds);
+  EXPECT_EQ(message("square:0.5m"), "path \"square:0.5m\": not a finite number: \"0.5m\"" + kinds);
+  EXPECT_EQ(message("line:1"), "path \"line:1\": line takes 2 numbers" + kinds);
+  EXPECT_EQ(message("circle:1"), "path \"circle:1\": unknown kind" + kinds);
+  EXPECT_EQ(message("square:-1"), "path \"square:-1\": Path::square: side must be > 0, got -1" + kinds);
+}
+
 }  // namespace
 }  // namespace omniloc::controller

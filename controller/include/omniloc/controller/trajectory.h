@@ -16,6 +16,7 @@
 // After the end, sample() holds the final pose at rest (a regulation target).
 
 #include <Eigen/Core>
+#include <string_view>
 #include <vector>
 
 namespace omniloc::controller {
@@ -99,5 +100,15 @@ MotionLimits paperLimits();
 Path paperExp1(double speed_mps = 0.05, double accel_mps2 = 0.5);
 // Experiment 2: along x = y from the origin to (0.4, 0.4) m, phi = 0, within `limits`.
 Path paperExp2(const MotionLimits& limits = paperLimits());
+
+// A path from a one-line spec, relative to x_start_world (world axes), within `limits`:
+//   square:SIDE          the square of side SIDE [m] of Path::square (+x, +y, -x, -y)
+//   line:DX,DY           a straight move by (DX, DY) [m], heading kept
+//   spin:DEG             a turn in place by DEG [deg]
+//   paper-exp1           40 cm along world y (Experiment 1, at limits.v_max_mps)
+//   paper-exp2           along x = y to (0.4, 0.4) m (Experiment 2)
+// Every spec starts and ends with a 0.5 s wait. Throws std::invalid_argument naming the spec
+// and what is wrong.
+Path pathFromSpec(std::string_view spec, const Eigen::Vector3d& x_start_world, const MotionLimits& limits);
 
 }  // namespace omniloc::controller

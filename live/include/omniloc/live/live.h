@@ -19,6 +19,7 @@
 #include <omniloc/odometry/travel_model.h>
 #include <omniloc/vision/tracker.h>
 
+#include <array>
 #include <atomic>
 #include <cstdio>
 #include <deque>
@@ -63,8 +64,14 @@ class LiveTracker {
  public:
   // Throws std::invalid_argument when the platform has no led_positions.
   LiveTracker(const data::Platform& platform, const data::CameraModel& camera, const LiveOptions& options = {});
+  // Encoders only (no camera): the estimate starts from the prior (setPrior, default the origin
+  // with zero covariance) at the first encoder sample and is dead reckoning from there.
+  LiveTracker(const data::Platform& platform, const LiveOptions& options);
+  // The pose at the first encoder sample; before it (throws std::logic_error after).
+  void setPrior(const Eigen::Vector3d& x_world, const Eigen::Matrix3d& covariance);
   // Encoder samples in time order (EncoderLineParser guarantees increasing t).
   void addEncoder(const EncoderSample& sample);
+  // Throws std::logic_error for a tracker made without a camera.
   FrameResult addFrame(const cv::Mat& frame, double t_camera_s);
 
   const SlipState& slip() const { return slip_; }
@@ -74,7 +81,8 @@ class LiveTracker {
  private:
   data::Platform platform_;
   LiveOptions options_;
-  vision::LedTracker tracker_;
+  std::optional<vision::LedTracker> tracker_;  // none: encoders only
+  std::optional<std::pair<Eigen::Vector3d, Eigen::Matrix3d>> prior_;
   fusion::OnlineEstimator estimator_;
   odometry::LeastSquaresKinematics kinematics_;
   odometry::TravelModel travel_;  // calib.yaml's wheel-travel terms, as decodeEncoders applies them
@@ -91,12 +99,13 @@ class LiveTracker {
 
 // A dataset folder (docs/dataset.md) written as it runs: platform.yaml and camera.yaml at open,
 // then video.mkv (FFV1), frames.csv and encoders.csv appended and flushed line by line; close()
-// (also the destructor) finalises the video. Throws data::InputError when the folder or video
-// cannot be written, or when it already holds a dataset.
+// (also the destructor) finalises the video. Without a camera: platform.yaml and encoders.csv
+// only (an encoder-only dataset). Throws data::InputError when the folder or video cannot be
+// written, or when it already holds a dataset.
 class Recorder {
  public:
-  Recorder(const std::filesystem::path& dir, const data::Platform& platform, const data::CameraModel& camera,
-           double fps);
+  Recorder(const std::filesystem::path& dir, const data::Platform& platform,
+           const std::optional<data::CameraModel>& camera, double fps);
   ~Recorder();
   void addFrame(const cv::Mat& frame, int64_t index, double t_camera_s);
   void addEncoder(const EncoderSample& sample);
@@ -107,7 +116,6 @@ class Recorder {
 
  private:
   std::filesystem::path dir_;
-  data::CameraModel camera_;
   double fps_;
   int wheels_;
   cv::VideoWriter video_;
@@ -145,12 +153,34 @@ struct LiveConfig {
   double control_gain_per_s = 5.0;
   std::optional<double> time_offset_s;  // default: calib / simulator / 0
   std::optional<double> radius_sigma;   // default: 5e-4 with --calib, else 3 x slip_radius_tolerance
+  // Driving a robot (runRobotLoop): --commands sends wheel-rate set-points (commands.h) that
+  // follow --control PATH (controller::pathFromSpec) on the live estimate.
+  std::string commands;                 // --commands udp:HOST:PORT | serial:DEV[:BAUD] | file:PATH
+  std::string command_log;              // --command-log: every command line sent, as sent
+  double command_rate_hz = 100;         // at most this many commands a second (one per encoder batch)
+  double watchdog_s = 0.2;              // no encoder sample (or a stale estimate) this long: stop
+  double start_timeout_s = 5;           // wait for the first encoder sample (and camera pose)
+  double settle_s = 1.0;                // hold the end of the path this long, then stop and exit
+  double max_speed_mps = 0.2, max_accel_mps2 = 0.5;  // path limits (controller::MotionLimits)
+  double max_position_sigma_m = 0.01;   // fused feedback: stop above this position sigma
+  std::array<double, 3> start_pose{0, 0, 0};  // --start-pose x [m], y [m], phi [deg] (encoders only)
   LiveOptions options;
 };
 
 // Runs until the camera stops, --duration, q/Esc, or *stop (set by the SIGINT handler).
 // Exit code: 0 when frames were processed; 3 when the camera delivered no frame at all.
-// Throws data::InputError for bad sources.
+// Throws data::InputError for bad sources. --camera none or --commands: runRobotLoop.
 int runLive(const LiveConfig& config, const std::atomic<bool>& stop);
+
+// The encoder-driven loop (docs/live.md, "Driving a robot"): encoder samples into the online
+// estimator as they arrive (the camera, when there is one, read on its own thread); with
+// --commands one command per encoder batch (at most command_rate_hz) on the newest estimate,
+// controller::WheelRateController on the path --control; headless, one TUM line per command
+// (or per 1 / command_rate_hz of encoder time without commands).
+// Stops the robot (all-zero commands, sent three times) and says why on: the path's end +
+// settle_s (exit 0), *stop (exit 130), the watchdog (no encoder sample for watchdog_s, no first
+// sample or camera pose within start_timeout_s, fused position sigma above the bound: exit 4),
+// --duration (exit 0), a bad source mid-run (the error is re-thrown after the stop).
+int runRobotLoop(const LiveConfig& config, const std::atomic<bool>& stop);
 
 }  // namespace omniloc::live

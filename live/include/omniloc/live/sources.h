@@ -13,7 +13,9 @@
 // Malformed-line rule: a line with the wrong field count, a non-number, a non-finite t or a t
 // that does not increase is reported (source:line: field: reason) and skipped (counted);
 // `max_consecutive_bad` malformed lines in a row throw data::InputError (the stream is not
-// speaking the protocol).
+// speaking the protocol). Over UDP a datagram may arrive after a newer one: a well-formed line
+// whose t is not newer than the last sample is counted as late (late()) and dropped, without a
+// warning per line (counters are cumulative, so it carries no motion the newer one lacks).
 
 #include <omniloc/data/camera.h>
 #include <omniloc/data/platform.h>
@@ -38,17 +40,20 @@ struct EncoderSample {
 
 class EncoderLineParser {
  public:
-  EncoderLineParser(std::string source, int wheel_count, int max_consecutive_bad = 10);
+  // drop_late: a line with a t that does not increase is late (UDP reordering), not malformed.
+  EncoderLineParser(std::string source, int wheel_count, int max_consecutive_bad = 10, bool drop_late = false);
   // The sample of one line (without its newline), or nothing for an ignored or malformed line.
   std::optional<EncoderSample> parse(std::string_view line);
   size_t lines() const { return lines_; }
   size_t malformed() const { return malformed_; }
+  size_t late() const { return late_; }
   const std::string& source() const { return source_; }
 
  private:
   std::string source_;
   int wheel_count_, max_bad_;
-  size_t lines_ = 0, malformed_ = 0;
+  bool drop_late_;
+  size_t lines_ = 0, malformed_ = 0, late_ = 0;
   int consecutive_bad_ = 0;
   bool have_t_ = false;
   double last_t_ = 0;
@@ -93,6 +98,9 @@ class EncoderSource {
   // No more samples will come (file or simulator exhausted).
   virtual bool finished() const { return false; }
   virtual size_t malformed() const { return 0; }
+  virtual size_t late() const { return 0; }  // reordered UDP datagrams dropped
+  // Blocks until data may have arrived or timeout_s has passed (a socket or port: poll(2)).
+  virtual void wait(double timeout_s);
   virtual std::string name() const = 0;
 };
 
