@@ -9,6 +9,8 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include <map>
+
 #include "commands.h"
 
 namespace omniloc::apps {
@@ -119,6 +121,16 @@ Command addReplayCommand(CLI::App& app) {
                   "With --robust: exclude a slipping wheel only when its confidence reaches this (else plain\n"
                   "least squares inside the interval)")
       ->capture_default_str()->check(CLI::Range(0.0, 1.0));
+  static const std::map<std::string, odometry::OdometryOptions::SlipRefit> refits{
+      {"named", odometry::OdometryOptions::SlipRefit::kNamedWheel},
+      {"mean", odometry::OdometryOptions::SlipRefit::kPosteriorMean}};
+  cmd->add_option("--slip-refit", opt->slip_refit,
+                  "With --robust, the motion inside a slip interval: named = the fit to the other wheels of the\n"
+                  "named wheel; mean = the mean of those fits over the wheel posterior (slip.csv's probabilities;\n"
+                  "a sure name gives the named fit, an even posterior plain least squares)")
+      ->transform(CLI::CheckedTransformer(refits).description(""))
+      ->type_name("named|mean")
+      ->default_str("named");
   cmd->add_option("--max-wheel-rate", opt->decode.max_wheel_rate_rad_s, "Faster wheel increments are jumps [rad/s]")
       ->capture_default_str()->check(CLI::PositiveNumber);
   cmd->add_option("--stuck-counts", opt->decode.stuck_min_counts,

@@ -91,6 +91,7 @@ class Integration {
         fits_(data::wheelJacobian(platform.layout())),
         n_(static_cast<int>(dec.dtheta.rows())),
         covariance_(opt.covariance),
+        posterior_mean_(opt.slip_refit == OdometryOptions::SlipRefit::kPosteriorMean),
         var_w_(platform.radPerCount() * platform.radPerCount() / 6.0),
         sr2_(opt.slip.radius_tolerance * opt.slip.radius_tolerance),
         C_(Mat3X::Zero(3, n_)),
@@ -192,7 +193,7 @@ class Integration {
     const double* dk = d_ + static_cast<size_t>(n) * k;
     const uint32_t mask = excluded_[k] | (iv ? 1u << iv->wheel : 0u);
     double xi[3];
-    const double* Fk = fits_.get(mask);
+    const double* Fk = iv && posterior_mean_ ? posteriorMeanFit(*iv, excluded_[k]) : fits_.get(mask);
     if (Fk) {
       for (int r = 0; r < 3; ++r) {
         double acc = 0;
@@ -243,11 +244,35 @@ class Integration {
     poses_[k] = arc_.pose();
   }
 
+  // sum_h p_h J_(m+h)^+ over the hypotheses whose fit exists (p renormalised over them), for
+  // the glitch mask m; cached per interval and mask. nullptr when no hypothesis has a fit.
+  const double* posteriorMeanFit(const SlipInterval& iv, uint32_t glitches) {
+    if (mean_F_.size() && iv.first == mean_first_ && iv.last == mean_last_ && glitches == mean_mask_)
+      return mean_valid_ ? mean_F_.data() : nullptr;
+    mean_first_ = iv.first, mean_last_ = iv.last, mean_mask_ = glitches;
+    mean_F_.assign(static_cast<size_t>(3 * n_), 0.0);
+    double total = 0;
+    for (int h = 0; h < n_; ++h) {
+      const double ph = iv.wheel_probability.empty() ? (h == iv.wheel) : iv.wheel_probability[static_cast<size_t>(h)];
+      const double* Fh = ph > 0 ? fits_.get(glitches | (1u << h)) : nullptr;
+      if (!Fh) continue;
+      for (size_t j = 0; j < mean_F_.size(); ++j) mean_F_[j] += ph * Fh[j];
+      total += ph;
+    }
+    mean_valid_ = total > 0;
+    for (double& v : mean_F_) v /= mean_valid_ ? total : 1.0;
+    return mean_valid_ ? mean_F_.data() : nullptr;
+  }
+
   const DecodedEncoders& dec_;
   OdometryResult& res_;
   MaskedFits fits_;
   int n_;
-  bool covariance_, fast_ = false;
+  bool covariance_, posterior_mean_, fast_ = false;
+  size_t mean_first_ = 0, mean_last_ = 0;  // the interval of mean_F_ (the fused pass's are temporaries)
+  uint32_t mean_mask_ = 0;
+  bool mean_valid_ = false;
+  std::vector<double> mean_F_;
   double var_w_, sr2_;
   ArcIntegrator arc_{{0, 0, 0}};
   Eigen::Matrix3d P_ = Eigen::Matrix3d::Zero();

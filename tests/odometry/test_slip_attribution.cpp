@@ -212,6 +212,113 @@ TEST(SlipAttribution, ExclusionGateByConfidence) {
   EXPECT_NE(e_gated, e_none);
 }
 
+// Which re-fit inside a slip interval (OdometryOptions::slip_refit), measured on the training
+// seeds 120-399 (mean of robust / plain max position error; logs worse than plain least squares;
+// the worst ratio) and on the held-out seeds 100-119, for both noise models (docs/slip-real.md).
+TEST(SlipAttribution, RefitNamedWheelAgainstPosteriorMean) {
+  const data::Platform p = test::simPlatform();
+  using Refit = OdometryOptions::SlipRefit;
+  struct Score {
+    double sum = 0, worst = 0;
+    size_t worse = 0, logs = 0;
+    double mean() const { return sum / static_cast<double>(logs); }
+  };
+  auto score = [&](unsigned from, unsigned to, Refit refit, SlipNoise noise) {
+    Score sc;
+    for (unsigned seed = from; seed < to; ++seed) {
+      std::vector<test::SlipEvent> truth;
+      const test::SimLog sim = benchmarkLog(p, seed, truth);
+      OdometryOptions o;
+      o.covariance = false;
+      o.slip.noise = noise;
+      o.slip_refit = refit;
+      OdometryOptions plain = o;
+      plain.slip.enabled = false;
+      const double ratio = maxPositionError(sim.truth, robustOdometry(p, sim.log, o).trajectory) /
+                           maxPositionError(sim.truth, robustOdometry(p, sim.log, plain).trajectory);
+      sc.sum += ratio, sc.worse += ratio > 1, ++sc.logs, sc.worst = std::max(sc.worst, ratio);
+    }
+    return sc;
+  };
+  Score train[2][2], held[2][2];
+  for (int noise = 0; noise < 2; ++noise)
+    for (int refit = 0; refit < 2; ++refit) {
+      const SlipNoise nz = noise ? SlipNoise::learned : SlipNoise::nominal;
+      const Refit rf = refit ? Refit::kPosteriorMean : Refit::kNamedWheel;
+      train[noise][refit] = score(120, 400, rf, nz), held[noise][refit] = score(100, 120, rf, nz);
+      const Score &t = train[noise][refit], &h = held[noise][refit];
+      std::printf("%s noise, %s: training mean ratio %.3f (worst %.3f, worse on %zu of %zu); held out %.3f (worst %.3f, "
+                  "worse on %zu of %zu)\n",
+                  noise ? "learned" : "nominal", refit ? "posterior mean" : "named wheel", t.mean(), t.worst, t.worse,
+                  t.logs, h.mean(), h.worst, h.worse, h.logs);
+    }
+  // Measured 2026-12-18 (nominal; learned): training named 0.287 / worst 3.377 / worse on 9
+  // (0.276 / 1.619 / 10), posterior mean 0.285 / 1.892 / 8 (0.278 / 1.600 / 8); held out named
+  // 0.285 / 0.986 / 0 (0.291 / 0.978 / 0), mean 0.301 / 1.014 / 1 (0.302 / 1.000 / 1). Averaging
+  // bounds the damage of a wrong name (worst 1.9 against 3.4) at equal mean: the default stays
+  // the named wheel. Bounds ~10 % above the measured figures.
+  EXPECT_EQ(OdometryOptions{}.slip_refit, Refit::kNamedWheel);
+  EXPECT_LT(train[0][0].mean(), 0.32);
+  EXPECT_LT(train[0][1].mean(), 0.32);
+  EXPECT_LT(std::abs(train[0][0].mean() - train[0][1].mean()), 0.02);
+  EXPECT_LT(train[0][1].worst, 2.1);
+  EXPECT_GT(train[0][0].worst, 1.5 * train[0][1].worst);
+  EXPECT_LE(train[0][1].worse, train[0][0].worse);
+  EXPECT_LE(held[0][1].worse, 1u);
+  EXPECT_LT(held[0][1].worst, 1.03);
+}
+
+// The posterior mean's two ends: a uniform posterior (the history cannot tell) gives plain least
+// squares (xi_LS = sum_h n_h^2 xi^(-h), n_h^2 = 1/4 on the paper's layout), a sure one the named
+// wheel's fit; the fused pass agrees with the reference pass.
+TEST(SlipAttribution, PosteriorMeanSpansLeastSquaresAndTheNamedFit) {
+  const data::Platform p = test::simPlatform();
+  std::mt19937 rng(7);
+  test::SimOptions so;
+  so.seed = 7;
+  so.radius_sigma = 0.015;
+  so.slips = drawEvents(rng);
+  const test::SimLog sim = test::simulate(p, so);
+  OdometryOptions mean, named, plain;
+  mean.covariance = named.covariance = plain.covariance = false;
+  mean.slip_refit = OdometryOptions::SlipRefit::kPosteriorMean;
+  plain.slip.enabled = false;
+  auto posterior = [](std::vector<double> w) {
+    return [w](const DecodedEncoders&, std::vector<SlipInterval>& slips) {
+      for (SlipInterval& iv : slips) iv.wheel_probability = w;
+    };
+  };
+  OdometryOptions uniform = mean, sure = mean;
+  uniform.identify_slip_wheels = posterior({0.25, 0.25, 0.25, 0.25});
+  const OdometryResult rp = robustOdometry(p, sim.log, plain), ru = robustOdometry(p, sim.log, uniform);
+  const OdometryResult rn = robustOdometry(p, sim.log, named), rm = robustOdometry(p, sim.log, mean);
+  ASSERT_GE(rn.slips.size(), 2u);
+  sure.identify_slip_wheels = [&](const DecodedEncoders&, std::vector<SlipInterval>& slips) {
+    for (SlipInterval& iv : slips) {
+      iv.wheel_probability.assign(4, 0.0);
+      iv.wheel_probability[static_cast<size_t>(iv.wheel)] = 1.0;
+    }
+  };
+  const OdometryResult rs = robustOdometry(p, sim.log, sure);
+  OdometryResult fm;
+  fusedOdometry(p, sim.log, mean, fm);
+  double d_uniform = 0, d_sure = 0, d_fused = 0, d_mean_named = 0;
+  for (size_t k = 0; k < rp.trajectory.size(); ++k) {
+    auto dist = [&](const data::Trajectory& a, const data::Trajectory& b) {
+      return std::hypot(a.T_world_body[k].x - b.T_world_body[k].x, a.T_world_body[k].y - b.T_world_body[k].y);
+    };
+    d_uniform = std::max(d_uniform, dist(ru.trajectory, rp.trajectory));
+    d_sure = std::max(d_sure, dist(rs.trajectory, rn.trajectory));
+    d_fused = std::max(d_fused, dist(fm.trajectory, rm.trajectory));
+    d_mean_named = std::max(d_mean_named, dist(rm.trajectory, rn.trajectory));
+  }
+  std::printf("max |uniform - plain| %.3g m, |sure - named| %.3g m, |fused - reference| %.3g m, |mean - named| %.3g m\n",
+              d_uniform, d_sure, d_fused, d_mean_named);
+  EXPECT_LT(d_uniform, 1e-12);
+  EXPECT_LT(d_sure, 1e-12);
+  EXPECT_LT(d_fused, 1e-12);
+  EXPECT_GT(d_mean_named, 1e-6);  // the case has intervals that are not sure
+}
+
 }  // namespace
 }  // namespace omniloc::odometry
-

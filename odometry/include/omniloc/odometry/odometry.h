@@ -4,7 +4,8 @@
 //
 // Body increment per sample: xi = J_m^+ dtheta, the least-squares fit to the wheels not
 // excluded (mask m: decoding glitches, and the slipping wheel inside a slip interval when
-// exclude_slipping_wheel); with 3 of 4 wheels the fit is exact (still full rank). If the
+// exclude_slipping_wheel; with slip_refit = kPosteriorMean the interval's increments are
+// sum_h p_h J_(m+h)^+ dtheta instead); with 3 of 4 wheels the fit is exact (still full rank). If the
 // remaining wheels do not determine the motion, the previous twist is held (counted in
 // held_samples). Poses follow composeArc (exact constant-twist arc), T_world_body(0) = I.
 //
@@ -38,6 +39,13 @@ struct OdometryOptions {
   bool exclude_slipping_wheel = true; // re-fit from the other wheels inside slip intervals
   // ... only for intervals whose wheel confidence reaches this (others: plain least squares).
   double exclude_min_confidence = 0.0;
+  // Which re-fit (slip_handling): the named wheel's leave-one-out fit, or the posterior mean
+  // over the hypotheses "wheel h slipped", xi = sum_h p_h J_(-h)^+ dtheta. With one redundant
+  // wheel plain least squares is the same mean with weights n_h^2 (the prior: 1/4 each on the
+  // paper's layout), so the posterior mean moves from least squares (a history that cannot tell
+  // the wheels apart) to the named wheel's fit (a sure one).
+  enum class SlipRefit { kNamedWheel, kPosteriorMean };
+  SlipRefit slip_refit = SlipRefit::kNamedWheel;
   bool covariance = true;
   // Optional: re-names the wheel (and probabilities) of the detected intervals before the slip
   // handling uses them, e.g. from the camera twist (replay/slip_camera.h).
