@@ -85,6 +85,7 @@ Command addLiveCommand(CLI::App& app) {
   cmd->add_option("--control-gain", cfg->control_gain_per_s, "Pose feedback gain of --control [1/s]")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
+  addTrackerFlags(cmd, cfg->options.tracker);
   cmd->add_option("--max-bad-lines", cfg->max_consecutive_bad,
                   "Malformed encoder lines in a row that abort the run (single ones are reported and skipped)")
       ->capture_default_str()

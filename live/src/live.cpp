@@ -5,6 +5,7 @@
 #include <omniloc/odometry/slip.h>
 #include <omniloc/render/camera_render.h>
 #include <omniloc/vision/detector.h>
+#include <omniloc/vision/pose_tracker.h>
 
 #include "models.h"
 
@@ -24,7 +25,7 @@ using Clock = std::chrono::steady_clock;
 
 LiveTracker::LiveTracker(const data::Platform& platform, const data::CameraModel& camera, const LiveOptions& options)
     : LiveTracker(platform, options) {
-  tracker_.emplace(camera, platform, options.tracker);
+  tracker_ = vision::makePoseTracker(camera, platform, options.tracker);
   prior_.reset();
 }
 

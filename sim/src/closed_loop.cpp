@@ -6,7 +6,7 @@
 #include <omniloc/core/se2.h>
 #include <omniloc/fusion/online_estimator.h>
 #include <omniloc/render/camera_render.h>
-#include <omniloc/vision/tracker.h>
+#include <omniloc/vision/pose_tracker.h>
 
 #include <Eigen/Dense>
 #include <algorithm>
@@ -123,8 +123,8 @@ ClosedLoopResult runClosedLoop(const ScenarioConfig& scenario_in, const ClosedLo
   if (cfg.camera.render_and_track && !(cfg.camera.latency_s > 0.5 * sc.camera.exposure_s))
     throw std::invalid_argument("camera latency must exceed half the exposure to render and track");
   const data::CameraModel cam_model = simCamera(sc);
-  std::optional<vision::LedTracker> tracker;
-  if (cfg.camera.render_and_track) tracker.emplace(cam_model, nom);
+  std::unique_ptr<vision::PoseTracker> tracker;
+  if (cfg.camera.render_and_track) tracker = vision::makePoseTracker(cam_model, nom);
   render::CameraEffects fx;
   fx.reflections_world = sc.camera.reflections_world;
   fx.noise_sigma = sc.camera.noise_sigma;

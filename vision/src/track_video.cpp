@@ -1,5 +1,7 @@
 #include <omniloc/vision/track_video.h>
 
+#include <omniloc/vision/pose_tracker.h>
+
 #include <omniloc/data/error.h>
 #include <omniloc/vision/video_reader.h>
 
@@ -18,7 +20,7 @@ data::Trajectory trackVideo(const std::filesystem::path& video, const data::Fram
   VideoReaderOptions ro = options.reader;
   ro.tracking_image = true;
   VideoReader reader(video, frames.size(), ro);
-  LedTracker tracker(camera, platform, options.tracker);
+  const std::unique_ptr<PoseTracker> tracker = makePoseTracker(camera, platform, options.tracker);
   TrackSummary local;
   TrackSummary& s = summary ? *summary : local;
   s = {};
@@ -47,7 +49,7 @@ data::Trajectory trackVideo(const std::filesystem::path& video, const data::Fram
                              fmt::format("{}x{} but {} frame {} is {}x{}", camera.image_width, camera.image_height,
                                          video.filename().string(), k, frame.cols, frame.rows));
     const double t = frames.t_camera_s[k];
-    TrackResult r = tracker.track(frame, t);
+    TrackResult r = tracker->track(frame, t);
     s.track_s += std::chrono::duration<double>(clock::now() - t1).count();
     ++s.frames;
     s.full_searches += r.full_search;

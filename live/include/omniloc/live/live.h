@@ -7,7 +7,7 @@
 // residual e = dtheta - J J^+ dtheta (slip.h) summed per wheel over the last slip window and
 // tested against slip.h's z* (var = q^2/6 + sigma_r^2 sum_i n_i^2 Theta_i^2); while above it the
 // increments' covariance is multiplied by slip_inflation.
-// Per frame: LedTracker -> camera pose (camera clock); with a pose, the EKF's camera update at
+// Per frame: the platform's PoseTracker (vision/pose_tracker.h) -> camera pose (camera clock); with a pose, the EKF's camera update at
 // t_camera + time_offset (encoder clock) with R = fit covariance + diag(camera_sigma^2).
 // Latency: from the frame's arrival (read() returned) to the pose out (tracker and EKF done).
 
@@ -24,6 +24,7 @@
 #include <cstdio>
 #include <deque>
 #include <filesystem>
+#include <memory>
 #include <optional>
 #include <string>
 
@@ -81,7 +82,7 @@ class LiveTracker {
  private:
   data::Platform platform_;
   LiveOptions options_;
-  std::optional<vision::LedTracker> tracker_;  // none: encoders only
+  std::unique_ptr<vision::PoseTracker> tracker_;  // none: encoders only
   std::optional<std::pair<Eigen::Vector3d, Eigen::Matrix3d>> prior_;
   fusion::OnlineEstimator estimator_;
   odometry::LeastSquaresKinematics kinematics_;

@@ -22,6 +22,7 @@
 #include <array>
 #include <optional>
 #include <string>
+#include <string_view>
 
 #include <mrpt/math/TPose2D.h>
 #include <opencv2/core/mat.hpp>
@@ -62,15 +63,27 @@ struct TrackResult {
   std::string reason;                     // why there is no pose
 };
 
-class LedTracker {
+// What a pose source from images provides, whatever the marker (pose_tracker.h).
+class PoseTracker {
+ public:
+  virtual ~PoseTracker() = default;
+  // Frames in time order (t_s strictly increasing; a gap = dropped frames).
+  virtual TrackResult track(const cv::Mat& frame, double t_s) = 0;
+  // Forget the track (the next frame is searched in full).
+  virtual void reset() = 0;
+  virtual std::string_view marker() const = 0;  // "leds"
+};
+
+class LedTracker final : public PoseTracker {
  public:
   // Throws std::invalid_argument when the platform has no led_positions.
   LedTracker(const data::CameraModel& camera, const data::Platform& platform,
              const TrackerOptions& options = {});
 
   // Frames in time order (t_s strictly increasing; a gap = dropped frames).
-  TrackResult track(const cv::Mat& frame, double t_s);
-  void reset() { track_valid_ = false, have_velocity_ = false, have_flux_ = false; }
+  TrackResult track(const cv::Mat& frame, double t_s) override;
+  void reset() override { track_valid_ = false, have_velocity_ = false, have_flux_ = false; }
+  std::string_view marker() const override { return "leds"; }
 
   const PlaneCamera& camera() const { return camera_; }
 
