@@ -21,6 +21,7 @@
 #include <opencv2/videoio.hpp>
 
 #include "support/temp_dir.h"
+#include "support/trajectory_rms.h"
 
 namespace omniloc {
 namespace {
@@ -199,15 +200,8 @@ TEST(LiveApp, FusedEstimateTracksTheCamera) {
   ASSERT_EQ(omniloc(dir, "fused", "live --camera sim:square --encoders sim --headless --speed 0 --duration 6 --print fused"), 0);
   const data::Trajectory cam = data::readTum(dir.path() / "cam.out"), fused = data::readTum(dir.path() / "fused.out");
   ASSERT_GT(fused.size(), 150u);
-  double se = 0;
-  size_t n = 0;
-  for (size_t k = 0; k < fused.size(); ++k) {
-    mrpt::math::TPose2D c;
-    if (!data::interpolate(cam, fused.t_s[k], c)) continue;
-    se += std::pow(c.x - fused.T_world_body[k].x, 2) + std::pow(c.y - fused.T_world_body[k].y, 2), ++n;
-  }
+  const auto [rms, n] = test::positionRms(cam, fused);
   ASSERT_GT(n, 150u);
-  const double rms = std::sqrt(se / static_cast<double>(n));
   std::cout << "fused vs camera rms " << rms * 1e3 << " mm over " << n << " frames\n";
   RecordProperty("fused_vs_camera_rms_m", std::to_string(rms));
   EXPECT_LT(rms, 2e-3);

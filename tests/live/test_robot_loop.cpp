@@ -24,6 +24,7 @@
 #include <nlohmann/json.hpp>
 
 #include "support/temp_dir.h"
+#include "support/trajectory_rms.h"
 
 namespace omniloc {
 namespace {
@@ -391,17 +392,10 @@ TEST(RobotLoop, FusedFeedbackFromACameraOnItsOwnThread) {
   EXPECT_EQ(poses, frames);
   const data::Trajectory track = data::readTum(p("track.tum")), fused = data::readTum(p("fused.tum"));
   ASSERT_GT(fused.size(), 200u);
-  double se = 0;
-  size_t n = 0;
-  for (size_t k = 0; k < fused.size(); ++k) {
-    mrpt::math::TPose2D c;
-    if (!data::interpolate(track, fused.t_s[k], c)) continue;
-    se += std::pow(c.x - fused.T_world_body[k].x, 2) + std::pow(c.y - fused.T_world_body[k].y, 2), ++n;
-  }
-  ASSERT_GT(n, 200u);
-  const double rms = std::sqrt(se / static_cast<double>(n));
-  std::cout << "fused (camera thread) vs track rms " << 1e3 * rms << " mm over " << n << " commands\n";
-  EXPECT_LT(rms, 1.0e-3);
+  const test::PositionRms e = test::positionRms(track, fused);
+  ASSERT_GT(e.n, 200u);
+  std::cout << "fused (camera thread) vs track rms " << 1e3 * e.rms_m << " mm over " << e.n << " commands\n";
+  EXPECT_LT(e.rms_m, 1.0e-3);
 }
 
 }  // namespace

@@ -52,6 +52,16 @@ std::vector<test::SlipEvent> drawEvents(std::mt19937& rng) {
   return ev;
 }
 
+// A 60 s log at the generator's default speeds, radii 1.5 % off, the four events of drawEvents(seed).
+test::SimLog fourEventLog(const data::Platform& p, unsigned seed) {
+  std::mt19937 rng(seed);
+  test::SimOptions o;
+  o.seed = seed;
+  o.radius_sigma = 0.015;
+  o.slips = drawEvents(rng);
+  return test::simulate(p, o);
+}
+
 // Seed s of the benchmark: a 60 s log, radii 1.5 % off, speeds drawn, four events.
 test::SimLog benchmarkLog(const data::Platform& p, unsigned seed, std::vector<test::SlipEvent>& events) {
   std::mt19937 rng(seed);
@@ -173,12 +183,7 @@ TEST(SlipAttribution, EncoderOnlyReliabilityAndExclusionAgainstLeastSquares) {
 // rounding, as tests/odometry/test_fused_pass.cpp).
 TEST(SlipAttribution, ExclusionGateByConfidence) {
   const data::Platform p = test::simPlatform();
-  std::mt19937 rng(7);
-  test::SimOptions o;
-  o.seed = 7;
-  o.radius_sigma = 0.015;
-  o.slips = drawEvents(rng);
-  const test::SimLog sim = test::simulate(p, o);
+  const test::SimLog sim = fourEventLog(p, 7);
   OdometryOptions all, none, gated;
   all.covariance = none.covariance = gated.covariance = false;
   none.exclude_slipping_wheel = false;
@@ -273,12 +278,7 @@ TEST(SlipAttribution, RefitNamedWheelAgainstPosteriorMean) {
 // wheel's fit; the fused pass agrees with the reference pass.
 TEST(SlipAttribution, PosteriorMeanSpansLeastSquaresAndTheNamedFit) {
   const data::Platform p = test::simPlatform();
-  std::mt19937 rng(7);
-  test::SimOptions so;
-  so.seed = 7;
-  so.radius_sigma = 0.015;
-  so.slips = drawEvents(rng);
-  const test::SimLog sim = test::simulate(p, so);
+  const test::SimLog sim = fourEventLog(p, 7);
   OdometryOptions mean, named, plain;
   mean.covariance = named.covariance = plain.covariance = false;
   mean.slip_refit = OdometryOptions::SlipRefit::kPosteriorMean;
