@@ -106,7 +106,7 @@ std::optional<WheelCommand> parseCommand(std::string_view line, int wheel_count,
   return c;
 }
 
-std::unique_ptr<CommandSink> openCommandSink(const std::string& spec) {
+std::unique_ptr<CommandSink> openCommandSink(const std::string& spec, double lines_per_s, int wheel_count) {
   const size_t colon = spec.find(':');
   const std::string kind = spec.substr(0, colon), rest = colon == std::string::npos ? "" : spec.substr(colon + 1);
   if (kind == "file" && !rest.empty()) {
@@ -116,7 +116,17 @@ std::unique_ptr<CommandSink> openCommandSink(const std::string& spec) {
   }
   if (kind == "serial" && !rest.empty()) {
     std::string device;
-    const int fd = openSerialPort(rest, O_WRONLY | O_NOCTTY, "--commands", &device);
+    int baud = 0;
+    const int fd = openSerialPort(rest, O_WRONLY | O_NOCTTY, "--commands", &device, &baud);
+    // A line as long as it gets in practice: seq and t of 7-12 digits, rates like -12.345678.
+    const double bytes_per_s = lines_per_s * (24.0 + 11.0 * wheel_count), capacity = baud / 10.0;
+    if (bytes_per_s > 0.8 * capacity) {
+      ::close(fd);
+      throw data::InputError("--commands", 0, spec,
+                             fmt::format("{:.0f} command lines a second of {} wheels need ~{:.0f} bytes/s, more than 80 % of "
+                                         "the {:.0f} bytes/s of {} baud: lower --command-rate or raise the baud",
+                                         lines_per_s, wheel_count, bytes_per_s, capacity, baud));
+    }
     return std::make_unique<FdSink>(device, fd);
   }
   if (kind == "udp" && !rest.empty()) {

@@ -127,7 +127,7 @@ int runRobotLoop(const LiveConfig& cfg, const std::atomic<bool>& stop) {
 
   if (!cfg.headless && !with_camera) spdlog::info("--camera none: no window (nothing to show); poses on stdout with --headless");
   std::unique_ptr<EncoderSource> encoders = openEncoderSource(cfg.encoders, wheels, cfg.max_consecutive_bad, nullptr, cfg.speed);
-  std::unique_ptr<CommandSink> sink = driving ? openCommandSink(cfg.commands) : nullptr;
+  std::unique_ptr<CommandSink> sink = driving ? openCommandSink(cfg.commands, cfg.command_rate_hz, wheels) : nullptr;
   std::FILE* log = nullptr;
   if (!cfg.command_log.empty() && !(log = std::fopen(cfg.command_log.c_str(), "w")))
     throw data::InputError(cfg.command_log, 0, "--command-log", "cannot create the file");

@@ -239,7 +239,8 @@ speed_t baudConstant(int baud) {
 
 }  // namespace
 
-int openSerialPort(const std::string& spec, int flags, const std::string& option, std::string* device_out) {
+int openSerialPort(const std::string& spec, int flags, const std::string& option, std::string* device_out,
+                   int* baud_out) {
   std::string device = spec;
   int baud = 115200;
   if (const size_t c = spec.rfind(':'); c != std::string::npos) {
@@ -268,6 +269,7 @@ int openSerialPort(const std::string& spec, int flags, const std::string& option
     throw data::InputError(device, 0, option, fmt::format("cannot configure serial port: {}", std::strerror(err)));
   }
   *device_out = device;
+  if (baud_out) *baud_out = baud;
   return fd;
 }
 

@@ -8,6 +8,7 @@
 #include <omniloc/live/sources.h>
 
 #include <arpa/inet.h>
+#include <fcntl.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
 #include <unistd.h>
@@ -123,6 +124,34 @@ TEST(WheelCommands, UdpAndFileSinksCarryTheLines) {
   EXPECT_EQ(got, "0,0.000000,1.000000,2.000000,3.000000,0.000000\n1,0.010000,1.000000,2.000000,3.000000,4.000000\n"
                  "2,0.020000,1.000000,2.000000,3.000000,8.000000\n");
   EXPECT_EQ(slurp(dir.path() / "cmd.txt"), got);
+}
+
+// A serial sink on a pseudo terminal: the lines arrive as written; a command rate the baud
+// cannot carry is refused before anything is sent.
+TEST(WheelCommands, SerialSinkOnAPseudoTerminalAndItsBandwidth) {
+  const int master = ::posix_openpt(O_RDWR | O_NOCTTY);
+  ASSERT_GE(master, 0);
+  ASSERT_EQ(::grantpt(master), 0);
+  ASSERT_EQ(::unlockpt(master), 0);
+  const std::string slave = ::ptsname(master);
+  {
+    auto sink = live::openCommandSink("serial:" + slave + ":115200", 100, 4);
+    sink->send({0, 1.5, {1, -2, 3, -4}});
+    sink->send({1, 1.51, {0, 0, 0, 0}});
+  }
+  std::string got;
+  char buf[256];
+  for (int i = 0; i < 100 && std::count(got.begin(), got.end(), '\n') < 2; ++i) {
+    const ssize_t n = ::read(master, buf, sizeof buf);
+    if (n > 0) got.append(buf, static_cast<size_t>(n));
+  }
+  ::close(master);
+  EXPECT_EQ(got, "0,1.500000,1.000000,-2.000000,3.000000,-4.000000\n1,1.510000,0.000000,0.000000,0.000000,0.000000\n");
+  // 100 lines/s of 4 wheels ~ 6800 bytes/s; 9600 baud carries 960.
+  test::expectError<data::InputError>(
+      [&] { live::openCommandSink("serial:/dev/ptmx:9600", 100, 4); },
+      "--commands: serial:/dev/ptmx:9600: 100 command lines a second of 4 wheels need ~6800 bytes/s, more than 80 % of "
+      "the 960 bytes/s of 9600 baud: lower --command-rate or raise the baud");
 }
 
 // UDP reordering: an older sample after a newer one is late, dropped and counted, not malformed.

@@ -46,7 +46,9 @@ class CommandSink {
 };
 
 // Throws data::InputError ("--commands", spec, reason) for a bad spec, an unknown host, a
-// device that cannot be opened.
-std::unique_ptr<CommandSink> openCommandSink(const std::string& spec);
+// device that cannot be opened. A serial sink is also refused when `lines_per_s` command lines
+// of `wheel_count` rates would need more than 80 % of its baud (10 bits a byte, 8N1): the writes
+// would block the loop and delay every command.
+std::unique_ptr<CommandSink> openCommandSink(const std::string& spec, double lines_per_s = 0, int wheel_count = 0);
 
 }  // namespace omniloc::live
