@@ -33,8 +33,10 @@ Command addEvaluateCommand(CLI::App& app) {
                   "by increasing time difference (an estimate that loses its nearest reference\n"
                   "takes the next; ties to the earlier reference);\n"
                   "unique: each estimate to its nearest reference only, one-to-one, the farther\n"
-                  "of two estimates on one reference left unmatched (omniloc's earlier rule)")
-      ->capture_default_str()->check(CLI::IsMember({"tum", "unique"}));
+                  "of two estimates on one reference left unmatched (omniloc's earlier rule);\n"
+                  "interpolate: the reference interpolated at each estimate time (both neighbours within\n"
+                  "--max-diff): per-frame accuracy against a reference of a few hundred hertz")
+      ->capture_default_str()->check(CLI::IsMember({"tum", "unique", "interpolate"}));
   cmd->add_option("--max-diff", opts->max_diff_s,
                   "Largest timestamp difference of a match [s] (tum: strictly less, as associate.py)")
       ->capture_default_str()->check(CLI::PositiveNumber);

@@ -46,7 +46,9 @@ Command addTrackCommand(CLI::App& app) {
   cmd->add_option("--out", *out, "Output trajectory (TUM), e.g. camera.tum")->required();
   cmd->add_option("--time-offset", *offset, "t_encoder - t_camera [s]; poses on the encoder clock");
   cmd->add_option("--calib", *calib, "calib.yaml whose camera_time_offset to apply")->check(CLI::ExistingFile);
-  cmd->add_option("--log", *log, "Per-frame CSV: status, pose, covariance, LEDs used, reason");
+  cmd->add_option("--log", *log,
+                  "Per-frame CSV: status, pose, covariance, LEDs used, the Cramer-Rao bound of the pose from the\n"
+                  "fitted spots (crb_x, crb_y [m^2], crb_phi [rad^2]; vision/cramer_rao.h), reason");
   auto decoders = std::make_shared<int>(0);
   cmd->add_option("--decoders", *decoders,
                   "Video decoding threads: 0 one per hardware thread for intra-only codecs (FFV1, MJPG), 1 one\n"
@@ -83,6 +85,7 @@ Command addTrackCommand(CLI::App& app) {
     vision::TrackSummary summary;
     vision::TrackVideoOptions to;
     to.tracker = *tracker;
+    to.tracker.cramer_rao = !log->empty();  // the log's crb_* columns
     to.reader.decoders = *decoders;
     to.reader.mjpg_luma = !*mjpg_colour;
     to.time_offset_s = time_offset;
@@ -92,18 +95,22 @@ Command addTrackCommand(CLI::App& app) {
     data::writeTum(trajectory, *out);
     if (!log->empty()) {
       auto f = fmt::output_file(*log);
-      f.print("frame,t_camera,status,x,y,phi,var_x,var_y,var_phi,led1,led2,led3,full_search,reason\n");
+      f.print("frame,t_camera,status,x,y,phi,var_x,var_y,var_phi,led1,led2,led3,full_search,crb_x,crb_y,crb_phi,"
+              "reason\n");
       for (size_t k = 0; k < summary.results.size(); ++k) {
         const vision::TrackResult& r = summary.results[k];
         const char* status = r.status == vision::TrackStatus::kThreeLeds ? "three_leds"
                              : r.status == vision::TrackStatus::kTwoLeds ? "two_leds" : "no_pose";
+        const std::string crb = r.pose_bound ? fmt::format("{:.4e},{:.4e},{:.4e}", (*r.pose_bound)(0, 0),
+                                                           (*r.pose_bound)(1, 1), (*r.pose_bound)(2, 2))
+                                             : ",,";
         if (r.has_pose())
-          f.print("{},{:.6f},{},{:.7f},{:.7f},{:.7f},{:.4e},{:.4e},{:.4e},{:d},{:d},{:d},{:d},\n", frames.frame[k],
+          f.print("{},{:.6f},{},{:.7f},{:.7f},{:.7f},{:.4e},{:.4e},{:.4e},{:d},{:d},{:d},{:d},{},\n", frames.frame[k],
                   frames.t_camera_s[k], status, r.T_world_body.x, r.T_world_body.y, r.T_world_body.phi,
                   r.covariance(0, 0), r.covariance(1, 1), r.covariance(2, 2), r.led_used[0], r.led_used[1],
-                  r.led_used[2], r.full_search);
+                  r.led_used[2], r.full_search, crb);
         else
-          f.print("{},{:.6f},{},,,,,,,0,0,0,{:d},\"{}\"\n", frames.frame[k], frames.t_camera_s[k], status,
+          f.print("{},{:.6f},{},,,,,,,0,0,0,{:d},,,,\"{}\"\n", frames.frame[k], frames.t_camera_s[k], status,
                   r.full_search, r.reason);
       }
     }

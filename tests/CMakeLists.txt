@@ -40,7 +40,7 @@ omniloc_test(test_render
   LIBS omniloc::render opencv_calib3d)
 omniloc_test(test_vision
   SOURCES vision/test_detector.cpp vision/test_led_pose.cpp vision/test_tracker.cpp
-    vision/test_camera_calib.cpp vision/test_video_reader.cpp
+    vision/test_camera_calib.cpp vision/test_video_reader.cpp vision/test_cramer_rao.cpp
   LIBS omniloc::vision omniloc::render opencv_imgproc opencv_calib3d opencv_imgcodecs opencv_videoio fmt::fmt Ceres::ceres)
 add_dependencies(test_vision omniloc)
 omniloc_test(test_track_command

@@ -39,6 +39,7 @@ std::string toString(Alignment alignment) {
 Association parseAssociation(const std::string& name) {
   if (name == "tum") return Association::kTum;
   if (name == "unique") return Association::kUnique;
+  if (name == "interpolate") return Association::kInterpolate;
   throw std::invalid_argument(fmt::format("unknown association \"{}\" (tum, unique)", name));
 }
 
@@ -46,6 +47,7 @@ std::string toString(Association association) {
   switch (association) {
     case Association::kTum: return "tum";
     case Association::kUnique: return "unique";
+    case Association::kInterpolate: return "interpolate";
   }
   return "?";
 }
@@ -202,7 +204,24 @@ EvaluationResult evaluate(const Trajectory& reference, const Trajectory& estimat
   res.options = options;
   res.reference_poses = reference.size();
   res.estimate_poses = estimate.size();
-  const auto pairs = associate(reference, estimate, options.max_diff_s, options.association);
+  // kInterpolate: the reference at the estimate times, paired one to one.
+  Trajectory interpolated;
+  std::vector<std::pair<size_t, size_t>> pairs;
+  if (options.association == Association::kInterpolate) {
+    for (size_t e = 0; e < estimate.size(); ++e) {
+      const double t = estimate.t_s[e];
+      const auto hi = std::lower_bound(reference.t_s.begin(), reference.t_s.end(), t);
+      if (hi == reference.t_s.end() || (hi == reference.t_s.begin() && *hi != t)) continue;
+      const double t_hi = *hi, t_lo = hi == reference.t_s.begin() ? t_hi : *(hi - 1);
+      TPose2D p;
+      if (t - t_lo > options.max_diff_s || t_hi - t > options.max_diff_s || !interpolate(reference, t, p)) continue;
+      pairs.emplace_back(interpolated.size(), e);
+      interpolated.push_back(t, p);
+    }
+  } else {
+    pairs = associate(reference, estimate, options.max_diff_s, options.association);
+  }
+  const Trajectory& ref_poses = options.association == Association::kInterpolate ? interpolated : reference;
   res.matched = pairs.size();
   if (pairs.size() < 2)
     throw std::invalid_argument(fmt::format(
@@ -214,9 +233,9 @@ EvaluationResult evaluate(const Trajectory& reference, const Trajectory& estimat
     const auto [r, e] = pairs.front();
     CPose2D T_est_world(estimate.T_world_body[e]);
     T_est_world.inverse();
-    T_ref_est = (CPose2D(reference.T_world_body[r]) + T_est_world).asTPose();
+    T_ref_est = (CPose2D(ref_poses.T_world_body[r]) + T_est_world).asTPose();
   } else if (options.alignment == Alignment::kSE2) {
-    T_ref_est = alignSE2(reference, estimate, pairs);
+    T_ref_est = alignSE2(ref_poses, estimate, pairs);
   }
   res.T_ref_est = T_ref_est;
   const CPose2D align(T_ref_est);
@@ -225,7 +244,7 @@ EvaluationResult evaluate(const Trajectory& reference, const Trajectory& estimat
   std::vector<CPose2D> ref, est;
   std::vector<double> t_match;
   for (auto [r, e] : pairs) {
-    ref.emplace_back(reference.T_world_body[r]);
+    ref.emplace_back(ref_poses.T_world_body[r]);
     est.push_back(align + CPose2D(estimate.T_world_body[e]));
     t_match.push_back(estimate.t_s[e]);
     pos_err.push_back(std::hypot(est.back().x() - ref.back().x(), est.back().y() - ref.back().y()));

@@ -335,5 +335,36 @@ TEST(Metrics, TumAssociationEqualsTheScriptOnRandomStamps) {
   }
 }
 
+// kInterpolate: an exact estimate sampled between the reference's 200 Hz poses scores ~0 (the
+// interpolation error of a smooth path), where nearest-pose association scores its motion over
+// the time difference; estimates beyond the reference or in a gap wider than max_diff are left out.
+TEST(Metrics, InterpolatedAssociationScoresBetweenReferenceSamples) {
+  Trajectory reference;
+  for (int k = 0; k <= 2000; ++k) {
+    const double t = 0.005 * k;
+    if (t > 4.0 && t < 4.1) continue;  // a 0.1 s gap
+    reference.push_back(t, {0.3 * t, 0.1 * std::sin(t), 0.05 * t});
+  }
+  Trajectory estimate;
+  for (int k = 0; k < 400; ++k) {
+    const double t = 0.0021 + 0.0333 * k;  // 30 Hz, off the reference's grid, past its end at the last
+    estimate.push_back(t, {0.3 * t, 0.1 * std::sin(t), 0.05 * t});
+  }
+  EvaluateOptions o;
+  o.alignment = Alignment::kNone;
+  const EvaluationResult nearest = evaluate(reference, estimate, o);
+  o.association = Association::kInterpolate;
+  const EvaluationResult interp = evaluate(reference, estimate, o);
+  EXPECT_EQ(toString(parseAssociation("interpolate")), "interpolate");
+  // Matched: every estimate inside [0, 10] s but the three in the gap (4.0, 4.1) s.
+  size_t in_gap = 0, past = 0;
+  for (double t : estimate.t_s) in_gap += t > 4.0 && t < 4.1, past += t > 10.0;
+  EXPECT_EQ(in_gap, 3u);
+  EXPECT_EQ(interp.matched, estimate.size() - in_gap - past);
+  EXPECT_LT(interp.ate_m.max, 1e-6);     // linear interpolation of a smooth path, 5 ms apart
+  EXPECT_GT(nearest.ate_m.max, 0.3e-3);  // up to 2.5 ms at 0.3 m/s
+  EXPECT_LT(interp.heading_deg.max, 1e-9);
+}
+
 }  // namespace
 }  // namespace omniloc::data

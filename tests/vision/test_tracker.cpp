@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <optional>
 #include <random>
 
@@ -116,6 +117,9 @@ struct SequenceReport {
   double ate_rmse_m = 0, heading_rmse_deg = 0, max_error_m = 0, max_heading_deg = 0;
   int baseline_poses = 0;
   double baseline_ate_rmse_m = 0, baseline_heading_rmse_deg = 0;
+  // Three-LED frames: rms error and the rms of the per-frame Cramer-Rao bound (cramer_rao.h).
+  int bounded = 0;
+  double three_led_ate_rmse_m = 0, three_led_heading_rmse_rad = 0, crb_position_m = 0, crb_heading_rad = 0;
 };
 
 // The plain OpenCV reference: threshold at 60 DN, connected components, centroid of each
@@ -154,7 +158,9 @@ SequenceReport runSequence(bool sixteen_bit, uint32_t seed) {
   fx.sixteen_bit = sixteen_bit;
   fx.reflections_world = {{0.9, 0.7, 0.0}, {-0.8, 0.2, 1.0}};
   std::mt19937 rng(seed);
-  LedTracker tracker(camera, platform);
+  TrackerOptions options;
+  options.cramer_rao = true;  // adds the bound; the poses are the same
+  LedTracker tracker(camera, platform, options);
   SequenceReport rep;
   double se = 0, sh = 0;
   for (int k = 0; k < 600; ++k) {
@@ -185,6 +191,11 @@ SequenceReport runSequence(bool sixteen_bit, uint32_t seed) {
     rep.two_led += r.status == TrackStatus::kTwoLeds;
     const double e = positionError(r.T_world_body, truthAt(t)), h = headingErrorDeg(r.T_world_body, truthAt(t));
     se += e * e, sh += h * h;
+    if (r.status == TrackStatus::kThreeLeds && r.pose_bound) {
+      ++rep.bounded;
+      rep.three_led_ate_rmse_m += e * e, rep.three_led_heading_rmse_rad += std::pow(h * std::numbers::pi / 180, 2);
+      rep.crb_position_m += (*r.pose_bound)(0, 0) + (*r.pose_bound)(1, 1), rep.crb_heading_rad += (*r.pose_bound)(2, 2);
+    }
     rep.max_error_m = std::max(rep.max_error_m, e);
     rep.max_heading_deg = std::max(rep.max_heading_deg, h);
   }
@@ -196,6 +207,13 @@ SequenceReport runSequence(bool sixteen_bit, uint32_t seed) {
   }
   rep.ate_rmse_m = std::sqrt(se / rep.poses);
   rep.heading_rmse_deg = std::sqrt(sh / rep.poses);
+  for (double* v : {&rep.three_led_ate_rmse_m, &rep.three_led_heading_rmse_rad, &rep.crb_position_m, &rep.crb_heading_rad})
+    *v = std::sqrt(*v / std::max(rep.bounded, 1));
+  fmt::print("{}-bit, {} three-LED frames: ATE rmse {:.4f} mm against the Cramer-Rao bound {:.4f} mm ({:.2f}x), heading "
+             "{:.4f} against {:.4f} deg ({:.2f}x)\n",
+             sixteen_bit ? 16 : 8, rep.bounded, 1e3 * rep.three_led_ate_rmse_m, 1e3 * rep.crb_position_m,
+             rep.three_led_ate_rmse_m / rep.crb_position_m, rep.three_led_heading_rmse_rad * 180 / std::numbers::pi,
+             rep.crb_heading_rad * 180 / std::numbers::pi, rep.three_led_heading_rmse_rad / rep.crb_heading_rad);
   fmt::print("{}-bit: {}/{} frames posed ({:.2f} %), {} from two LEDs, {}/{} one-hidden posed, "
              "{} full searches; ATE rmse {:.4f} mm (max {:.4f}), heading rmse {:.4f} deg (max {:.4f})\n",
              sixteen_bit ? 16 : 8, rep.poses, rep.delivered, 100.0 * rep.poses / rep.delivered,
@@ -214,6 +232,11 @@ TEST(Tracker, RenderedSequenceMeetsAcceptance) {
     EXPECT_LT(r.ate_rmse_m, 0.06e-3);
     EXPECT_LT(r.heading_rmse_deg, 0.013);
     EXPECT_LT(r.max_error_m, 0.17e-3);  // no pose from a distractor or a reflection
+    // At the Cramer-Rao bound of the image model on three-LED frames (measured 1.02 / 1.03 in
+    // position, 1.02 / 0.99 in heading; 535 frames).
+    EXPECT_GT(r.bounded, 500);
+    EXPECT_LT(r.three_led_ate_rmse_m / r.crb_position_m, 1.15);
+    EXPECT_LT(r.three_led_heading_rmse_rad / r.crb_heading_rad, 1.15);
     if (!sixteen) {  // the plain reference is less accurate and loses the occluded frames
       EXPECT_LT(r.ate_rmse_m, 0.8 * r.baseline_ate_rmse_m);
       EXPECT_LE(r.baseline_poses, r.delivered - r.one_hidden);

@@ -1,4 +1,6 @@
 #include <omniloc/vision/tracker.h>
+
+#include <omniloc/vision/cramer_rao.h>
 #include <omniloc/core/se2.h>
 
 #include <Eigen/Geometry>
@@ -29,6 +31,23 @@ LedTracker::LedTracker(const data::CameraModel& camera, const data::Platform& pl
     : camera_(camera, platform.led_height_m), options_(options) {
   if (!platform.led_positions_body_m) throw std::invalid_argument("LedTracker: platform has no led_positions");
   leds_body_m_ = *platform.led_positions_body_m;
+}
+
+std::optional<Eigen::Matrix3d> LedTracker::poseBoundOf(const TrackResult& r, double full_scale_dn) const {
+  std::array<Eigen::Matrix2d, 3> C;
+  for (size_t led = 0; led < 3; ++led) {
+    if (!r.led_used[led]) continue;
+    const Spot& s = r.led_spot[led];
+    if (!(s.sigma_px > 0)) return std::nullopt;  // a centroid fit has no spot model
+    // The fit is point-sampled; the image integrates over the pixel (variance + 1/12 px^2).
+    const double s2 = s.sigma_px * s.sigma_px, s2_true = std::max(s2 - 1.0 / 12, 0.25 * s2);
+    const SpotImageModel m{s.amplitude * s2 / s2_true, std::sqrt(s2_true), s.background, std::max(s.noise, 0.3),
+                           full_scale_dn};
+    const std::optional<Eigen::Matrix2d> b = spotCentreBound(m, s.centre_px);
+    if (!b) return std::nullopt;
+    C[led] = *b;
+  }
+  return poseBound(camera_, leds_body_m_, r.T_world_body, C, r.led_used);
 }
 
 mrpt::math::TPose2D LedTracker::predict(double t_s) const {
@@ -138,6 +157,7 @@ std::optional<TrackResult> LedTracker::choose(std::vector<Hypothesis>& hyps, boo
       r.led_used[led] = true;
       r.led_px[led] = sp->centre_px;
       r.led_flux[led] = sp->amplitude * sp->sigma_px * sp->sigma_px;
+      r.led_spot[led] = *sp;
     }
   return r;
 }
@@ -283,6 +303,7 @@ TrackResult LedTracker::track(const cv::Mat& frame, double t_s) {
   TrackResult out = r.value_or(TrackResult{});
   out.full_search = full;
   if (!r) out.reason = reason;
+  if (options_.cramer_rao && out.has_pose()) out.pose_bound = poseBoundOf(out, frame.depth() == CV_16U ? 65535.0 / 256 : 255.0);
   update(out, t_s);
   return out;
 }

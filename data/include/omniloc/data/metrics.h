@@ -8,7 +8,10 @@
 //   earlier reference (then the earlier estimate) wins. kUnique (omniloc's earlier rule): each
 //   estimate to its nearest reference within max_diff_s (inclusive; on a tie the later one),
 //   one-to-one, a reference claimed twice keeps the closer (on a tie the earlier) estimate and
-//   the other estimate stays unmatched;
+//   the other estimate stays unmatched; kInterpolate: each estimate against the reference
+//   interpolated at its time (interpolate(), trajectory.h) when both bracketing reference poses
+//   lie within max_diff_s of it: what a per-frame accuracy needs when the reference is sampled
+//   at a few hundred hertz (the nearest pose is up to half a period off in time);
 // - ATE: position error after alignment (none, first pose, or least-squares SE(2) = Horn's
 //   method restricted to the plane);
 // - RPE over delta_s: for each matched i, j is the match closest to t_i + delta_s (skipped if
@@ -34,8 +37,8 @@ enum class Alignment { kNone, kFirst, kSE2 };
 Alignment parseAlignment(const std::string& name);  // "none" | "first" | "se2"
 std::string toString(Alignment alignment);
 
-enum class Association { kTum, kUnique };
-Association parseAssociation(const std::string& name);  // "tum" | "unique"
+enum class Association { kTum, kUnique, kInterpolate };
+Association parseAssociation(const std::string& name);  // "tum" | "unique" | "interpolate"
 std::string toString(Association association);
 
 enum class RpeConvention { kTum, kEvo };

@@ -43,6 +43,7 @@ struct TrackerOptions {
   double ambiguity_ratio = 4.0;       // a rival this many times farther from the prediction loses
   double flux_tolerance = 1.4;        // a spot whose flux (A s^2) changed by more than this factor
                                       // against the frame's common change is not that LED
+  bool cramer_rao = false;            // compute TrackResult::pose_bound (~10 us a frame)
 };
 
 enum class TrackStatus {
@@ -59,8 +60,13 @@ struct TrackResult {
   std::array<bool, 3> led_used{false, false, false};
   std::array<Eigen::Vector2d, 3> led_px;  // centres of the used LEDs
   std::array<double, 3> led_flux{0, 0, 0};  // fitted amplitude * sigma^2 of the used LEDs
+  std::array<Spot, 3> led_spot;           // the fitted spots of the used LEDs
   bool full_search = false;               // a full-frame search ran for this frame
   std::string reason;                     // why there is no pose
+  // Cramér-Rao bound of (x, y, phi) from the fitted spots (cramer_rao.h: each used LED a
+  // Gaussian of its fitted amplitude, sigma (less the pixel box, 1/12 px^2), background and
+  // residual noise, clipped at the frame's full scale); with TrackerOptions::cramer_rao.
+  std::optional<Eigen::Matrix3d> pose_bound;
 };
 
 // What a pose source from images provides, whatever the marker (pose_tracker.h).
@@ -96,6 +102,7 @@ class LedTracker final : public PoseTracker {
   std::optional<TrackResult> choose(std::vector<Hypothesis>& hyps, bool allow_two, std::string& reason) const;
   void update(const TrackResult& r, double t_s);
   mrpt::math::TPose2D predict(double t_s) const;
+  std::optional<Eigen::Matrix3d> poseBoundOf(const TrackResult& r, double full_scale_dn) const;
 
   PlaneCamera camera_;
   Eigen::Matrix<double, 3, 2> leds_body_m_;
