@@ -49,7 +49,7 @@ omniloc_test(test_track_command
 add_dependencies(test_track_command omniloc)
 omniloc_test(test_odometry_robust
   SOURCES odometry/test_slip.cpp odometry/test_robust_real.cpp odometry/test_covariance.cpp odometry/test_fused_pass.cpp
-    odometry/test_slip_noise.cpp odometry/test_slip_attribution.cpp
+    odometry/test_slip_noise.cpp odometry/test_slip_attribution.cpp odometry/test_twist_solver.cpp
   LIBS omniloc::odometry mrpt::poses fmt::fmt)
 add_dependencies(test_odometry_robust omniloc)
 # slip intervals on simulated recordings against the simulator's truth (issue 3)
@@ -82,7 +82,7 @@ omniloc_test(test_sim_video
 add_dependencies(test_sim_video omniloc)
 # fused trajectory and online estimator (issue 6)
 omniloc_test(test_fused
-  SOURCES fusion/test_smoother.cpp fusion/test_online_estimator.cpp
+  SOURCES fusion/test_smoother.cpp fusion/test_online_estimator.cpp fusion/test_increments_fold.cpp
   LIBS omniloc::fusion omniloc::controller mrpt::poses)
 # issue 6 acceptance on the simulator's `calibration` recording with video (fixture fusion_sim:
 # generated once, calibrated once with `omniloc calibrate`, read by the tests)

@@ -1,5 +1,6 @@
 #include <omniloc/fusion/online_estimator.h>
 #include <omniloc/odometry/integrator.h>
+#include <omniloc/odometry/twist_solver.h>
 #include <omniloc/core/se2.h>
 
 #include <algorithm>
@@ -37,7 +38,6 @@ std::vector<OdometryIncrement> odometryIncrements(const data::Platform& platform
   const Eigen::MatrixX3d J = data::wheelJacobian(platform.layout());
   const int n = static_cast<int>(J.rows());
   const double q = platform.radPerCount();
-  const double var_q = q * q / 6.0, var_r = options.radius_sigma * options.radius_sigma;
   std::map<uint32_t, Eigen::Matrix3Xd> pinv;
   auto P = [&](uint32_t mask) -> const Eigen::Matrix3Xd& {
     auto it = pinv.find(mask);
@@ -63,8 +63,7 @@ std::vector<OdometryIncrement> odometryIncrements(const data::Platform& platform
     OdometryIncrement inc;
     inc.t_s = t1;
     inc.xi_body = odometry::logRelative(traj.T_world_body[k - 1], traj.T_world_body[k]);
-    const Eigen::Matrix3Xd G = Jp * dtheta.asDiagonal();
-    inc.covariance = var_q * Jp * Jp.transpose() + var_r * G * G.transpose();
+    inc.covariance = odometry::incrementCovariance(Jp, dtheta, q, options.radius_sigma);
     if (slip) {
       // Leave-one-out spread Q_s around the increment used, each wheel weighted by
       // (p_h + 1/N) / 2 (hedged: in the margin the slip may not have been attributed yet).

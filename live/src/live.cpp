@@ -3,6 +3,7 @@
 #include <omniloc/live/live.h>
 #include <omniloc/odometry/encoder_decoder.h>
 #include <omniloc/odometry/slip.h>
+#include <omniloc/odometry/twist_solver.h>
 #include <omniloc/render/camera_render.h>
 #include <omniloc/vision/detector.h>
 
@@ -50,9 +51,7 @@ void LiveTracker::addEncoder(const EncoderSample& s) {
   last_ = s;
   const Eigen::Matrix3Xd& Jp = kinematics_.J_twist_wheels();
   const Eigen::Vector3d xi = kinematics_.bodyIncrement(dtheta);
-  const Eigen::Matrix3Xd G = Jp * dtheta.asDiagonal();
-  Eigen::Matrix3d Q = (q * q / 6.0) * Jp * Jp.transpose() +
-                      options_.radius_sigma * options_.radius_sigma * G * G.transpose();
+  Eigen::Matrix3d Q = odometry::incrementCovariance(Jp, dtheta, q, options_.radius_sigma);
   if (null_.size() == n) {
     // slip.h's window test on the redundant-wheel residual, summed over the last window.
     window_.push_back({s.t_encoder_s, kinematics_.residual(dtheta), dtheta});

@@ -5,6 +5,7 @@
 #include <omniloc/controller/torque_control.h>
 #include <omniloc/core/se2.h>
 #include <omniloc/fusion/online_estimator.h>
+#include <omniloc/odometry/twist_solver.h>
 #include <omniloc/render/camera_render.h>
 #include <omniloc/vision/tracker.h>
 
@@ -187,13 +188,11 @@ ClosedLoopResult runClosedLoop(const ScenarioConfig& scenario_in, const ClosedLo
       have_counts = true;
     } else if (!inside(cfg.encoder_outages, t)) {
       Eigen::Vector4d dtheta;
-      Eigen::Vector4d var;
-      for (int i = 0; i < kWheels; ++i) {
+      for (int i = 0; i < kWheels; ++i)
         dtheta(i) = static_cast<double>(counts[static_cast<size_t>(i)] - counts_prev[static_cast<size_t>(i)]) * rad_per_count;
-        var(i) = q * q / 6.0 + (2.0 * std::floor((t - t_last_capture_s) / dt) + 1.0) * std::pow(cfg.radius_sigma * dtheta(i), 2);
-      }
       const Eigen::Vector3d xi = J_pinv * dtheta;
-      const Eigen::Matrix3d Q = J_pinv * var.asDiagonal() * J_pinv.transpose();
+      const double k_since_fix = std::floor((t - t_last_capture_s) / dt);
+      const Eigen::Matrix3d Q = odometry::incrementCovariance(J_pinv, dtheta, q, cfg.radius_sigma, 2.0 * k_since_fix + 1.0);
       fusion::predict(odo, xi, Q, t);
       fused.addOdometry(t, xi, Q);
       xi_window.push_back(xi);

@@ -1,0 +1,27 @@
+#pragma once
+// Body increment from a subset of the wheels, and the covariance of one increment.
+//
+// With J = J_wheels_twist (N x 3, data::wheelJacobian) and a wheel mask m (bit i set: wheel i
+// left out, e.g. a decoding glitch or the slipping wheel), J_m is J with the masked rows zeroed:
+//   xi = J_m^+ dtheta,  J_m^+ = (J_m^T J_m)^-1 J_m^T  (3 x N, zero columns for masked wheels),
+// the least-squares fit to the remaining wheels (odometry.h).
+//
+// Per-step covariance of xi (odometry.h's noise model): white quantisation w_i ~ N(0, q^2/6) on
+// each wheel increment (q = rad per count) and the relative radius error eps_i ~ N(0, sigma_r^2)
+// entering as eps_i dtheta_i, with a scale s on its variance:
+//   Q = J_m^+ diag(q^2/6 + s (sigma_r dtheta_i)^2) J_m^+T
+//     = (q^2/6) J_m^+ J_m^+T + s sigma_r^2 G G^T,  G = J_m^+ diag(dtheta).
+// s = 1: the radius error white per increment (fusion::odometryIncrements, live). The closed
+// loop's k-th increment since the last camera fix takes s = 2k + 1, so that K increments sum to
+// (sigma_r K dtheta)^2, a systematic error growing with distance (sim/src/closed_loop.cpp).
+
+#include <Eigen/Core>
+
+namespace omniloc::odometry {
+
+// Q above for J_twist_wheels = J_m^+ (3 x N) and the wheel increments dtheta [rad].
+Eigen::Matrix3d incrementCovariance(const Eigen::Ref<const Eigen::Matrix3Xd>& J_twist_wheels,
+                                    const Eigen::Ref<const Eigen::VectorXd>& dtheta, double rad_per_count,
+                                    double radius_sigma, double radius_scale = 1.0);
+
+}  // namespace omniloc::odometry
