@@ -6,27 +6,11 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <map>
 #include <stdexcept>
 
 #include <Eigen/Cholesky>
-#include <Eigen/LU>
 
 namespace omniloc::fusion {
-namespace {
-
-// J_m^+ of the wheels not in `mask` (rows of masked wheels zero in the result's columns).
-Eigen::Matrix3Xd maskedPinv(const Eigen::MatrixX3d& J, uint32_t mask) {
-  Eigen::MatrixX3d Jm = J;
-  for (int i = 0; i < J.rows(); ++i)
-    if (mask & (1u << i)) Jm.row(i).setZero();
-  const Eigen::Matrix3d JtJ = Jm.transpose() * Jm;
-  Eigen::FullPivLU<Eigen::Matrix3d> lu(JtJ);
-  if (!lu.isInvertible()) return Eigen::Matrix3Xd::Zero(3, J.rows());
-  return lu.inverse() * Jm.transpose();
-}
-
-}  // namespace
 
 std::vector<OdometryIncrement> odometryIncrements(const data::Platform& platform,
                                                   const odometry::OdometryResult& result,
@@ -38,11 +22,12 @@ std::vector<OdometryIncrement> odometryIncrements(const data::Platform& platform
   const Eigen::MatrixX3d J = data::wheelJacobian(platform.layout());
   const int n = static_cast<int>(J.rows());
   const double q = platform.radPerCount();
-  std::map<uint32_t, Eigen::Matrix3Xd> pinv;
+  // J_m^+ (twist_solver.h); zero when the wheels left do not determine the twist.
+  odometry::MaskedTwistSolver solver(J);
+  const Eigen::Matrix3Xd undetermined = Eigen::Matrix3Xd::Zero(3, n);
   auto P = [&](uint32_t mask) -> const Eigen::Matrix3Xd& {
-    auto it = pinv.find(mask);
-    if (it == pinv.end()) it = pinv.emplace(mask, maskedPinv(J, mask)).first;
-    return it->second;
+    const Eigen::Matrix3Xd* p = solver.pinv(mask);
+    return p ? *p : undetermined;
   };
   std::vector<OdometryIncrement> out;
   out.reserve(d.size() - 1);

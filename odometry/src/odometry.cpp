@@ -1,6 +1,7 @@
 #include <omniloc/odometry/odometry.h>
 
 #include <omniloc/odometry/integrator.h>
+#include <omniloc/odometry/twist_solver.h>
 
 #include "slip_interval.h"
 
@@ -8,8 +9,6 @@
 #include <cmath>
 #include <limits>
 
-#include <Eigen/Cholesky>
-#include <Eigen/Eigenvalues>
 #include <fmt/format.h>
 #include <fmt/os.h>
 
@@ -27,57 +26,6 @@ namespace omniloc::odometry {
 namespace {
 
 using Mat3X = Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, 32>;  // on the stack (N <= 32)
-
-// Least-squares fit J_m^+ (3 x N, zero columns for the excluded wheels) per exclusion mask;
-// invalid when the remaining wheels do not see all three body velocities.
-class MaskedFits {
- public:
-  explicit MaskedFits(const Eigen::MatrixX3d& J) : J_(J), n_(static_cast<int>(J.rows())) {
-    if (n_ <= 8) {
-      fits_.resize(size_t{1} << n_);
-      done_.assign(fits_.size(), 0);
-      valid_.assign(fits_.size(), 0);
-    }
-  }
-  // Row-major 3 x N coefficients, or nullptr when the masked wheels cannot determine the motion.
-  const double* get(uint32_t mask) {
-    if (fits_.empty()) {  // > 8 wheels: no cache
-      scratch_ = compute(mask, scratch_valid_);
-      return scratch_valid_ ? scratch_.data() : nullptr;
-    }
-    if (!done_[mask]) {
-      bool ok = false;
-      fits_[mask] = compute(mask, ok);
-      valid_[mask] = ok;
-      done_[mask] = 1;
-    }
-    return valid_[mask] ? fits_[mask].data() : nullptr;
-  }
-
- private:
-  std::vector<double> compute(uint32_t mask, bool& ok) const {
-    Eigen::MatrixX3d Jm = J_;
-    for (int i = 0; i < n_; ++i)
-      if (mask & (1u << i)) Jm.row(i).setZero();
-    const Eigen::Matrix3d JtJ = Jm.transpose() * Jm;
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(JtJ);
-    const Eigen::Matrix3d Jfull = J_.transpose() * J_;
-    ok = eig.eigenvalues()(0) > 1e-9 * Jfull.trace();
-    std::vector<double> out(static_cast<size_t>(3 * n_), 0.0);
-    if (!ok) return out;
-    const Eigen::Matrix3Xd P = JtJ.ldlt().solve(Jm.transpose());
-    for (int r = 0; r < 3; ++r)
-      for (int i = 0; i < n_; ++i) out[static_cast<size_t>(r * n_ + i)] = P(r, i);
-    return out;
-  }
-
-  Eigen::MatrixX3d J_;
-  int n_;
-  std::vector<std::vector<double>> fits_;
-  std::vector<uint8_t> done_, valid_;
-  std::vector<double> scratch_;
-  bool scratch_valid_ = false;
-};
 
 // Dead reckoning of decoded samples in order, the per-sample step of both passes: the
 // least-squares fit to the wheels not excluded (held twist if they do not determine the
@@ -104,9 +52,11 @@ class Integration {
     if (K == 0) return;
     poses_[0] = arc_.pose();
     if (covariance_) res.covariance[0].setZero();
-    const double* F0 = fits_.get(0);
-    fast_ = n_ == 4 && F0 != nullptr && !covariance_;
-    if (F0 && n_ == 4) std::copy(F0, F0 + 12, F_);
+    const Eigen::Matrix3Xd* P0 = fits_.pinv(0);
+    fast_ = n_ == 4 && P0 != nullptr && !covariance_;
+    if (P0 && n_ == 4)
+      for (int r = 0; r < 3; ++r)
+        for (int i = 0; i < 4; ++i) F_[r * 4 + i] = (*P0)(r, i);
   }
 
   // Samples [j0, j1), all inside `iv` (its wheel excluded) or outside any interval (nullptr).
@@ -192,11 +142,11 @@ class Integration {
     const double* dk = d_ + static_cast<size_t>(n) * k;
     const uint32_t mask = excluded_[k] | (iv ? 1u << iv->wheel : 0u);
     double xi[3];
-    const double* Fk = fits_.get(mask);
+    const double* Fk = fit(mask);  // column-major 3 x N
     if (Fk) {
       for (int r = 0; r < 3; ++r) {
         double acc = 0;
-        for (int i = 0; i < n; ++i) acc += Fk[r * n + i] * dk[i];
+        for (int i = 0; i < n; ++i) acc += Fk[3 * i + r] * dk[i];
         xi_last_[r] = xi[r] = acc;
       }
       k_last_ = k;
@@ -216,7 +166,7 @@ class Integration {
         Mat3X BG(3, n);
         const Mat3X AC = A * C_;
         for (int i = 0; i < n; ++i) {
-          const Eigen::Vector3d Fi(Fk[i], Fk[n + i], Fk[2 * n + i]);
+          const Eigen::Vector3d Fi(Fk[3 * i], Fk[3 * i + 1], Fk[3 * i + 2]);
           Qxi.noalias() += var_w_ * Fi * Fi.transpose();
           BG.col(i) = B * Fi * dk[i];
           AC_BGt.noalias() += AC.col(i) * BG.col(i).transpose();
@@ -224,10 +174,10 @@ class Integration {
         }
         if (iv) {
           for (int h = 0; h < n; ++h) {
-            const double* Fh = fits_.get(excluded_[k] | (1u << h));
+            const double* Fh = fit(excluded_[k] | (1u << h));
             if (!Fh) continue;
             Eigen::Vector3d diff(-xi[0], -xi[1], -xi[2]);
-            for (int i = 0; i < n; ++i) diff += Eigen::Vector3d(Fh[i], Fh[n + i], Fh[2 * n + i]) * dk[i];
+            for (int i = 0; i < n; ++i) diff += Eigen::Vector3d(Fh[3 * i], Fh[3 * i + 1], Fh[3 * i + 2]) * dk[i];
             Qxi += iv->wheel_probability[static_cast<size_t>(h)] * diff * diff.transpose();
           }
         }
@@ -243,9 +193,15 @@ class Integration {
     poses_[k] = arc_.pose();
   }
 
+  // J_m^+ of twist_solver.h (column-major), nullptr when the wheels left do not determine the motion.
+  const double* fit(uint32_t mask) {
+    const Eigen::Matrix3Xd* P = fits_.pinv(mask);
+    return P ? P->data() : nullptr;
+  }
+
   const DecodedEncoders& dec_;
   OdometryResult& res_;
-  MaskedFits fits_;
+  MaskedTwistSolver fits_;
   int n_;
   bool covariance_, fast_ = false;
   double var_w_, sr2_;

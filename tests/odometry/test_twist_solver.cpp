@@ -1,8 +1,11 @@
 // odometry/twist_solver.h against the copies it replaced (support/legacy_odometry.h): the one
 // increment covariance equals fusion's, live's and the closed loop's formulas to rounding on the
-// wheel increments of the bundled real runs and of a simulated log with slip.
+// wheel increments of the bundled real runs and of a simulated log with slip; the one masked
+// solver is odometry's fit bit for bit, decides rank as fusion's FullPivLU did on every mask of
+// the project's platforms, and agrees with fusion's LU inverse to rounding.
 
 #include <omniloc/data/dataset.h>
+#include <omniloc/data/platform.h>
 #include <omniloc/odometry/kinematics.h>
 #include <omniloc/odometry/odometry.h>
 #include <omniloc/odometry/twist_solver.h>
@@ -97,6 +100,57 @@ TEST(IncrementCovariance, QuantisationAtRestRadiusTermScales) {
   const Eigen::Matrix3d r5 = incrementCovariance(Jp, dtheta, q, 0.01, 5.0) - Qw;
   EXPECT_LE(relative(r5, 5.0 * r1), 1e-12);
   EXPECT_LE(relative(incrementCovariance(Jp, 2.0 * dtheta, q, 0.01) - Qw, 4.0 * r1), 1e-12);
+}
+
+// The 4-wheel platforms of the project: tests' simulated one, the bundled real OptiOdom one,
+// live's, and the simulator's default.
+std::vector<data::Platform> platforms() {
+  std::vector<data::Platform> out{test::simPlatform(),
+                                  data::readPlatform(test::sourceDir() / "tests/live/platform.yaml")};
+  test::TempDir dir;
+  const auto folders = test::importOptiOdomRuns(dir.path());
+  out.push_back(data::loadDataset(folders.front()).platform);
+  return out;
+}
+
+TEST(MaskedTwistSolver, OdometrysFitBitForBitAndFusionsRankDecision) {
+  double worst_lu = 0;
+  int determined = 0, undetermined = 0;
+  for (const data::Platform& p : platforms()) {
+    const Eigen::MatrixX3d J = data::wheelJacobian(p.layout());
+    MaskedTwistSolver solver(J);
+    for (uint32_t mask = 0; mask < (1u << J.rows()); ++mask) {
+      SCOPED_TRACE("mask " + std::to_string(mask));
+      bool ok = false;
+      const Eigen::Matrix3Xd ldlt = test::legacy::maskedPinvLdlt(J, mask, ok);
+      const Eigen::Matrix3Xd* P = solver.pinv(mask);
+      EXPECT_EQ(P != nullptr, ok);
+      EXPECT_EQ(P != nullptr, test::legacy::maskedInvertibleLu(J, mask));
+      EXPECT_EQ(solver.pinv(mask), P);  // cached
+      if (!P) {
+        ++undetermined;
+        continue;
+      }
+      ++determined;
+      EXPECT_EQ(*P, ldlt);  // odometry's fit, the same bits
+      const Eigen::Matrix3Xd lu = test::legacy::maskedPinvLu(J, mask);
+      worst_lu = std::max(worst_lu, (*P - lu).cwiseAbs().maxCoeff() / lu.cwiseAbs().maxCoeff());
+      for (int i = 0; i < J.rows(); ++i) {
+        if (mask & (1u << i)) {
+          EXPECT_EQ(P->col(i).norm(), 0.0);
+        }
+      }
+      // J_m^+ J_m = I: an exact fit of any rigid motion from the wheels left.
+      Eigen::MatrixX3d Jm = J;
+      for (int i = 0; i < J.rows(); ++i)
+        if (mask & (1u << i)) Jm.row(i).setZero();
+      EXPECT_LE((*P * Jm - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff(), 1e-12);
+    }
+  }
+  std::printf("%d masks determined, %d not: max relative |J_m^+ - fusion's LU J_m^+| %.3g\n", determined,
+              undetermined, worst_lu);
+  EXPECT_EQ(determined, 3 * 5);  // per platform: all four wheels, or any three
+  EXPECT_LE(worst_lu, 1e-12);
 }
 
 }  // namespace

@@ -6,7 +6,9 @@
 #include <cmath>
 #include <cstdint>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Core>
+#include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 
 namespace omniloc::test::legacy {
@@ -20,6 +22,28 @@ inline Eigen::Matrix3Xd maskedPinvLu(const Eigen::MatrixX3d& J, uint32_t mask) {
   Eigen::FullPivLU<Eigen::Matrix3d> lu(JtJ);
   if (!lu.isInvertible()) return Eigen::Matrix3Xd::Zero(3, J.rows());
   return lu.inverse() * Jm.transpose();
+}
+
+// odometry/src/odometry.cpp MaskedFits::compute: J_m^+ by LDLT, valid when the smallest
+// eigenvalue of J_m^T J_m exceeds 1e-9 tr(J^T J) (zero otherwise).
+inline Eigen::Matrix3Xd maskedPinvLdlt(const Eigen::MatrixX3d& J, uint32_t mask, bool& ok) {
+  Eigen::MatrixX3d Jm = J;
+  for (int i = 0; i < J.rows(); ++i)
+    if (mask & (1u << i)) Jm.row(i).setZero();
+  const Eigen::Matrix3d JtJ = Jm.transpose() * Jm;
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(JtJ);
+  const Eigen::Matrix3d Jfull = J.transpose() * J;
+  ok = eig.eigenvalues()(0) > 1e-9 * Jfull.trace();
+  if (!ok) return Eigen::Matrix3Xd::Zero(3, J.rows());
+  return JtJ.ldlt().solve(Jm.transpose());
+}
+// The same decision as fusion's: FullPivLU::isInvertible.
+inline bool maskedInvertibleLu(const Eigen::MatrixX3d& J, uint32_t mask) {
+  Eigen::MatrixX3d Jm = J;
+  for (int i = 0; i < J.rows(); ++i)
+    if (mask & (1u << i)) Jm.row(i).setZero();
+  const Eigen::Matrix3d JtJ = Jm.transpose() * Jm;
+  return Eigen::FullPivLU<Eigen::Matrix3d>(JtJ).isInvertible();
 }
 
 // fusion::odometryIncrements and live's LiveTracker::addEncoder: the increment covariance as
