@@ -113,7 +113,7 @@ omniloc_test(test_replay
 add_dependencies(test_replay omniloc)
 # omniloc live (issue 9)
 omniloc_test(test_live
-  SOURCES live/test_live.cpp
+  SOURCES live/test_live.cpp live/test_live_slip.cpp
   LIBS omniloc::live omniloc::sim opencv_videoio)
 add_dependencies(test_live omniloc)
 add_test(NAME cli.help_live COMMAND omniloc live --help)

@@ -3,6 +3,7 @@
 #include <omniloc/live/live.h>
 #include <omniloc/odometry/encoder_decoder.h>
 #include <omniloc/odometry/slip.h>
+#include <omniloc/odometry/slip_window.h>
 #include <omniloc/odometry/twist_solver.h>
 #include <omniloc/render/camera_render.h>
 #include <omniloc/vision/detector.h>
@@ -28,10 +29,14 @@ LiveTracker::LiveTracker(const data::Platform& platform, const data::CameraModel
       estimator_(options.online),
       kinematics_(platform.layout()),
       travel_(platform) {
-  if (platform.wheelCount() == 4) null_ = odometry::nullVector(kinematics_.J_wheels_twist());
   slip_.residual_rad.assign(static_cast<size_t>(platform.wheelCount()), 0.0);
   slip_.level.assign(static_cast<size_t>(platform.wheelCount()), 0.0);
   slip_.z_threshold = odometry::slipThreshold(options.false_alarms_per_hour, options.slip_window_s);
+  if (platform.wheelCount() == 4)
+    slip_window_.emplace(odometry::SlipWindowModel(odometry::nullVector(kinematics_.J_wheels_twist()),
+                                                   odometry::nominalSlipNoise(platform, options.slip_radius_tolerance),
+                                                   slip_.z_threshold),
+                         options.slip_window_s);
 }
 
 void LiveTracker::addEncoder(const EncoderSample& s) {
@@ -52,19 +57,16 @@ void LiveTracker::addEncoder(const EncoderSample& s) {
   const Eigen::Matrix3Xd& Jp = kinematics_.J_twist_wheels();
   const Eigen::Vector3d xi = kinematics_.bodyIncrement(dtheta);
   Eigen::Matrix3d Q = odometry::incrementCovariance(Jp, dtheta, q, options_.radius_sigma);
-  if (null_.size() == n) {
-    // slip.h's window test on the redundant-wheel residual, summed over the last window.
-    window_.push_back({s.t_encoder_s, kinematics_.residual(dtheta), dtheta});
-    while (window_.front().t_s <= s.t_encoder_s - options_.slip_window_s) window_.pop_front();
-    Eigen::VectorXd S = Eigen::VectorXd::Zero(n), Theta = Eigen::VectorXd::Zero(n);
-    for (const Step& w : window_) S += w.residual, Theta += w.dtheta;
-    const double sr = options_.slip_radius_tolerance;
-    const double var = q * q / 6.0 + sr * sr * (null_.array().square() * Theta.array().square()).sum();
-    slip_.z = std::abs(null_.dot(S)) / std::sqrt(var);
+  if (slip_window_) {
+    // slip.h's window test over the last slip_window_s (slip_window.h). The residual is
+    // e = s n, so wheel i's windowed sum is n_i S and its level |n_i S| / (z* sigma |n_i|).
+    slip_window_->push(s.t_encoder_s, dtheta.data());
+    const double S = slip_window_->sum(), sigma = std::sqrt(slip_window_->variance());
+    slip_.z = std::abs(S) / sigma;
     for (int i = 0; i < n; ++i) {
-      slip_.residual_rad[static_cast<size_t>(i)] = S(i);
-      slip_.level[static_cast<size_t>(i)] =
-          std::abs(null_(i)) > 1e-9 ? std::abs(S(i)) / (slip_.z_threshold * std::sqrt(var) * std::abs(null_(i))) : 0.0;
+      const double n_i = slip_window_->model().n[i];
+      slip_.residual_rad[static_cast<size_t>(i)] = n_i * S;
+      slip_.level[static_cast<size_t>(i)] = std::abs(n_i) > 1e-9 ? std::abs(S) / (slip_.z_threshold * sigma) : 0.0;
     }
     if (slip_.slipping()) Q *= options_.slip_inflation;
   }

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <omniloc/odometry/slip.h>
+#include <omniloc/odometry/slip_window.h>
 
 #include <algorithm>
 #include <cmath>
@@ -11,29 +12,17 @@
 
 namespace omniloc::odometry::detail {
 
-// The window test of slip.h on decoded 4-wheel increments: S = n . (theta_k - theta_{k-W}),
-// var(S) = q^2/6 + sigma_r^2 sum_i n_i^2 Theta_i^2, flagged when S^2 > z*^2 var(S).
+// The window test of slip.h (slip_window.h's model) slid over decoded 4-wheel increments:
+// S = sum of s_j over the window of W increments ending at k.
 class WindowTest {
  public:
   // nv: unit null vector (nullVector); K >= 2 decoded samples; model: slipNoiseModel's.
   WindowTest(const DecodedEncoders& dec, const Eigen::VectorXd& nv, const SlipNoiseModel& model,
              const SlipOptions& opt)
       : d_(dec.dtheta.data()), ex_(dec.excluded.data()) {
-    for (int i = 0; i < 4; ++i) {
-      n[i] = nv(i);
-      n2_[i] = n[i] * n[i];
-      bf_[i] = model.bias_forward[i];
-      bb_[i] = model.bias_backward[i];
-      bias_ = bias_ || bf_[i] != 0 || bb_[i] != 0;
-    }
-    var_q_ = model.quantisation_var;
-    sr2_ = model.speed_var;
-    nk_ = static_cast<int>(std::min<size_t>(model.knot_q.size(), kMaxKnots));
-    for (int j = 0; j < nk_; ++j) kq_[j] = model.knot_q[static_cast<size_t>(j)], kv_[j] = model.knot_var[static_cast<size_t>(j)];
     double dt_med = 0;
     W = windowSamples(dec, opt.window_s, dt_med);
-    const double z = slipThreshold(opt.false_alarms_per_hour, static_cast<double>(W) * dt_med);
-    z2_ = z * z;
+    model_ = SlipWindowModel(nv, model, slipThreshold(opt.false_alarms_per_hour, static_cast<double>(W) * dt_med));
     change_point_end = opt.change_point_end;
     attribution_temperature = opt.attribution_temperature;
   }
@@ -51,43 +40,14 @@ class WindowTest {
     return std::max<Eigen::Index>(1, std::lround(window_s / dt_med));
   }
 
-  // n . dtheta_k less the learned bias (slip.h); 0 for a sample with an excluded wheel.
-  double residual(Eigen::Index k) const {
-    const double* dk = d_ + 4 * k;
-    if (ex_[k]) return 0.0;
-    const double s = n[0] * dk[0] + n[1] * dk[1] + n[2] * dk[2] + n[3] * dk[3];
-    return bias_ ? s - bias(dk, s) : s;
-  }
-  // The learned bias of increment dk (out of line: the nominal hot loops stay small).
-  [[gnu::noinline]] double bias(const double* dk, double s) const {
-    double b = 0;
-    for (int i = 0; i < 4; ++i) {
-      const double r = dk[i] - n[i] * s;  // rigid part (I - n n^T) dtheta
-      b += (r > 0 ? bf_[i] : bb_[i]) * r;
-    }
-    return b;
-  }
-  // var(S) at Q = sum_i n_i^2 Theta_i^2 (slip.h: nominal or learned).
-  [[gnu::always_inline]] double noiseVariance(double Q) const {
-    return nk_ == 0 ? var_q_ + sr2_ * Q : learnedVariance(Q);
-  }
-  [[gnu::noinline]] double learnedVariance(double Q) const {
-    if (Q <= kq_[0]) return var_q_ + kv_[0] * (Q / kq_[0]);  // g(0) = 0 (knots at Q > 0)
-    int j = 1;
-    while (j < nk_ && kq_[j] < Q) ++j;
-    if (j == nk_) return var_q_ + kv_[nk_ - 1];
-    return var_q_ + kv_[j - 1] + (Q - kq_[j - 1]) / (kq_[j] - kq_[j - 1]) * (kv_[j] - kv_[j - 1]);
-  }
+  // s_k (slip_window.h); 0 for a sample with an excluded wheel.
+  double residual(Eigen::Index k) const { return ex_[k] ? 0.0 : model_.residual(d_ + 4 * k); }
   // Variance of the single increment j's residual (the model with W = 1).
-  double variance(Eigen::Index j) const {
-    const double* dj = d_ + 4 * j;
-    return noiseVariance(n2_[0] * dj[0] * dj[0] + n2_[1] * dj[1] * dj[1] + n2_[2] * dj[2] * dj[2] +
-                         n2_[3] * dj[3] * dj[3]);
-  }
+  double variance(Eigen::Index j) const { return model_.windowVariance(d_ + 4 * j); }
   // The test on the single increment j.
   bool significant(Eigen::Index j) const {
     const double sj = residual(j);
-    return sj * sj > z2_ * variance(j);
+    return model_.exceeds(sj, variance(j));
   }
   // Window sums: S and the wheel turns Theta_i over the window ending at the last pushed k.
   struct Sums {
@@ -106,26 +66,20 @@ class WindowTest {
       const double* dw = d_ + 4 * (k - W);
       for (int i = 0; i < 4; ++i) s.Th[i] -= dw[i];
     }
-    const double var = noiseVariance(n2_[0] * s.Th[0] * s.Th[0] + n2_[1] * s.Th[1] * s.Th[1] +
-                                     n2_[2] * s.Th[2] * s.Th[2] + n2_[3] * s.Th[3] * s.Th[3]);
-    return s.S * s.S > z2_ * var;
+    return model_.exceeds(s.S, model_.windowVariance(s.Th));
   }
   bool push(Eigen::Index k) { return push(sums, k); }
+  const SlipWindowModel& model() const { return model_; }
 
-  double n[4];        // null vector
   bool change_point_end = false;  // SlipOptions::change_point_end
   double attribution_temperature = 1.0;  // SlipOptions::attribution_temperature
   Eigen::Index W = 1; // window [samples]
   Sums sums;          // of the windows pushed so far
 
  private:
+  SlipWindowModel model_;
   const double* d_;
   const uint32_t* ex_;
-  static constexpr size_t kMaxKnots = 8;
-  double n2_[4], bf_[4], bb_[4], var_q_, sr2_, z2_;
-  double kq_[kMaxKnots], kv_[kMaxKnots];  // learned g(Q)
-  int nk_ = 0;
-  bool bias_ = false;
 };
 
 // Runs of flagged windows merged into groups when a run starts at most W after the previous
@@ -202,7 +156,7 @@ inline Eigen::Index changePointEnd(const WindowTest& test, Eigen::Index k2, Eige
 // iv.wheel_probability (p_i ∝ R_i^(-m/2)), iv.wheel and iv.confidence.
 inline void identifyWheel(const DecodedEncoders& dec, const WindowTest& test, Eigen::Index lo, Eigen::Index hi,
                           SlipInterval& iv) {
-  const double* n = test.n;
+  const double* n = test.model().n;
   const double* d = dec.dtheta.data();
   double R[4] = {0, 0, 0, 0};
   double prev_w[4] = {0, 0, 0, 0}, prev_sig = 0;

@@ -1,5 +1,6 @@
 // The learned residual noise model of slip.h: robust fit over disjoint windows.
 #include <omniloc/odometry/slip.h>
+#include <omniloc/odometry/slip_window.h>
 
 #include "robust_fit.h"
 #include "slip_interval.h"
@@ -21,10 +22,7 @@ constexpr double kBiasSd = 0.05;    // prior on b: nominal radii off by up to ~1
 }  // namespace
 
 SlipNoiseModel slipNoiseModel(const DecodedEncoders& dec, const data::Platform& platform, const SlipOptions& opt) {
-  SlipNoiseModel m;
-  const double q = platform.radPerCount();
-  m.quantisation_var = q * q / 6.0;
-  m.speed_var = opt.radius_tolerance * opt.radius_tolerance;
+  SlipNoiseModel m = nominalSlipNoise(platform, opt.radius_tolerance);
   if (opt.noise == SlipNoise::nominal) return m;
   if (dec.dtheta.rows() != 4) throw std::invalid_argument("slip noise model: decoded increments are not for 4 wheels");
   const auto K = static_cast<Eigen::Index>(dec.size());

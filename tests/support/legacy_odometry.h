@@ -3,8 +3,13 @@
 // replaced, their arithmetic as on main before: the reference of the tests that show old and
 // new agree (fusion's copy: legacy_fusion.h).
 
+#include <omniloc/odometry/kinematics.h>
+#include <omniloc/odometry/slip.h>
+
 #include <cmath>
 #include <cstdint>
+#include <deque>
+#include <vector>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
@@ -66,5 +71,43 @@ inline Eigen::Matrix3d incrementCovarianceClosedLoop(const Eigen::Matrix<double,
   for (int i = 0; i < 4; ++i) var(i) = q * q / 6.0 + (2.0 * k_since_fix + 1.0) * std::pow(radius_sigma * dtheta(i), 2);
   return J_pinv * var.asDiagonal() * J_pinv.transpose();
 }
+
+// live/src/live.cpp LiveTracker::addEncoder's slip window test (4 wheels): the residual vectors
+// e = dtheta - J J^+ dtheta and the turns summed over the increments of the last window_s,
+// var = q^2/6 + sigma_r^2 sum_i n_i^2 Theta_i^2, z = |n . S| / sigma, per-wheel level.
+class LiveSlipWindow {
+ public:
+  LiveSlipWindow(const data::Platform& platform, double window_s, double radius_tolerance, double z_threshold)
+      : kin_(platform.layout()), null_(odometry::nullVector(kin_.J_wheels_twist())), q_(platform.radPerCount()),
+        window_s_(window_s), sr_(radius_tolerance), z_threshold_(z_threshold) {}
+  void push(double t_s, const Eigen::VectorXd& dtheta) {
+    const int n = static_cast<int>(dtheta.size());
+    window_.push_back({t_s, kin_.residual(dtheta), dtheta});
+    while (window_.front().t_s <= t_s - window_s_) window_.pop_front();
+    Eigen::VectorXd S = Eigen::VectorXd::Zero(n), Theta = Eigen::VectorXd::Zero(n);
+    for (const Step& w : window_) S += w.residual, Theta += w.dtheta;
+    const double var = q_ * q_ / 6.0 + sr_ * sr_ * (null_.array().square() * Theta.array().square()).sum();
+    z = std::abs(null_.dot(S)) / std::sqrt(var);
+    residual_rad.assign(static_cast<size_t>(n), 0.0);
+    level.assign(static_cast<size_t>(n), 0.0);
+    for (int i = 0; i < n; ++i) {
+      residual_rad[static_cast<size_t>(i)] = S(i);
+      level[static_cast<size_t>(i)] =
+          std::abs(null_(i)) > 1e-9 ? std::abs(S(i)) / (z_threshold_ * std::sqrt(var) * std::abs(null_(i))) : 0.0;
+    }
+  }
+  double z = 0;
+  std::vector<double> residual_rad, level;
+
+ private:
+  struct Step {
+    double t_s;
+    Eigen::VectorXd residual, dtheta;
+  };
+  odometry::LeastSquaresKinematics kin_;
+  Eigen::VectorXd null_;
+  double q_, window_s_, sr_, z_threshold_;
+  std::deque<Step> window_;
+};
 
 }  // namespace omniloc::test::legacy

@@ -16,6 +16,7 @@
 #include <omniloc/fusion/online_estimator.h>
 #include <omniloc/live/sources.h>
 #include <omniloc/odometry/kinematics.h>
+#include <omniloc/odometry/slip_window.h>
 #include <omniloc/odometry/travel_model.h>
 #include <omniloc/vision/tracker.h>
 
@@ -78,13 +79,8 @@ class LiveTracker {
   fusion::OnlineEstimator estimator_;
   odometry::LeastSquaresKinematics kinematics_;
   odometry::TravelModel travel_;  // calib.yaml's wheel-travel terms, as decodeEncoders applies them
-  Eigen::VectorXd null_;
   std::optional<EncoderSample> last_;
-  struct Step {
-    double t_s;
-    Eigen::VectorXd residual, dtheta;
-  };
-  std::deque<Step> window_;
+  std::optional<odometry::SlipWindow> slip_window_;  // slip.h's test (4 wheels)
   SlipState slip_;
   size_t rejected_ = 0;
 };
