@@ -1,5 +1,6 @@
 // odometry/twist_solver.h against the copies it replaced (support/legacy_odometry.h): the one
-// increment covariance equals fusion's, live's and the closed loop's formulas to rounding on the
+// increment covariance equals fusion's and live's formulas to rounding and the closed loop's bit
+// for bit (a closed loop amplifies rounding: omniloc control's output must not move) on the
 // wheel increments of the bundled real runs and of a simulated log with slip; the one masked
 // solver is odometry's fit bit for bit, decides rank as fusion's FullPivLU did on every mask of
 // the project's platforms, and agrees with fusion's LU inverse to rounding.
@@ -84,7 +85,7 @@ TEST(IncrementCovariance, EqualsTheReplacedFormulas) {
   EXPECT_GT(samples, 10000u);
   EXPECT_LE(worst_fusion, 1e-12);
   EXPECT_LE(worst_live, 1e-12);
-  EXPECT_LE(worst_closed, 1e-12);
+  EXPECT_EQ(worst_closed, 0.0);  // the closed loop's own arithmetic: its runs stay bit for bit
 }
 
 // Q = (q^2/6) J^+ J^+T at rest; the radius term scales with s and dtheta^2.

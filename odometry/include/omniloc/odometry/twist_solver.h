@@ -18,6 +18,7 @@
 // loop's k-th increment since the last camera fix takes s = 2k + 1, so that K increments sum to
 // (sigma_r K dtheta)^2, a systematic error growing with distance (sim/src/closed_loop.cpp).
 
+#include <cmath>
 #include <cstdint>
 #include <map>
 #include <vector>
@@ -47,9 +48,16 @@ class MaskedTwistSolver {
   std::map<uint32_t, Fit> more_;  // N > 8
 };
 
-// Q above for J_twist_wheels = J_m^+ (3 x N) and the wheel increments dtheta [rad].
-Eigen::Matrix3d incrementCovariance(const Eigen::Ref<const Eigen::Matrix3Xd>& J_twist_wheels,
-                                    const Eigen::Ref<const Eigen::VectorXd>& dtheta, double rad_per_count,
-                                    double radius_sigma, double radius_scale = 1.0);
+// Q above for J_twist_wheels = J_m^+ (3 x N) and the wheel increments dtheta [rad]. A template
+// so that fixed sizes (the closed loop's 3 x 4) keep their arithmetic: the same bits as before.
+template <typename JacobianT, typename VectorT>
+Eigen::Matrix3d incrementCovariance(const Eigen::MatrixBase<JacobianT>& J_twist_wheels,
+                                    const Eigen::MatrixBase<VectorT>& dtheta, double rad_per_count,
+                                    double radius_sigma, double radius_scale = 1.0) {
+  Eigen::Matrix<double, VectorT::RowsAtCompileTime, 1, 0, VectorT::MaxRowsAtCompileTime, 1> var(dtheta.size());
+  for (Eigen::Index i = 0; i < dtheta.size(); ++i)
+    var(i) = rad_per_count * rad_per_count / 6.0 + radius_scale * std::pow(radius_sigma * dtheta(i), 2);
+  return J_twist_wheels * var.asDiagonal() * J_twist_wheels.transpose();
+}
 
 }  // namespace omniloc::odometry
