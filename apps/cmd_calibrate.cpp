@@ -3,6 +3,7 @@
 #include <omniloc/data/error.h>
 #include <omniloc/data/metrics.h>
 #include <omniloc/fusion/calibration.h>
+#include <omniloc/fusion/calibration_policy.h>
 #include <omniloc/fusion/validation.h>
 #include <omniloc/odometry/integrator.h>
 #include <omniloc/odometry/slip.h>
@@ -76,6 +77,9 @@ Command addCalibrateCommand(CLI::App& app) {
         throw data::InputError((sets[k].folder / "platform.yaml").string(), 0, "",
                                "differs from " + (sets[0].folder / "platform.yaml").string() +
                                    ": joint calibration needs one platform");
+    const fusion::SlipHandling handling = *slip_handling == "exclude" ? fusion::SlipHandling::kExclude
+                                          : *slip_handling == "keep"  ? fusion::SlipHandling::kKeep
+                                                                      : fusion::SlipHandling::kAuto;
     std::vector<fusion::CalibrationRecording> recs;
     for (const data::Dataset& d : sets) {
       fusion::CalibrationRecording r;
@@ -108,41 +112,26 @@ Command addCalibrateCommand(CLI::App& app) {
       // --slip auto with the trajectory objective keeps slip in: on the real OptiOdom sessions the
       // detector's false alarms (issue 20) fragment the chains and raise the held-out error
       // (docs/calibration-cv.md); --slip exclude restarts the dead reckoning after each interval.
-      const bool trajectory = flags->resolved(*source == "groundtruth").objective == fusion::Objective::kTrajectory;
-      if (*slip_handling == "exclude" || (*slip_handling == "auto" && !trajectory && d.platform.wheelCount() == 4)) {
+      const fusion::Objective objective = flags->resolved(*source == "groundtruth").objective;
+      if (fusion::excludesSlip(handling, objective, d.platform.wheelCount())) {
         if (d.platform.wheelCount() != 4)
           throw data::InputError((d.folder / "platform.yaml").string(), 0, "",
                                  fmt::format("--slip exclude: slip detection needs 4 wheels, the platform has {}",
                                              d.platform.wheelCount()));
         const odometry::DecodedEncoders decoded = odometry::decodeEncoders(d.encoders, d.platform, {});
-        for (const odometry::SlipInterval& s : odometry::detectSlip(decoded, d.platform))
-          r.excluded.push_back({s.t_start_s - *slip_margin, s.t_end_s + *slip_margin});
+        r.excluded = fusion::slipExclusions(odometry::detectSlip(decoded, d.platform), *slip_margin);
         spdlog::info("{}: {} slip intervals detected", d.folder.string(),
                      r.excluded.size());
       }
       recs.push_back(std::move(r));
     }
     const auto opts = std::make_shared<fusion::CalibrationOptions>(flags->resolved(*source == "groundtruth"));
-    fusion::CalibrationResult res;
-    bool kept = false;
-    try {
-      res = fusion::calibrate(sets[0].platform, recs, *opts);
-      kept = *slip_handling == "auto" && res.segments_excluded > res.segments;
-    } catch (const std::invalid_argument&) {
-      if (*slip_handling != "auto") throw;
-      kept = true;  // too few segments left: the run without exclusion reports any other cause again
-    }
-    if (kept) {
-      size_t intervals = 0;
-      for (fusion::CalibrationRecording& r : recs) {
-        intervals += r.excluded.size();
-        r.excluded.clear();
-      }
-      spdlog::warn("--slip auto: excluding the {} detected slip intervals leaves out more than half of the "
-                   "{} s segments; slip kept in (bounded only by the robust loss{})",
-                   intervals, opts->segment_s, opts->robust_scale > 0 ? "" : ", which is off: --robust-scale 0");
-      res = fusion::calibrate(sets[0].platform, recs, *opts);
-    }
+    const fusion::CalibrationResult res =
+        fusion::calibrateWithSlipPolicy(sets[0].platform, recs, *opts, handling, [&](size_t intervals) {
+          spdlog::warn("--slip auto: excluding the {} detected slip intervals leaves out more than half of the "
+                       "{} s segments; slip kept in (bounded only by the robust loss{})",
+                       intervals, opts->segment_s, opts->robust_scale > 0 ? "" : ", which is off: --robust-scale 0");
+        }).result;
     fmt::print("{}", fusion::formatSummary(sets[0].platform, res));
     // Dead reckoning from the first ground-truth pose, before and after, where there is ground
     // truth: the calibration recordings (in-sample), then the --validate ones (held out).

@@ -62,7 +62,7 @@ omniloc_test(test_sim
 add_dependencies(test_sim omniloc)
 add_test(NAME cli.help_sim COMMAND omniloc sim --help)
 omniloc_test(test_fusion
-  SOURCES fusion/test_calibration.cpp
+  SOURCES fusion/test_calibration.cpp fusion/test_calibration_policy.cpp
   LIBS omniloc::fusion mrpt::poses)
 # Held-out calibration on the real OptiOdom sessions (issue 15): the bundled sessions imported
 # once (fixture optiodom_sessions), read by test_real_cv.

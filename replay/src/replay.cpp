@@ -1,6 +1,7 @@
 #include <omniloc/replay/replay.h>
 
 #include <omniloc/data/error.h>
+#include <omniloc/fusion/calibration_policy.h>
 #include <omniloc/fusion/smoother.h>
 #include <omniloc/odometry/integrator.h>
 #include <omniloc/replay/rawlog.h>
@@ -39,12 +40,6 @@ void writeAtomically(const fs::path& path, F&& write, std::vector<fs::path>& wri
 data::Trajectory shifted(const data::Trajectory& t, double dt_s) {
   data::Trajectory out = t;
   for (double& s : out.t_s) s += dt_s;
-  return out;
-}
-
-std::vector<fusion::TimeInterval> slipIntervals(const std::vector<odometry::SlipInterval>& slips) {
-  std::vector<fusion::TimeInterval> out;
-  for (const odometry::SlipInterval& s : slips) out.push_back({s.t_start_s, s.t_end_s});
   return out;
 }
 
@@ -166,12 +161,15 @@ ReplayResult runReplay(const ReplayOptions& opt) {
     note(r, fmt::format("slip detection needs 4 wheels; platform has {}: no slip.csv", r.platform.wheelCount()));
   }
 
-  // The calibration leaves out the slip intervals of a first odometry pass: it needs the encoders
-  // only, so it runs beside the video (again after it if the recording is cut there).
+  // The calibration leaves out the slip intervals of a first odometry pass, as detected (no
+  // margin; calibration_policy.h: SlipHandling::kExclude, the offset alone as the fallback): it
+  // needs the encoders only, so it runs beside the video (again after it if the recording is cut there).
   const bool have_offset = given && given->camera_time_offset_s;
   odometry::OdometryOptions first_pass = o;
   first_pass.covariance = false;
-  const auto slipPass = [&] { return slipIntervals(odometry::robustOdometry(r.platform, d.encoders, first_pass).slips); };
+  const auto slipPass = [&] {
+    return fusion::slipExclusions(odometry::robustOdometry(r.platform, d.encoders, first_pass).slips, 0.0);
+  };
   std::future<std::vector<fusion::TimeInterval>> slip_pass;
   if (d.video && (opt.calibrate == CalibrateMode::kAlways || !given || !have_offset))
     slip_pass = std::async(std::launch::async, slipPass);
@@ -246,20 +244,20 @@ ReplayResult runReplay(const ReplayOptions& opt) {
     }
     fusion::CalibrationOptions co = opt.calibration;
     if (offset_only) {
-      co.estimate_radii = co.estimate_half_base = co.estimate_roller_angle = false;
+      co = fusion::offsetOnly(co);
       note(r, "the calibration has no camera_time_offset: estimating the offset alone (radii and half base held)");
     }
     fusion::CalibrationResult cr;
     try {
-      cr = fusion::calibrate(r.platform, {rec}, co);
+      cr = fusion::calibrateWithSlipPolicy(r.platform, {rec}, co, fusion::SlipHandling::kExclude).result;
     } catch (const std::invalid_argument& e) {
       if (opt.calibrate == CalibrateMode::kAlways || offset_only) throw;
       // Automatic: a recording too short for radii and half base may still give the offset.
       note(r, fmt::format("automatic calibration not possible ({}): estimating the camera clock offset alone", e.what()));
       offset_only = true;
-      co.estimate_radii = co.estimate_half_base = co.estimate_roller_angle = false;
+      co = fusion::offsetOnly(co);
       try {
-        cr = fusion::calibrate(r.platform, {rec}, co);
+        cr = fusion::calibrateWithSlipPolicy(r.platform, {rec}, co, fusion::SlipHandling::kExclude).result;
       } catch (const std::invalid_argument& e2) {
         fail(r, opt.allow_fallback,
              fmt::format("neither the calibration nor the camera clock offset alone can be estimated ({}): {} "
