@@ -49,7 +49,7 @@ omniloc_test(test_track_command
 add_dependencies(test_track_command omniloc)
 omniloc_test(test_odometry_robust
   SOURCES odometry/test_slip.cpp odometry/test_robust_real.cpp odometry/test_covariance.cpp odometry/test_fused_pass.cpp
-    odometry/test_slip_noise.cpp odometry/test_slip_attribution.cpp
+    odometry/test_slip_noise.cpp odometry/test_slip_attribution.cpp odometry/test_twist_solver.cpp
   LIBS omniloc::odometry mrpt::poses fmt::fmt)
 add_dependencies(test_odometry_robust omniloc)
 # slip intervals on simulated recordings against the simulator's truth (issue 3)
@@ -62,7 +62,7 @@ omniloc_test(test_sim
 add_dependencies(test_sim omniloc)
 add_test(NAME cli.help_sim COMMAND omniloc sim --help)
 omniloc_test(test_fusion
-  SOURCES fusion/test_calibration.cpp
+  SOURCES fusion/test_calibration.cpp fusion/test_calibration_policy.cpp
   LIBS omniloc::fusion mrpt::poses)
 # Held-out calibration on the real OptiOdom sessions (issue 15): the bundled sessions imported
 # once (fixture optiodom_sessions), read by test_real_cv.
@@ -82,7 +82,7 @@ omniloc_test(test_sim_video
 add_dependencies(test_sim_video omniloc)
 # fused trajectory and online estimator (issue 6)
 omniloc_test(test_fused
-  SOURCES fusion/test_smoother.cpp fusion/test_online_estimator.cpp
+  SOURCES fusion/test_smoother.cpp fusion/test_online_estimator.cpp fusion/test_increments_fold.cpp
   LIBS omniloc::fusion omniloc::controller mrpt::poses)
 # issue 6 acceptance on the simulator's `calibration` recording with video (fixture fusion_sim:
 # generated once, calibrated once with `omniloc calibrate`, read by the tests)
@@ -113,7 +113,7 @@ omniloc_test(test_replay
 add_dependencies(test_replay omniloc)
 # omniloc live (issue 9)
 omniloc_test(test_live
-  SOURCES live/test_live.cpp
+  SOURCES live/test_live.cpp live/test_live_slip.cpp
   LIBS omniloc::live omniloc::sim opencv_videoio)
 add_dependencies(test_live omniloc)
 omniloc_test(test_robot_loop

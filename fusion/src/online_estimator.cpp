@@ -1,31 +1,16 @@
 #include <omniloc/fusion/online_estimator.h>
 #include <omniloc/odometry/integrator.h>
+#include <omniloc/odometry/twist_solver.h>
 #include <omniloc/core/se2.h>
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <map>
 #include <stdexcept>
 
 #include <Eigen/Cholesky>
-#include <Eigen/LU>
 
 namespace omniloc::fusion {
-namespace {
-
-// J_m^+ of the wheels not in `mask` (rows of masked wheels zero in the result's columns).
-Eigen::Matrix3Xd maskedPinv(const Eigen::MatrixX3d& J, uint32_t mask) {
-  Eigen::MatrixX3d Jm = J;
-  for (int i = 0; i < J.rows(); ++i)
-    if (mask & (1u << i)) Jm.row(i).setZero();
-  const Eigen::Matrix3d JtJ = Jm.transpose() * Jm;
-  Eigen::FullPivLU<Eigen::Matrix3d> lu(JtJ);
-  if (!lu.isInvertible()) return Eigen::Matrix3Xd::Zero(3, J.rows());
-  return lu.inverse() * Jm.transpose();
-}
-
-}  // namespace
 
 std::vector<OdometryIncrement> odometryIncrements(const data::Platform& platform,
                                                   const odometry::OdometryResult& result,
@@ -37,12 +22,12 @@ std::vector<OdometryIncrement> odometryIncrements(const data::Platform& platform
   const Eigen::MatrixX3d J = data::wheelJacobian(platform.layout());
   const int n = static_cast<int>(J.rows());
   const double q = platform.radPerCount();
-  const double var_q = q * q / 6.0, var_r = options.radius_sigma * options.radius_sigma;
-  std::map<uint32_t, Eigen::Matrix3Xd> pinv;
+  // J_m^+ (twist_solver.h); zero when the wheels left do not determine the twist.
+  odometry::MaskedTwistSolver solver(J);
+  const Eigen::Matrix3Xd undetermined = Eigen::Matrix3Xd::Zero(3, n);
   auto P = [&](uint32_t mask) -> const Eigen::Matrix3Xd& {
-    auto it = pinv.find(mask);
-    if (it == pinv.end()) it = pinv.emplace(mask, maskedPinv(J, mask)).first;
-    return it->second;
+    const Eigen::Matrix3Xd* p = solver.pinv(mask);
+    return p ? *p : undetermined;
   };
   std::vector<OdometryIncrement> out;
   out.reserve(d.size() - 1);
@@ -63,8 +48,7 @@ std::vector<OdometryIncrement> odometryIncrements(const data::Platform& platform
     OdometryIncrement inc;
     inc.t_s = t1;
     inc.xi_body = odometry::logRelative(traj.T_world_body[k - 1], traj.T_world_body[k]);
-    const Eigen::Matrix3Xd G = Jp * dtheta.asDiagonal();
-    inc.covariance = var_q * Jp * Jp.transpose() + var_r * G * G.transpose();
+    inc.covariance = odometry::incrementCovariance(Jp, dtheta, q, options.radius_sigma);
     if (slip) {
       // Leave-one-out spread Q_s around the increment used, each wheel weighted by
       // (p_h + 1/N) / 2 (hedged: in the margin the slip may not have been attributed yet).
