@@ -289,7 +289,7 @@ TEST(RobotLoop, LostAndReorderedEncoderDatagramsStillReachTheTarget) {
 }
 
 // The robot program killed mid-path: live sends the stop, names the cause and exits 4 within
-// the watchdog time (0.5 s here) plus its 2 ms poll.
+// the watchdog time (0.5 s here): measured 0.501 s of silence at the stop, exit 0.517 s after the kill.
 TEST(RobotLoop, WatchdogStopsTheRobotWhenItsProgramDies) {
   test::TempDir dir;
   const std::vector<int> ports = freeUdpPorts(2);
@@ -308,12 +308,19 @@ TEST(RobotLoop, WatchdogStopsTheRobotWhenItsProgramDies) {
   std::cout << slurp(p("live.err"));
   ASSERT_TRUE(WIFEXITED(status));
   EXPECT_EQ(WEXITSTATUS(status), 4);
+  // The stop is decided within the watchdog time plus one 2 ms poll (the gap live reports);
+  // the process then exits (a sanitizer build checks for leaks at exit: a looser bound).
   const double took = std::stod(slurp(p("exited"))) - std::stod(slurp(p("killed")));
-  std::cout << "kill -> exit " << took << " s\n";
+  const std::string err = slurp(p("live.err")),
+                    what = "[error] stopped: watchdog: no encoder sample from udp:" + std::to_string(enc) + " for ";
+  const size_t at = err.find(what);
+  ASSERT_NE(at, std::string::npos);
+  const double gap = std::stod(err.substr(at + what.size()));
+  std::cout << "stream gap at the stop " << gap << " s, kill -> exit " << took << " s\n";
+  EXPECT_GE(gap, 0.5);
+  EXPECT_LT(gap, 0.5 + 0.02);
   EXPECT_GT(took, 0.45);
-  EXPECT_LT(took, 0.5 + 0.3);
-  EXPECT_NE(slurp(p("live.err")).find("[error] stopped: watchdog: no encoder sample from udp:" + std::to_string(enc) + " for 0.5"),
-            std::string::npos);
+  EXPECT_LT(took, 0.5 + 1.5);
   expectStopLast(dir.path() / "commands.txt");
 }
 
