@@ -60,6 +60,38 @@ TEST(ControlLoop, PaperExperimentsFusedFeedbackReachesTarget) {
   }
 }
 
+// Why `omniloc control`'s outputs are compared byte for byte, not within 1e-12 (issue 17): the
+// fused closed loop amplifies a rounding-level change. The platform mass changed by one part in
+// 1e15 moves the true path by 6e-16 m on odometry feedback, and by 7e-6 m on fused feedback.
+TEST(ControlLoop, ClosedLoopAmplifiesRoundingLevelChanges) {
+  for (Feedback feedback : {Feedback::kOdometry, Feedback::kFused}) {
+    ClosedLoopConfig cfg;
+    cfg.feedback = feedback;
+    cfg.camera.render_and_track = false;
+    const ScenarioConfig sc = makeScenario("paper-exp2", 1);
+    ScenarioConfig perturbed = sc;
+    perturbed.plant.chassis.platform_mass_kg *= 1 + 1e-15;
+    const ClosedLoopResult a = runClosedLoop(sc, cfg), b = runClosedLoop(perturbed, cfg);
+    ASSERT_EQ(a.control.size(), b.control.size());
+    double est = 0, truth = 0;
+    for (size_t k = 0; k < a.control.size(); ++k) {
+      est = std::max(est, (a.control[k].x_est - b.control[k].x_est).head<2>().norm());
+      truth = std::max(truth, (a.control[k].x_true - b.control[k].x_true).head<2>().norm());
+    }
+    size_t first = a.control.size();
+    for (size_t k = 0; k < a.control.size() && first == a.control.size(); ++k)
+      if ((a.control[k].x_est - b.control[k].x_est).norm() > 1e-12) first = k;
+    std::printf("[control] %s feedback, mass x (1 + 1e-15): estimate moves up to %.3g m, true path %.3g m; "
+                "estimates part by 1e-12 m at t = %.3f s\n",
+                std::string(feedbackName(feedback)).c_str(), est, truth,
+                first < a.control.size() ? a.control[first].t_s : -1.0);
+    // Measured: odometry 0 / 5.9e-16 m (the continuous loop stays at rounding level); fused
+    // 2.2e-5 / 7.4e-6 m.
+    if (feedback == Feedback::kOdometry) EXPECT_LT(truth, 1e-12);
+    else EXPECT_GT(truth, 1e-7);
+  }
+}
+
 // Camera dropout from t = 3 s on the square: the fused estimate falls back to odometry (the
 // motion goes on), its uncertainty grows with the distance driven, and the supervisor stops
 // the platform once sigma_xy exceeds 1 cm; the wheels then brake it to rest.
