@@ -10,7 +10,6 @@ Command addLiveCommand(CLI::App& app) {
       "shown in a window (keys: space pause the view, r start/stop recording, q/Esc quit) or,\n"
       "with --headless, as TUM pose lines on stdout. --record writes a dataset folder that\n"
       "'omniloc track' and 'omniloc replay' read. Ctrl-C finishes the frame and closes the files.\n"
-      "Encoder protocol and exit codes: docs/live.md.\n"
       "Driving a robot: with --commands, wheel angular-velocity set-points (one line 'seq,t,w1,...,wN' per\n"
       "control step) follow --control PATH on the live estimate (--camera none: odometry only); the robot is\n"
       "stopped (all-zero lines) at the end, on Ctrl-C and on the watchdog (exit 4, cause named).\n"
