@@ -1,12 +1,21 @@
 #include <omniloc/controller/feedback.h>
 
 #include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
 #include <fmt/format.h>
 
 namespace omniloc::controller {
+
+namespace {
+Eigen::Vector2d positionEigenvalues(const Eigen::Matrix3d& P) {
+  return Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(P.topLeftCorner<2, 2>(), Eigen::EigenvaluesOnly).eigenvalues();
+}
+}  // namespace
+
+double positionSigma(const Eigen::Matrix3d& P) { return std::sqrt(std::max(positionEigenvalues(P).maxCoeff(), 0.0)); }
 
 std::string_view stopReasonName(StopReason reason) {
   switch (reason) {
@@ -46,9 +55,7 @@ bool FeedbackSupervisor::update(double t_now_s, const PoseEstimate* e) {
   if ((P - P.transpose()).cwiseAbs().maxCoeff() > 1e-12 * (1.0 + P.cwiseAbs().maxCoeff()) ||
       P(2, 2) < 0)
     return stop(StopReason::kInvalid);
-  const Eigen::Vector2d eig = Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(
-                                  P.topLeftCorner<2, 2>(), Eigen::EigenvaluesOnly)
-                                  .eigenvalues();
+  const Eigen::Vector2d eig = positionEigenvalues(P);
   if (eig.minCoeff() < -1e-15) return stop(StopReason::kInvalid);
   if (std::sqrt(std::max(eig.maxCoeff(), 0.0)) > limits_.max_position_sigma_m ||
       std::sqrt(P(2, 2)) > limits_.max_heading_sigma_rad)

@@ -23,11 +23,15 @@ PositionController::PositionController(const data::Platform& platform, const Pid
   pids_.assign(static_cast<size_t>(J_wheels_twist_.rows()), Pid(gains));
 }
 
-Eigen::MatrixX3d PositionController::J_wheels_world(double phi_rad) const {
+Eigen::MatrixX3d wheelJacobianWorld(const Eigen::MatrixX3d& J_wheels_twist, double phi_rad) {
   const double c = std::cos(phi_rad), s = std::sin(phi_rad);
   Eigen::Matrix3d R_body_world;  // R(phi)^T
   R_body_world << c, s, 0, -s, c, 0, 0, 0, 1;
-  return J_wheels_twist_ * R_body_world;
+  return J_wheels_twist * R_body_world;
+}
+
+Eigen::MatrixX3d PositionController::J_wheels_world(double phi_rad) const {
+  return wheelJacobianWorld(J_wheels_twist_, phi_rad);
 }
 
 Eigen::VectorXd PositionController::motorAngleIncrements(const Eigen::Vector3d& x_d_world,

@@ -19,11 +19,7 @@ Eigen::Vector3d WheelRateController::worldTwist(const ReferenceSample& ref, cons
 }
 
 Eigen::VectorXd WheelRateController::wheelRates(const Eigen::Vector3d& v_world, double phi_rad) const {
-  const double c = std::cos(phi_rad), s = std::sin(phi_rad);
-  Eigen::Matrix3d R_body_world;  // R(phi)^T
-  R_body_world << c, s, 0, -s, c, 0, 0, 0, 1;
-  const Eigen::MatrixX3d J_wheels_world = J_wheels_twist_ * R_body_world;
-  return J_wheels_world * v_world;
+  return wheelJacobianWorld(J_wheels_twist_, phi_rad) * v_world;
 }
 
 }  // namespace omniloc::controller

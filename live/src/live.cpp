@@ -242,6 +242,11 @@ cv::Mat drawOverlay(const cv::Mat& frame, const data::Platform& platform, const 
   return img;
 }
 
+void printTumLine(double t_s, const Eigen::Vector3d& x) {
+  fmt::print("{:.6f} {:.9f} {:.9f} 0 0 0 {:.12f} {:.12f}\n", t_s, x(0), x(1), std::sin(0.5 * x(2)), std::cos(0.5 * x(2)));
+  std::fflush(stdout);
+}
+
 LiveModels loadLiveModels(const LiveConfig& cfg, const SimRun* sim, bool with_camera) {
   LiveModels m;
   m.options = cfg.options;
@@ -358,14 +363,10 @@ int runLive(const LiveConfig& cfg, const std::atomic<bool>& stop) {
     if (cfg.headless) {
       if (cfg.print == "camera" && result.track.has_pose()) {
         const mrpt::math::TPose2D& p = result.track.T_world_body;
-        fmt::print("{:.6f} {:.9f} {:.9f} 0 0 0 {:.12f} {:.12f}\n", t_camera + options.time_offset_s, p.x, p.y,
-                   std::sin(0.5 * p.phi), std::cos(0.5 * p.phi));
+        printTumLine(t_camera + options.time_offset_s, Eigen::Vector3d(p.x, p.y, p.phi));
       } else if (cfg.print == "fused" && result.fused_valid) {
-        const Eigen::Vector3d& x = result.fused.x_world;
-        fmt::print("{:.6f} {:.9f} {:.9f} 0 0 0 {:.12f} {:.12f}\n", result.fused.t_s, x(0), x(1), std::sin(0.5 * x(2)),
-                   std::cos(0.5 * x(2)));
+        printTumLine(result.fused.t_s, result.fused.x_world);
       }
-      std::fflush(stdout);
     }
     if (recording) recorder->addFrame(frame, static_cast<int64_t>(frames), t_camera);
     ++frames;

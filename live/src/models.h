@@ -19,4 +19,8 @@ struct LiveModels {
 // only when with_camera). Throws data::InputError for missing or bad files.
 LiveModels loadLiveModels(const LiveConfig& config, const SimRun* sim, bool with_camera);
 
+// One headless pose line on stdout, flushed: TUM `t x y z qx qy qz qw` at the precision of
+// `omniloc track --out`.
+void printTumLine(double t_s, const Eigen::Vector3d& x_world);
+
 }  // namespace omniloc::live

@@ -94,11 +94,6 @@ class FrameQueue {
   std::thread thread_;
 };
 
-void printTum(double t_s, const Eigen::Vector3d& x) {
-  fmt::print("{:.6f} {:.9f} {:.9f} 0 0 0 {:.12f} {:.12f}\n", t_s, x(0), x(1), std::sin(0.5 * x(2)), std::cos(0.5 * x(2)));
-  std::fflush(stdout);
-}
-
 }  // namespace
 
 int runRobotLoop(const LiveConfig& cfg, const std::atomic<bool>& stop) {
@@ -190,7 +185,7 @@ int runRobotLoop(const LiveConfig& cfg, const std::atomic<bool>& stop) {
         if (recorder) recorder->addEncoder(s);
         if (!sink && cfg.headless && t_last >= t_next && live->estimator().valid()) {  // tracking only: per period
           t_next = t_last + 0.999 * period_s;
-          printTum(t_last, live->estimator().estimate().x_world);
+          printTumLine(t_last, live->estimator().estimate().x_world);
         }
       }
       if (!samples.empty()) {
@@ -240,9 +235,7 @@ int runRobotLoop(const LiveConfig& cfg, const std::atomic<bool>& stop) {
                             encoders->name(), seconds(now - last_arrival), cfg.watchdog_s, t_last);
         else if (supervisor.reason() == controller::StopReason::kUncertain)
           why = fmt::format("watchdog: estimate too uncertain (position sigma {:.1f} mm, limit {:.1f} mm; {} camera poses)",
-                            1e3 * std::sqrt(0.5 * (est.covariance(0, 0) + est.covariance(1, 1)) +
-                                      std::hypot(0.5 * (est.covariance(0, 0) - est.covariance(1, 1)), est.covariance(0, 1))),
-                            1e3 * cfg.max_position_sigma_m, poses);
+                            1e3 * controller::positionSigma(est.covariance), 1e3 * cfg.max_position_sigma_m, poses);
         else
           why = "watchdog: invalid estimate (non-finite pose or covariance)";
         code = 4;
@@ -258,23 +251,21 @@ int runRobotLoop(const LiveConfig& cfg, const std::atomic<bool>& stop) {
       }
       if (samples.empty() || t_last < t_next) continue;
       t_next = t_last + 0.999 * period_s;  // one command per period of 1 kHz samples despite jitter
-      {
-        if (!path) {
-          path = controller::pathFromSpec(cfg.control, est.x_world, limits);
-          t_path0 = t_last;
-          spdlog::info("driving {} from ({:.4f} m, {:.4f} m, {:.2f} deg): {:.1f} s, then {:.1f} s to settle", cfg.control,
-                       est.x_world(0), est.x_world(1), est.x_world(2) * 180 / std::numbers::pi, path->duration_s(),
-                       cfg.settle_s);
-        }
-        const double tp = t_last - t_path0;
-        if (tp > path->duration_s() + cfg.settle_s) {
-          why = "path done";
-          break;
-        }
-        send(t_last, control.wheelRates(path->sample(tp), est.x_world));
+      if (!path) {
+        path = controller::pathFromSpec(cfg.control, est.x_world, limits);
+        t_path0 = t_last;
+        spdlog::info("driving {} from ({:.4f} m, {:.4f} m, {:.2f} deg): {:.1f} s, then {:.1f} s to settle", cfg.control,
+                     est.x_world(0), est.x_world(1), est.x_world(2) * 180 / std::numbers::pi, path->duration_s(),
+                     cfg.settle_s);
       }
+      const double tp = t_last - t_path0;
+      if (tp > path->duration_s() + cfg.settle_s) {
+        why = "path done";
+        break;
+      }
+      send(t_last, control.wheelRates(path->sample(tp), est.x_world));
       latency.add(seconds(Clock::now() - now));
-      if (cfg.headless) printTum(est.t_s, est.x_world);
+      if (cfg.headless) printTumLine(est.t_s, est.x_world);
     }
     stopRobot(why);
   } catch (...) {

@@ -28,6 +28,9 @@ struct SupervisorLimits {
   double max_heading_sigma_rad = 0.05;
 };
 
+// Position sigma of a pose covariance: sqrt of the largest eigenvalue of its xy block [m].
+double positionSigma(const Eigen::Matrix3d& covariance);
+
 enum class StopReason { kNone, kStale, kUncertain, kInvalid };
 std::string_view stopReasonName(StopReason reason);
 

@@ -18,6 +18,9 @@ namespace omniloc::controller {
 // x_d - x with the heading difference wrapped to (-pi, pi].
 Eigen::Vector3d poseError(const Eigen::Vector3d& x_d_world, const Eigen::Vector3d& x_world);
 
+// J(phi) = J_wheels_twist R(phi)^T: wheel angles [rad] per world increment at heading phi_rad.
+Eigen::MatrixX3d wheelJacobianWorld(const Eigen::MatrixX3d& J_wheels_twist, double phi_rad);
+
 class PositionController {
  public:
   // Throws std::invalid_argument for a gear ratio <= 0 or invalid gains (see Pid).
