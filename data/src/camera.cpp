@@ -31,6 +31,11 @@ CameraModel readCamera(const std::filesystem::path& path) {
       (T.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).norm() > 0)
     yaml.fail("T_camera_world", "must be a rigid transform (orthonormal rotation, last row 0 0 0 1)");
   c.T_camera_world.matrix() = T;
+  if (yaml.has("rolling_shutter_readout_s")) {
+    c.rolling_shutter_readout_s = yaml.number("rolling_shutter_readout_s");
+    if (!(c.rolling_shutter_readout_s >= 0 && c.rolling_shutter_readout_s < 1))
+      yaml.fail("rolling_shutter_readout_s", fmt::format("must be in [0, 1) s: {}", c.rolling_shutter_readout_s));
+  }
   return c;
 }
 
@@ -45,6 +50,7 @@ void writeCamera(const CameraModel& c, const std::filesystem::path& path) {
   cv::eigen2cv(Tm, T);
   fs << "image_width" << c.image_width << "image_height" << c.image_height;
   fs << "camera_matrix" << K << "distortion_coefficients" << D << "T_camera_world" << T;
+  if (c.rolling_shutter_readout_s != 0.0) fs << "rolling_shutter_readout_s" << c.rolling_shutter_readout_s;
 }
 
 }  // namespace omniloc::data

@@ -63,6 +63,7 @@ const std::map<std::string, Key>& keys() {
       {"random_occlusion", {1, 0.0, 1.0, "1: one seeded 0.6 s occlusion of a random LED", [](ScenarioConfig& c, const std::vector<double>& v) { c.camera.random_occlusion = v[0] != 0; }}},
       {"drop_probability", {1, 0.0, 0.5, "probability that a frame is dropped", [](ScenarioConfig& c, const std::vector<double>& v) { c.camera.drop_probability = v[0]; }}},
       {"occlusion", {3, 0.0, kInf, "t_start, t_end [s], LED 1..3 (repeatable)", [](ScenarioConfig& c, const std::vector<double>& v) { c.camera.occlusions.push_back({v[0], v[1], static_cast<int>(v[2])}); }}},
+      {"rolling_shutter_readout", {1, 0.0, 0.5, "first-to-last row readout [s]; 0 = global shutter (camera.yaml)", [](ScenarioConfig& c, const std::vector<double>& v) { c.camera.rolling_shutter_readout_s = v[0]; }}},
   };
   return k;
 }

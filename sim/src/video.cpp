@@ -3,6 +3,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <future>
@@ -13,7 +14,11 @@
 
 namespace omniloc::sim {
 
-data::CameraModel simCamera(const ScenarioConfig& c) { return render::defaultCeilingCamera(c.nominal.led_height_m); }
+data::CameraModel simCamera(const ScenarioConfig& c) {
+  data::CameraModel camera = render::defaultCeilingCamera(c.nominal.led_height_m);
+  camera.rolling_shutter_readout_s = c.camera.rolling_shutter_readout_s;
+  return camera;
+}
 
 Eigen::Vector3d distractorWorld(const CameraSimParams& cam, double t) {
   const double a = cam.distractor_rate_radps * t;
@@ -36,6 +41,17 @@ cv::Mat renderSimFrame(const ScenarioConfig& c, const SimResult& r, const data::
   for (const Interval& o : r.occlusions)
     if (t >= o.t_start_s && t <= o.t_end_s) scene.led_visible[static_cast<size_t>(o.index - 1)] = false;
   scene.distractors_world = {distractorWorld(c.camera, t)};
+  if (camera.rolling_shutter_readout_s > 0) {
+    // Rows are exposed up to half the readout before and after the frame time; before the
+    // first and after the last physics step the platform is taken where it was then.
+    const double t0 = r.truth_1khz.t_s.front(), t1 = r.truth_1khz.t_s.back();
+    scene.T_world_body_at = [&r, t, t0, t1](double dt) {
+      mrpt::math::TPose2D pose;
+      data::interpolate(r.truth_1khz, std::clamp(t + dt, t0, t1), pose);
+      return pose;
+    };
+    scene.exposure_s = c.camera.exposure_s;
+  }
   // Frame k: its own noise generator (seed, k), so the video does not depend on threading.
   std::seed_seq seq{static_cast<uint32_t>(c.seed), static_cast<uint32_t>(c.seed >> 32), static_cast<uint32_t>(k)};
   std::mt19937 rng(seq);

@@ -9,6 +9,10 @@
 
 #include <cmath>
 
+#include <fstream>
+#include <iterator>
+#include <string>
+
 #include <gtest/gtest.h>
 
 #include "support/temp_dir.h"
@@ -118,6 +122,24 @@ TEST(Camera, RoundTripAndErrors) {
                      "%YAML:1.0\n---\nimage_width: 640\nimage_height: 480\ncamera_matrix: !!opencv-matrix\n"
                      "  rows: 2\n  cols: 3\n  dt: d\n  data: [1,0,0,0,1,0]\n");
   test::expectError<InputError>([&] { readCamera(p); }, p.string() + ": camera_matrix: must be 3x3, got 2x3");
+
+  // Rolling shutter: absent = global (and not written), else read back; row times about the
+  // middle row (readout / height per row).
+  EXPECT_EQ(r.rolling_shutter_readout_s, 0.0);
+  EXPECT_EQ(r.rowTimeOffset(0), 0.0);
+  c.rolling_shutter_readout_s = 0.024;
+  writeCamera(c, dir.path() / "rolling.yaml");
+  const CameraModel rs = readCamera(dir.path() / "rolling.yaml");
+  EXPECT_DOUBLE_EQ(rs.rolling_shutter_readout_s, 0.024);
+  EXPECT_DOUBLE_EQ(rs.rowTimeOffset(239.5), 0.0);
+  EXPECT_DOUBLE_EQ(rs.rowTimeOffset(479) - rs.rowTimeOffset(0), 0.024 * 479 / 480);
+  std::ifstream in(dir.path() / "rolling.yaml");
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  ASSERT_NE(text.find("rolling_shutter_readout_s"), std::string::npos);
+  const auto bad = dir.write("bad_rs.yaml", text.substr(0, text.find("rolling_shutter_readout_s")) +
+                                                "rolling_shutter_readout_s: -0.01\n");
+  test::expectError<InputError>([&] { readCamera(bad); },
+                                bad.string() + ": rolling_shutter_readout_s: must be in [0, 1) s: -0.01");
 }
 
 TEST(Calibration, AppliesRadiiAndScalesLayout) {

@@ -133,6 +133,41 @@ TEST(CameraRender, BlurredSpotCentroidIsMeanOfSubPoseProjections) {
   }
 }
 
+// Rolling shutter: a static platform renders as with a global shutter; a moving one shows each
+// LED where it was at its own row's time (the fixed point v = proj(T(rowTimeOffset(v))).v).
+TEST(CameraRender, RollingShutterDrawsEachLedAtItsRowTime) {
+  data::CameraModel global = defaultCeilingCamera(0.3), rolling = global;
+  rolling.rolling_shutter_readout_s = 0.02;
+  const data::Platform platform = ledPlatform();
+  CameraEffects fx;
+  fx.noise_sigma = 0;
+  fx.sixteen_bit = true;
+  const mrpt::math::TPose2D start{0.1, -0.7, 0.4};  // near the image edge: rows far from the middle
+  const double vx = 0.6, vy = 1.0, w = 2.0;  // m/s, rad/s (world)
+  auto poseAt = [&](double dt) { return mrpt::math::TPose2D(start.x + vx * dt, start.y + vy * dt, start.phi + w * dt); };
+  FrameScene still;
+  still.T_world_body_exposure = {start};
+  still.T_world_body_at = [&](double) { return start; };
+  std::mt19937 rng(1);
+  const cv::Mat a = renderFrame(global, platform, still, fx, rng), b = renderFrame(rolling, platform, still, fx, rng);
+  EXPECT_LE(cv::norm(a, b, cv::NORM_INF), 1.0);  // one count of 65535: summation order only
+  FrameScene moving;
+  moving.T_world_body_exposure = {start};
+  moving.T_world_body_at = poseAt;
+  moving.exposure_s = 0.004;
+  const cv::Mat image = renderFrame(rolling, platform, moving, fx, rng);
+  double shift = 0;
+  for (int led = 0; led < 3; ++led) {
+    Eigen::Vector2d c = projectWorldPoint(rolling, ledWorld(platform, start, led));
+    for (int it = 0; it < 20; ++it) c = projectWorldPoint(rolling, ledWorld(platform, poseAt(rolling.rowTimeOffset(c.y())), led));
+    EXPECT_LT((centroid(image, c, fx.background, 12) - c).norm(), 0.03) << "LED " << led;
+    shift = std::max(shift, (c - projectWorldPoint(rolling, ledWorld(platform, start, led))).norm());
+  }
+  EXPECT_GT(shift, 1.0);  // the shutter moved some LED by more than a pixel
+  moving.T_world_body_at = nullptr;
+  EXPECT_THROW(renderFrame(rolling, platform, moving, fx, rng), std::invalid_argument);
+}
+
 TEST(CameraRender, OcclusionNoiseColourAndDeterminism) {
   const data::CameraModel camera = defaultCeilingCamera(0.3);
   const data::Platform platform = ledPlatform();

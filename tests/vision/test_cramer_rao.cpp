@@ -25,12 +25,13 @@ struct MonteCarlo {
 
 // Spots (render::addSpot, the simulator's model) at random sub-pixel centres on a 64 x 64
 // background with Gaussian noise, rounded to 8 bits (clipped at 255), found by detectSpots.
-MonteCarlo measure(double peak, double sigma_px, double noise, int trials, uint32_t seed) {
+MonteCarlo measure(double peak, double sigma_px, double noise, int trials, uint32_t seed, bool censor = true) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> u(28, 36);
   cv::RNG cv_rng(seed);
   DetectorOptions o;
   o.fit_half = std::max(3, static_cast<int>(std::ceil(2.5 * sigma_px)));
+  o.censor_clipped = censor;
   const double background = 15;
   // 8-bit rounding adds 1/12 DN^2 to the noise.
   SpotImageModel model{peak, sigma_px, background, std::sqrt(noise * noise + 1.0 / 12), 255.0};
@@ -65,28 +66,32 @@ MonteCarlo measure(double peak, double sigma_px, double noise, int trials, uint3
 }
 
 // The detector's Gaussian fit is efficient: its spread is at the centre bound for unclipped
-// spots and still for spots clipped at a peak 1.3 x full scale (issue 16's camera: only the
-// few core pixels clip, symmetrically, so the centre is not biased); deep in saturation
-// (4 x full scale) it is far from it.
+// spots, and with clipped pixels censored (detector.h) also for spots clipped at 1.3 x and at
+// 4 x full scale; taken at face value, the clipped plateau of a 4 x spot costs a factor 14.
 TEST(CramerRao, DetectorAgainstTheCentreBound) {
   fmt::print("peak  sigma noise | spread    bound     ratio  bias     found\n");
   const MonteCarlo free = measure(150, 1.6, 2.5, 400, 3);
   const MonteCarlo clipped = measure(1.3 * (255 - 15), 1.6, 2.5, 400, 3);
   const MonteCarlo small = measure(150, 1.0, 2.5, 400, 4);
   const MonteCarlo deep = measure(4.0 * (255 - 15), 1.6, 2.5, 400, 5);
+  const MonteCarlo face = measure(4.0 * (255 - 15), 1.6, 2.5, 400, 5, false);
   for (const auto& [peak, sigma, mc] : {std::tuple{150.0, 1.6, free}, std::tuple{312.0, 1.6, clipped},
-                                        std::tuple{150.0, 1.0, small}, std::tuple{960.0, 1.6, deep}})
+                                        std::tuple{150.0, 1.0, small}, std::tuple{960.0, 1.6, deep},
+                                        std::tuple{-960.0, 1.6, face}})
     fmt::print("{:5.0f} {:5.1f} {:5.1f} | {:.5f}  {:.5f}  {:.3f}  {:.5f}  {}/{}\n", peak, sigma, 2.5, mc.spread_px,
                mc.bound_px, mc.spread_px / mc.bound_px, mc.bias_px, mc.found, mc.trials);
   EXPECT_EQ(free.found, free.trials);
   EXPECT_EQ(clipped.found, clipped.trials);
-  // Measured 2026-12-18 (400 spots each; the ratio's own Monte Carlo sd is ~4 %): 0.973, 1.028,
-  // 0.968; at 4 x full scale 13.9 with a 0.14 px bias (the fit takes the clipped plateau at
-  // face value: what a censored spot model would win back; issue 16 asks 1.5).
+  // Measured 2026-12-22 (400 spots each; the ratio's own Monte Carlo sd is ~4 %): 0.973, 0.993
+  // (1.028 before censoring), 0.968, 0.999 at 4 x full scale; the face-value fit (peak printed
+  // negative) 13.9 with a 0.14 px bias.
   EXPECT_NEAR(free.spread_px / free.bound_px, 1.0, 0.12);
   EXPECT_NEAR(small.spread_px / small.bound_px, 1.0, 0.12);
   EXPECT_NEAR(clipped.spread_px / clipped.bound_px, 1.0, 0.12);
-  EXPECT_LT(deep.spread_px / deep.bound_px, 18.0);
+  EXPECT_EQ(deep.found, deep.trials);
+  EXPECT_NEAR(deep.spread_px / deep.bound_px, 1.0, 0.12);
+  EXPECT_LT(deep.bias_px, 0.003);
+  EXPECT_GT(face.spread_px / face.bound_px, 10.0);
 }
 
 // The censored information: at a peak 1.3 x full scale the centre bound is larger than that

@@ -244,6 +244,52 @@ TEST(Tracker, RenderedSequenceMeetsAcceptance) {
   }
 }
 
+// Rolling shutter (20 ms readout, 4 ms exposure) on the figure-of-eight: the tracker that knows
+// the readout (camera.yaml's rolling_shutter_readout_s) against its per-frame bound, and the
+// same frames tracked as if the shutter were global.
+TEST(Tracker, RollingShutterModelledReachesTheBound) {
+  data::CameraModel global = render::defaultCeilingCamera(test::kLedHeight), rolling = global;
+  rolling.rolling_shutter_readout_s = 0.02;
+  const data::Platform platform = ledPlatform();
+  render::CameraEffects fx;
+  std::mt19937 rng(23);
+  TrackerOptions options;
+  options.cramer_rao = true;
+  LedTracker modelled(rolling, platform, options), unmodelled(global, platform, options);
+  struct Score {
+    int n = 0;
+    double e2 = 0, h2 = 0, b2 = 0, bh2 = 0;
+  } m, u;
+  auto add = [](Score& s, const TrackResult& r, const mrpt::math::TPose2D& truth) {
+    if (r.status != TrackStatus::kThreeLeds || !r.pose_bound) return;
+    ++s.n;
+    s.e2 += std::pow(positionError(r.T_world_body, truth), 2);
+    s.h2 += std::pow(headingErrorDeg(r.T_world_body, truth) * std::numbers::pi / 180, 2);
+    s.b2 += (*r.pose_bound)(0, 0) + (*r.pose_bound)(1, 1), s.bh2 += (*r.pose_bound)(2, 2);
+  };
+  for (int k = 0; k < 300; ++k) {
+    const double t = k / 30.0;
+    render::FrameScene scene = sceneAt(t, 0.004);
+    scene.T_world_body_at = [t](double dt) { return truthAt(t + dt); };
+    scene.exposure_s = 0.004;
+    const cv::Mat frame = render::renderFrame(rolling, platform, scene, fx, rng);
+    add(m, modelled.track(frame, t), truthAt(t));
+    add(u, unmodelled.track(frame, t), truthAt(t));
+  }
+  auto ratio = [](const Score& s, bool heading) { return std::sqrt((heading ? s.h2 : s.e2) / (heading ? s.bh2 : s.b2)); };
+  fmt::print("rolling shutter 20 ms: modelled {} frames, ATE rmse {:.4f} mm = {:.2f} x bound, heading {:.2f} x; "
+             "unmodelled {} frames, ATE rmse {:.4f} mm = {:.1f} x bound, heading {:.1f} x\n",
+             m.n, 1e3 * std::sqrt(m.e2 / m.n), ratio(m, false), ratio(m, true), u.n, 1e3 * std::sqrt(u.e2 / u.n),
+             ratio(u, false), ratio(u, true));
+  // Measured: modelled 1.07 x the bound in position, 1.05 x in heading (issue 16 asks 2); as a
+  // global shutter 19.9 x and 13.6 x (0.88 mm).
+  EXPECT_GT(m.n, 290);
+  EXPECT_LT(ratio(m, false), 1.3);
+  EXPECT_LT(ratio(m, true), 1.3);
+  EXPECT_GT(ratio(u, false), 15.0);
+  EXPECT_GT(ratio(u, true), 10.0);
+}
+
 // Two LEDs hidden: no pose; the tracker recovers by full search when they come back, also after
 // a blackout long enough to drop the track.
 TEST(Tracker, TwoHiddenGiveNoPoseAndTheTrackRecovers) {

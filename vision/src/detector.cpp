@@ -29,6 +29,8 @@ void checkFrame(const cv::Mat& frame) {
 }
 
 double dnScale(const cv::Mat& frame) { return frame.depth() == CV_16U ? 1.0 / 256 : 1.0; }
+// The clip level on the 8-bit DN scale.
+double fullScale(const cv::Mat& frame) { return frame.depth() == CV_16U ? 65535.0 / 256 : 255.0; }
 
 // Median and noise sigma of a sample [DN]: RMS about the median of the values within
 // max(4 * 1.4826 * MAD, 3 DN) of it (robust to spots, exact for integer-quantised noise).
@@ -119,8 +121,19 @@ void suppressNonMaxima(std::vector<std::pair<V, cv::Point>>& peaks, int merge_px
 
 }  // namespace
 
+namespace {
+bool fitSpot(const cv::Mat& g, int c, int r, double background, const DetectorOptions& o, Spot& spot,
+             double full_scale_dn, bool recentre);
+}  // namespace
+
 bool refineSpot(const cv::Mat& g, int c, int r, double background, const DetectorOptions& o,
-                Spot& spot) {
+                Spot& spot, double full_scale_dn) {
+  return fitSpot(g, c, r, background, o, spot, full_scale_dn, true);
+}
+
+namespace {
+bool fitSpot(const cv::Mat& g, int c, int r, double background, const DetectorOptions& o, Spot& spot,
+             double full_scale_dn, bool recentre) {
   const int h = o.fit_half;
   if (c - h < 0 || r - h < 0 || c + h >= g.cols || r + h >= g.rows) return false;
   const int n = (2 * h + 1) * (2 * h + 1);
@@ -137,6 +150,19 @@ bool refineSpot(const cv::Mat& g, int c, int r, double background, const Detecto
     }
   if (!(sw > 0)) return false;
   double u = su / sw, v = sv / sw;
+  // A pixel within 1e-3 DN of full scale is clipped (8-bit: 255; 16-bit: 65535 / 256).
+  const double clip = o.censor_clipped && full_scale_dn > 0 ? full_scale_dn - 1e-3 : 1e300;
+  const bool censored = peak >= clip;
+  // A clipped plateau's first maximum is its top-left pixel: centre the window on the spot.
+  if (recentre && censored && (std::abs(u) >= 1 || std::abs(v) >= 1)) {
+    const int dc = static_cast<int>(std::lround(u)), dr = static_cast<int>(std::lround(v));
+    Spot s;
+    if (c + dc - h >= 0 && r + dr - h >= 0 && c + dc + h < g.cols && r + dr + h < g.rows &&
+        fitSpot(g, c + dc, r + dr, background, o, s, full_scale_dn, false)) {
+      spot = s;
+      return true;
+    }
+  }
   if (o.method == CentreMethod::kCentroid) {
     // var(u) = noise^2 sum (c - u)^2 / (sum w)^2 per axis; noise from the window's top and
     // bottom rows.
@@ -160,7 +186,7 @@ bool refineSpot(const cv::Mat& g, int c, int r, double background, const Detecto
   // Levenberg-Marquardt on theta = (u, v, A, s, b).
   Eigen::Matrix<double, 5, 1> th(u, v, peak - background, 1.3, background);
   auto cost = [&](const Eigen::Matrix<double, 5, 1>& t, Eigen::Matrix<double, 5, 5>* JtJ,
-                  Eigen::Matrix<double, 5, 1>* Jtr) {
+                  Eigen::Matrix<double, 5, 1>* Jtr, int* count = nullptr) {
     const double inv2s2 = 1.0 / (2 * t[3] * t[3]);
     double ssr = 0;
     if (JtJ) JtJ->setZero(), Jtr->setZero();
@@ -171,7 +197,9 @@ bool refineSpot(const cv::Mat& g, int c, int r, double background, const Detecto
         const double dx = dc - t[0];
         const double e = std::exp(-dx * dx * inv2s2) * ey;
         const double res = t[4] + t[2] * e - I[static_cast<size_t>(k)];
+        if (censored && I[static_cast<size_t>(k)] >= clip && res >= 0) continue;  // "at least full scale"
         ssr += res * res;
+        if (count) ++*count;
         if (!JtJ) continue;
         const double Ae = t[2] * e;
         Eigen::Matrix<double, 5, 1> j;
@@ -206,7 +234,13 @@ bool refineSpot(const cv::Mat& g, int c, int r, double background, const Detecto
   if (!(std::abs(th[0]) <= h && std::abs(th[1]) <= h && th[2] > 0 && th[3] > 0.3 &&
         th[3] < o.max_sigma_px))
     return false;
-  const double sigma2 = ssr / (n - 5);
+  int active = n;  // pixels with a residual (censored ones at or above the model carry none)
+  if (censored) {
+    active = 0;
+    cost(th, nullptr, nullptr, &active);
+    if (active <= 5) return false;
+  }
+  const double sigma2 = ssr / (active - 5);
   const Eigen::Matrix<double, 5, 5> cov = JtJ.inverse() * sigma2;
   spot.centre_px = Eigen::Vector2d(c + th[0], r + th[1]);
   spot.covariance_px2 = cov.topLeftCorner<2, 2>();
@@ -216,6 +250,7 @@ bool refineSpot(const cv::Mat& g, int c, int r, double background, const Detecto
   spot.noise = std::sqrt(sigma2);
   return spot.covariance_px2.allFinite();
 }
+}  // namespace
 
 std::vector<Spot> detectSpots(const cv::Mat& frame_in, const DetectorOptions& o,
                               DetectorStats* stats) {
@@ -253,12 +288,20 @@ std::vector<Spot> detectSpots(const cv::Mat& frame_in, const DetectorOptions& o,
   if (peaks.size() > static_cast<size_t>(o.max_spots)) peaks.resize(static_cast<size_t>(o.max_spots));
   std::vector<Spot> spots;
   const int h = o.fit_half;
+  const double full = fullScale(frame);
   for (const auto& [value, p] : peaks) {
     const cv::Rect rect(p.x - h, p.y - h, 2 * h + 1, 2 * h + 1);
     if ((rect & cv::Rect(0, 0, frame.cols, frame.rows)) != rect) continue;  // touches the edge
     Spot s;
-    if (!refineSpot(grayPatch(frame, rect), h, h, background, o, s)) continue;
-    s.centre_px += Eigen::Vector2d(rect.x, rect.y);
+    // A clipped peak gets a margin of h around its window, for refineSpot's re-centring.
+    const cv::Rect wide(rect.x - h, rect.y - h, rect.width + 2 * h, rect.height + 2 * h);
+    if (o.censor_clipped && value * scale >= full - 1e-3 && (wide & cv::Rect(0, 0, frame.cols, frame.rows)) == wide) {
+      if (!refineSpot(grayPatch(frame, wide), 2 * h, 2 * h, background, o, s, full)) continue;
+      s.centre_px += Eigen::Vector2d(wide.x, wide.y);
+    } else {
+      if (!refineSpot(grayPatch(frame, rect), h, h, background, o, s, full)) continue;
+      s.centre_px += Eigen::Vector2d(rect.x, rect.y);
+    }
     spots.push_back(s);
   }
   return spots;
@@ -300,7 +343,7 @@ std::vector<Spot> detectSpotsNear(const cv::Mat& frame, const Eigen::Vector2d& c
   suppressNonMaxima(peaks, 2 * h);
   for (const auto& [value, p] : peaks) {
     Spot s;
-    if (!refineSpot(g, p.x, p.y, background, o, s)) continue;
+    if (!refineSpot(g, p.x, p.y, background, o, s, fullScale(frame))) continue;
     s.centre_px += Eigen::Vector2d(rect.x, rect.y);
     spots.push_back(s);
   }

@@ -92,11 +92,20 @@ std::optional<Eigen::Vector2d> PlaneCamera::planeToPixel(const Eigen::Vector2d& 
 }
 
 std::optional<PoseFit> fitPose(const Eigen::Matrix<double, 3, 2>& P,
-                               const std::vector<LedObservation>& obs, double extra_sigma_m) {
+                               const std::vector<LedObservation>& obs, double extra_sigma_m,
+                               const Eigen::Vector3d& v_world) {
   if (obs.size() < 2) return std::nullopt;
   for (size_t i = 0; i < obs.size(); ++i)
     for (size_t j = i + 1; j < obs.size(); ++j)
       if (obs[i].led == obs[j].led) return std::nullopt;
+  // Observations moved back to the frame time's translation; the rotation offset omega dt_i
+  // stays in the model (R(phi + a_i)).
+  std::vector<Eigen::Vector2d> q_obs;
+  std::vector<double> a;
+  for (const LedObservation& o : obs) {
+    q_obs.push_back(o.q_world - v_world.head<2>() * o.dt_s);
+    a.push_back(v_world.z() * o.dt_s);
+  }
   std::vector<Eigen::Matrix2d> W;
   for (const LedObservation& o : obs)
     W.push_back((o.covariance_m2 + extra_sigma_m * extra_sigma_m * Eigen::Matrix2d::Identity()).inverse());
@@ -108,12 +117,12 @@ std::optional<PoseFit> fitPose(const Eigen::Matrix<double, 3, 2>& P,
     w.push_back(W[i].trace() / 2);
     sw += w.back();
     pm += w.back() * P.row(obs[i].led).transpose();
-    qm += w.back() * obs[i].q_world;
+    qm += w.back() * q_obs[i];
   }
   pm /= sw, qm /= sw;
   double sc = 0, ss = 0;
   for (size_t i = 0; i < obs.size(); ++i) {
-    const Eigen::Vector2d p = P.row(obs[i].led).transpose() - pm, q = obs[i].q_world - qm;
+    const Eigen::Vector2d p = P.row(obs[i].led).transpose() - pm, q = q_obs[i] - qm;
     sc += w[i] * p.dot(q);
     ss += w[i] * (p.x() * q.y() - p.y() * q.x());
   }
@@ -125,15 +134,15 @@ std::optional<PoseFit> fitPose(const Eigen::Matrix<double, 3, 2>& P,
   Eigen::Vector3d g;
   double chi2 = 0;
   auto linearise = [&]() {
-    const Eigen::Matrix2d R = Eigen::Rotation2Dd(phi).toRotationMatrix();
-    Eigen::Matrix2d dR;
-    dR << -R(1, 0), -R(0, 0), R(0, 0), -R(1, 0);  // dR/dphi = R [0 -1; 1 0]
     H.setZero();
     g.setZero();
     chi2 = 0;
     for (size_t i = 0; i < obs.size(); ++i) {
+      const Eigen::Matrix2d R = Eigen::Rotation2Dd(phi + a[i]).toRotationMatrix();
+      Eigen::Matrix2d dR;
+      dR << -R(1, 0), -R(0, 0), R(0, 0), -R(1, 0);  // dR/dphi = R [0 -1; 1 0]
       const Eigen::Vector2d p = P.row(obs[i].led).transpose();
-      const Eigen::Vector2d r = t + R * p - obs[i].q_world;
+      const Eigen::Vector2d r = t + R * p - q_obs[i];
       Eigen::Matrix<double, 2, 3> J;
       J << 1, 0, (dR * p).x(), 0, 1, (dR * p).y();
       H += J.transpose() * W[i] * J;

@@ -106,13 +106,28 @@ std::optional<LedTracker::Hypothesis> LedTracker::evaluate(const std::array<cons
     Eigen::Matrix2d J;
     const std::optional<Eigen::Vector2d> q = camera_.pixelToPlane(s->centre_px, &J);
     if (!q) return std::nullopt;
-    obs.push_back({led, *q, J * s->covariance_px2 * J.transpose()});
+    obs.push_back({led, *q, J * s->covariance_px2 * J.transpose(), camera_.model().rowTimeOffset(s->centre_px.y())});
   }
-  const std::optional<PoseFit> gate = fitPose(leds_body_m_, obs, options_.led_model_sigma_m);
-  if (!gate || gate->chi2 > (obs.size() == 3 ? kChi2Gate3 : kChi2Gate1)) return std::nullopt;
   const bool fresh = track_valid_ && t_s - last_t_s_ <= options_.max_coast_s;
+  // Rolling shutter: the platform's rates at the frame time, from the last pose and this fit
+  // (their mean over the frame interval), iterated from the last velocity; none without a track.
+  Eigen::Vector3d v_world = Eigen::Vector3d::Zero();
+  const bool rolling = camera_.model().rolling_shutter_readout_s > 0 && fresh;
+  if (rolling && have_velocity_) v_world = velocity_;
+  auto rates = [&](const PoseFit& f) -> Eigen::Vector3d {
+    const double dt = t_s - last_t_s_;
+    const Eigen::Vector3d mean = Eigen::Vector3d(f.T_world_body.x - last_pose_.x, f.T_world_body.y - last_pose_.y,
+                                                 se2::wrapToPi(f.T_world_body.phi - last_pose_.phi)) / dt;
+    if (!have_velocity_) return mean;
+    // mean holds at t - dt / 2 and velocity_ at t_last - prev_dt / 2: extrapolated to t.
+    return mean + (mean - velocity_) * (dt / (dt + prev_dt_s_));
+  };
+  std::optional<PoseFit> gate = fitPose(leds_body_m_, obs, options_.led_model_sigma_m, v_world);
+  for (int it = 0; rolling && gate && it < 2; ++it)
+    gate = fitPose(leds_body_m_, obs, options_.led_model_sigma_m, v_world = rates(*gate));
+  if (!gate || gate->chi2 > (obs.size() == 3 ? kChi2Gate3 : kChi2Gate1)) return std::nullopt;
   if (obs.size() < 3 && !fresh) return std::nullopt;
-  std::optional<PoseFit> fit = fitPose(leds_body_m_, obs, 0.0);
+  std::optional<PoseFit> fit = fitPose(leds_body_m_, obs, 0.0, v_world);
   if (!fit) return std::nullopt;
   const double motion = fresh ? motionScore(*fit, t_s) : 0.0;
   if (motion > 1) return std::nullopt;

@@ -54,6 +54,46 @@ std::vector<mrpt::math::TPose2D> exposureSubPoses(
   return out;
 }
 
+// Fraction of a unit-mass 1-D Gaussian (sigma 1 / (sqrt2 k)) around mu in each pixel lo..hi.
+static void pixelMass(int lo, int hi, double mu, double k, std::vector<double>& m) {
+  m.resize(static_cast<size_t>(hi - lo + 1));
+  double e0 = std::erf((lo - 0.5 - mu) * k);
+  for (int i = lo; i <= hi; ++i) {
+    const double e1 = std::erf((i + 0.5 - mu) * k);
+    m[static_cast<size_t>(i - lo)] = 0.5 * (e1 - e0);
+    e0 = e1;
+  }
+}
+
+// An LED spot under a rolling shutter: row r integrates the spot over [t_r - E/2, t_r + E/2],
+// t_r = camera.rowTimeOffset(r), with `samples` mid-sample times.
+static void addRollingSpot(cv::Mat& image, const data::CameraModel& camera, const data::Platform& platform,
+                           const FrameScene& scene, int led, double sigma_px, double peak, int samples) {
+  auto centreAt = [&](double dt) { return projectWorldPoint(camera, ledWorld(platform, scene.T_world_body_at(dt), led)); };
+  Eigen::Vector2d c = centreAt(0.0);
+  for (int it = 0; it < 4; ++it) c = centreAt(camera.rowTimeOffset(c.y()));  // the spot's own row time
+  const int radius = static_cast<int>(std::ceil(5.0 * sigma_px)) + 1;
+  const int r0 = std::max(0, static_cast<int>(std::lround(c.y())) - radius);
+  const int r1 = std::min(image.rows - 1, static_cast<int>(std::lround(c.y())) + radius);
+  const double k = 1.0 / (std::numbers::sqrt2 * sigma_px);
+  const double flux = peak * 2 * std::numbers::pi * sigma_px * sigma_px / samples;
+  thread_local std::vector<double> mx, my;
+  for (int r = r0; r <= r1; ++r) {
+    float* row = image.ptr<float>(r);
+    for (int s = 0; s < samples; ++s) {
+      const double dt = camera.rowTimeOffset(r) + scene.exposure_s * ((s + 0.5) / samples - 0.5);
+      const Eigen::Vector2d cs = centreAt(dt);
+      const int c0 = std::max(0, static_cast<int>(std::lround(cs.x())) - radius);
+      const int c1 = std::min(image.cols - 1, static_cast<int>(std::lround(cs.x())) + radius);
+      if (c0 > c1) continue;
+      pixelMass(r, r, cs.y(), k, my);
+      pixelMass(c0, c1, cs.x(), k, mx);
+      const double fy = flux * my[0];
+      for (int col = c0; col <= c1; ++col) row[col] += static_cast<float>(fy * mx[static_cast<size_t>(col - c0)]);
+    }
+  }
+}
+
 void addSpot(cv::Mat& image, const Eigen::Vector2d& centre_px, double sigma_px, double peak) {
   CV_Assert(image.type() == CV_32FC1);
   const int radius = static_cast<int>(std::ceil(5.0 * sigma_px));
@@ -62,20 +102,10 @@ void addSpot(cv::Mat& image, const Eigen::Vector2d& centre_px, double sigma_px, 
   const int r0 = std::max(0, static_cast<int>(std::lround(centre_px.y())) - radius);
   const int r1 = std::min(image.rows - 1, static_cast<int>(std::lround(centre_px.y())) + radius);
   if (c0 > c1 || r0 > r1) return;
-  // Fraction of a unit-mass 1-D Gaussian falling in [k - 0.5, k + 0.5].
   const double k = 1.0 / (std::numbers::sqrt2 * sigma_px);
-  auto mass = [&](int lo, int hi, double mu, std::vector<double>& m) {
-    m.resize(static_cast<size_t>(hi - lo + 1));
-    double e0 = std::erf((lo - 0.5 - mu) * k);
-    for (int i = lo; i <= hi; ++i) {
-      const double e1 = std::erf((i + 0.5 - mu) * k);
-      m[static_cast<size_t>(i - lo)] = 0.5 * (e1 - e0);
-      e0 = e1;
-    }
-  };
   thread_local std::vector<double> mx, my;
-  mass(c0, c1, centre_px.x(), mx);
-  mass(r0, r1, centre_px.y(), my);
+  pixelMass(c0, c1, centre_px.x(), k, mx);
+  pixelMass(r0, r1, centre_px.y(), k, my);
   const double flux = peak * 2 * std::numbers::pi * sigma_px * sigma_px;
   for (int r = r0; r <= r1; ++r) {
     float* row = image.ptr<float>(r);
@@ -89,6 +119,9 @@ cv::Mat renderFrame(const data::CameraModel& camera, const data::Platform& platf
   if (!(fx.spot_sigma_px > 0)) throw std::invalid_argument("renderFrame: spot_sigma_px must be > 0");
   if (camera.image_width <= 0 || camera.image_height <= 0)
     throw std::invalid_argument("renderFrame: camera has no image size");
+  const bool rolling = camera.rolling_shutter_readout_s > 0;
+  if (rolling && !scene.T_world_body_at)
+    throw std::invalid_argument("renderFrame: a rolling shutter camera needs FrameScene::T_world_body_at");
   const std::vector<mrpt::math::TPose2D> poses =
       exposureSubPoses(scene.T_world_body_exposure, fx.exposure_samples);
   // Reused buffers: page faults on fresh megabyte buffers cost more than the rendering.
@@ -98,6 +131,10 @@ cv::Mat renderFrame(const data::CameraModel& camera, const data::Platform& platf
   const double weight = 1.0 / static_cast<double>(poses.size());
   for (int led = 0; led < 3; ++led) {
     if (!scene.led_visible[static_cast<size_t>(led)]) continue;
+    if (rolling) {
+      addRollingSpot(image, camera, platform, scene, led, fx.spot_sigma_px, fx.led_peak, fx.exposure_samples);
+      continue;
+    }
     for (const mrpt::math::TPose2D& T_world_body : poses)
       addSpot(image, projectWorldPoint(camera, ledWorld(platform, T_world_body, led)),
               fx.spot_sigma_px, fx.led_peak * weight);

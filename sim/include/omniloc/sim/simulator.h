@@ -66,6 +66,7 @@ struct CameraSimParams {
   double distractor_height_m = 1.2;
   double distractor_radius_m = 0.8;
   double distractor_rate_radps = 0.3;
+  double rolling_shutter_readout_s = 0.0;  // data::CameraModel's; 0 = global shutter
 };
 
 // Truth for encoder-based slip detection: a wheel slips DETECTABLY while it slips (|u_i| above

@@ -10,6 +10,10 @@
 // Centre: least-squares fit of b + A exp(-|p - c|^2 / (2 s^2)) over a (2 fit_half + 1)^2 window
 // (Levenberg-Marquardt from the background-subtracted centroid); its covariance is the fit's
 // (J^T J)^-1 scaled by the residual variance, i.e. the expected pixel noise of the centre.
+// Clipped pixels (at the frame's full scale: 255, or 65535 / 256 on the 8-bit scale for 16-bit
+// frames) are censored: they only say "at least full scale", so they add a residual only
+// while the model is below full scale (the zero-noise limit of the Tobit likelihood of
+// cramer_rao.h); deep in saturation the centre then comes from the flanks.
 
 #include <Eigen/Core>
 #include <vector>
@@ -41,6 +45,7 @@ struct DetectorOptions {
   int scan_step = 2;           // full search reads every scan_step-th row and column
   int max_spots = 24;          // brightest candidates kept by a full search
   double max_sigma_px = 6.0;   // fits wider than this (or below 0.3 px) are rejected
+  bool censor_clipped = true;  // clipped pixels as censored (false: taken at face value)
 };
 
 struct DetectorStats {
@@ -58,7 +63,8 @@ std::vector<Spot> detectSpotsNear(const cv::Mat& frame, const Eigen::Vector2d& c
 // Sub-pixel centre of the spot whose brightest pixel is (c, r) of gray_f32 (CV_32FC1, DN on
 // the 8-bit scale; a frame or a patch of it, the result in its coordinates); false when the
 // window leaves the image, the fit fails or its centre leaves the window.
+// full_scale_dn: the clip level of gray_f32 (0 = nothing is clipped).
 bool refineSpot(const cv::Mat& gray_f32, int c, int r, double background,
-                const DetectorOptions& options, Spot& spot);
+                const DetectorOptions& options, Spot& spot, double full_scale_dn = 0);
 
 }  // namespace omniloc::vision

@@ -8,6 +8,9 @@
 // Pose model: q_i = t + R(phi) p_i for LED i at p_i in the body frame; fitPose minimises
 // sum_i r_i^T Cov(q_i)^-1 r_i, r_i = t + R(phi) p_i - q_i (weighted Procrustes start, then
 // Gauss-Newton); covariance of (x, y, phi) = H^-1 at the optimum.
+// Rolling shutter: LED i seen dt_i after the frame time by a platform moving at the world rates
+// v = (vx, vy, omega) is q_i = t + v_xy dt_i + R(phi + omega dt_i) p_i; (t, phi) is the pose
+// at the frame time (v known, dt_i = 0 and v = 0 for a global shutter).
 
 #include <omniloc/data/camera.h>
 
@@ -48,6 +51,7 @@ struct LedObservation {
   int led = 0;                                            // 0..2, row of led_positions
   Eigen::Vector2d q_world = Eigen::Vector2d::Zero();      // on the LED plane [m]
   Eigen::Matrix2d covariance_m2 = Eigen::Matrix2d::Identity();
+  double dt_s = 0.0;                                      // exposure time - frame time (rolling shutter)
 };
 
 struct PoseFit {
@@ -61,6 +65,7 @@ struct PoseFit {
 // pixel noise) - the gates use it to allow for LED-position and calibration errors.
 std::optional<PoseFit> fitPose(const Eigen::Matrix<double, 3, 2>& leds_body_m,
                                const std::vector<LedObservation>& observations,
-                               double extra_sigma_m = 0.0);
+                               double extra_sigma_m = 0.0,
+                               const Eigen::Vector3d& v_world = Eigen::Vector3d::Zero());
 
 }  // namespace omniloc::vision

@@ -13,6 +13,8 @@
 // search otherwise or when tracking fails. Two LEDs give a pose only with a fresh track (their
 // identities from continuity); fewer give none. A track older than max_coast_s is dropped and
 // re-acquired by a full search with all three LEDs.
+// Rolling shutter (camera.yaml's rolling_shutter_readout_s): each LED is placed at its row's
+// time with the platform's rates from the track (led_pose.h); the pose is at the frame time.
 
 #include <omniloc/data/camera.h>
 #include <omniloc/data/platform.h>

@@ -11,12 +11,16 @@
 // exactly over each pixel's area (erf), so that its intensity centroid is the projection. Motion
 // blur: the spot is averaged over `exposure_samples` sub-poses spread evenly (mid-sample times)
 // along the piecewise-linear SE(2) path through T_world_body_exposure.
+// Rolling shutter (camera.rolling_shutter_readout_s > 0, data/camera.h): each pixel row of an
+// LED spot is exposed over its own interval, centred rowTimeOffset(row) after the frame time,
+// so the spot is drawn row by row from FrameScene::T_world_body_at over that row's exposure.
 
 #include <omniloc/data/camera.h>
 #include <omniloc/data/platform.h>
 
 #include <Eigen/Core>
 #include <array>
+#include <functional>
 #include <random>
 #include <vector>
 
@@ -43,6 +47,9 @@ struct FrameScene {
   std::vector<mrpt::math::TPose2D> T_world_body_exposure;  // >= 1 poses spanning the exposure
   std::array<bool, 3> led_visible{true, true, true};       // false = occluded
   std::vector<Eigen::Vector3d> distractors_world;          // moving bright spots this frame [m]
+  // Rolling shutter only: the body pose dt_s after the frame time, and the exposure length.
+  std::function<mrpt::math::TPose2D(double dt_s)> T_world_body_at;
+  double exposure_s = 0.0;
 };
 
 // LED i's centre in the world: T_world_body * led_positions row i, at z = led_height.
@@ -58,7 +65,8 @@ std::vector<mrpt::math::TPose2D> exposureSubPoses(
     const std::vector<mrpt::math::TPose2D>& T_world_body_exposure, int samples);
 
 // The frame: CV_8UC1 (or CV_16UC1 / CV_8UC3 / CV_16UC3 per effects). Throws
-// std::invalid_argument for an empty exposure or non-positive samples or sigma.
+// std::invalid_argument for an empty exposure or non-positive samples or sigma, or a rolling
+// shutter camera without FrameScene::T_world_body_at.
 cv::Mat renderFrame(const data::CameraModel&, const data::Platform&, const FrameScene&,
                     const CameraEffects&, std::mt19937& rng);
 
