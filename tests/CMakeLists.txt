@@ -80,6 +80,10 @@ omniloc_test(test_sim_video
   SOURCES sim/test_sim_video.cpp
   LIBS omniloc::data omniloc::render opencv_videoio opencv_imgproc mrpt::poses nlohmann_json::nlohmann_json)
 add_dependencies(test_sim_video omniloc)
+# camera effects on simulated recordings against the Cramer-Rao bound (issue 16)
+omniloc_test(test_camera_effects
+  SOURCES sim/test_camera_effects.cpp
+  LIBS omniloc::sim omniloc::vision omniloc::render opencv_core fmt::fmt)
 # fused trajectory and online estimator (issue 6)
 omniloc_test(test_fused
   SOURCES fusion/test_smoother.cpp fusion/test_online_estimator.cpp fusion/test_increments_fold.cpp

@@ -22,6 +22,8 @@
 
 #include <fmt/format.h>
 
+#include "camera_effects.h"
+
 namespace omniloc::sim {
 namespace {
 
@@ -126,9 +128,7 @@ ClosedLoopResult runClosedLoop(const ScenarioConfig& scenario_in, const ClosedLo
   const data::CameraModel cam_model = simCamera(sc);
   std::unique_ptr<vision::PoseTracker> tracker;
   if (cfg.camera.render_and_track) tracker = vision::makePoseTracker(cam_model, nom);
-  render::CameraEffects fx;
-  fx.reflections_world = sc.camera.reflections_world;
-  fx.noise_sigma = sc.camera.noise_sigma;
+  const render::CameraEffects fx = cameraEffects(sc.camera);
   const int exposure_steps = std::max(1, static_cast<int>(std::lround(sc.camera.exposure_s / dt)));
   data::Trajectory recent;  // truth of the last 50 ms
   std::deque<const CameraFrame*> exposing;
@@ -245,7 +245,8 @@ ClosedLoopResult runClosedLoop(const ScenarioConfig& scenario_in, const ClosedLo
         const uint32_t k = static_cast<uint32_t>(delivered_count++);
         std::seed_seq seq{static_cast<uint32_t>(sc.seed), static_cast<uint32_t>(sc.seed >> 32), k};
         std::mt19937 frame_rng(seq);
-        const cv::Mat image = render::renderFrame(cam_model, nom, scene, fx, frame_rng);
+        cv::Mat image = render::renderFrame(cam_model, nom, scene, fx, frame_rng);
+        if (sc.camera.codec == VideoCodec::kMjpg) image = mjpgLuma(image, sc.camera.mjpg_quality);
         const vision::TrackResult tr = tracker->track(image, f.t_capture_s);
         if (!tr.has_pose()) {
           ++out.tracker_failures;

@@ -1,8 +1,10 @@
 // --config FILE: `key: value` lines, '#' starts a comment; values are numbers or
-// comma-separated lists of numbers. Every key is checked for count and range.
+// comma-separated lists of numbers, or one word of a key's list (video_codec). Every key is
+// checked for count and range.
 #include <omniloc/data/error.h>
 #include <omniloc/sim/simulator.h>
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <fstream>
@@ -11,6 +13,7 @@
 #include <map>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 namespace omniloc::sim {
 namespace {
@@ -27,6 +30,7 @@ struct Key {
   double lo, hi;         // closed range of each value
   const char* help;
   std::function<void(ScenarioConfig&, const std::vector<double>&)> apply;
+  std::vector<std::string> words = {};  // non-empty: the value is one of these, passed as its index
 };
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
@@ -62,6 +66,15 @@ const std::map<std::string, Key>& keys() {
       {"camera_noise", {1, 0.0, 50.0, "sensor noise sigma [DN]", [](ScenarioConfig& c, const std::vector<double>& v) { c.camera.noise_sigma = v[0]; }}},
       {"random_occlusion", {1, 0.0, 1.0, "1: one seeded 0.6 s occlusion of a random LED", [](ScenarioConfig& c, const std::vector<double>& v) { c.camera.random_occlusion = v[0] != 0; }}},
       {"drop_probability", {1, 0.0, 0.5, "probability that a frame is dropped", [](ScenarioConfig& c, const std::vector<double>& v) { c.camera.drop_probability = v[0]; }}},
+      {"camera_exposure", {1, 1e-4, 0.1, "exposure time (motion blur) [s]", [](ScenarioConfig& c, const std::vector<double>& v) { c.camera.exposure_s = v[0]; }}},
+      {"led_peak", {1, 1.0, 1e4, "LED spot peak at gain 1 [DN, 8-bit scale; > 255 saturates]", [](ScenarioConfig& c, const std::vector<double>& v) { c.camera.led_peak_dn = v[0]; }}},
+      {"spot_sigma", {1, 0.3, 10.0, "LED spot sigma before motion blur [px]", [](ScenarioConfig& c, const std::vector<double>& v) { c.camera.spot_sigma_px = v[0]; }}},
+      {"blooming", {1, 0.0, 1.0, "1: charge above the full well (255 DN) spills along the column", [](ScenarioConfig& c, const std::vector<double>& v) { c.camera.blooming = v[0] != 0; }}},
+      {"vignetting", {1, 0.0, 1.0, "a of the gain 1 - a (1 - cos^4 field angle); 0 off, 1 cos^4", [](ScenarioConfig& c, const std::vector<double>& v) { c.camera.vignetting = v[0]; }}},
+      {"camera_gain", {1, 0.01, 100.0, "amplifier gain (before noise)", [](ScenarioConfig& c, const std::vector<double>& v) { c.camera.gain = v[0]; }}},
+      {"bit_depth", {1, 8.0, 16.0, "8 or 16: frame depth (16: in-memory frames only: no video, no mjpg)", [](ScenarioConfig& c, const std::vector<double>& v) { c.camera.bit_depth = static_cast<int>(v[0]); }}},
+      {"video_codec", {1, 0.0, 1.0, "ffv1: frames as rendered; mjpg: through JPEG at mjpg_quality as a USB camera sends them", [](ScenarioConfig& c, const std::vector<double>& v) { c.camera.codec = v[0] == 0 ? VideoCodec::kFfv1 : VideoCodec::kMjpg; }, {"ffv1", "mjpg"}}},
+      {"mjpg_quality", {1, 1.0, 100.0, "JPEG quality of video_codec mjpg", [](ScenarioConfig& c, const std::vector<double>& v) { c.camera.mjpg_quality = static_cast<int>(v[0]); }}},
       {"occlusion", {3, 0.0, kInf, "t_start, t_end [s], LED 1..3 (repeatable)", [](ScenarioConfig& c, const std::vector<double>& v) { c.camera.occlusions.push_back({v[0], v[1], static_cast<int>(v[2])}); }}},
   };
   return k;
@@ -80,7 +93,7 @@ void applyConfigFile(ScenarioConfig& config, const std::filesystem::path& path) 
   std::ifstream in(path);
   if (!in) throw data::InputError(file, 0, "", "cannot open file");
   std::string raw;
-  int line_no = 0, mu_line = 0, jitter_line = 0;
+  int line_no = 0, mu_line = 0, jitter_line = 0, bit_depth_line = 0;
   while (std::getline(in, raw)) {
     ++line_no;
     const std::string line = trim(raw.substr(0, raw.find('#')));
@@ -94,6 +107,14 @@ void applyConfigFile(ScenarioConfig& config, const std::filesystem::path& path) 
     std::vector<double> values;
     const std::string text = line.substr(colon + 1);
     size_t pos = 0;
+    if (!key.words.empty()) {
+      const std::string word = trim(text);
+      const auto w = std::find(key.words.begin(), key.words.end(), word);
+      if (w == key.words.end())
+        throw data::InputError(file, line_no, name, fmt::format("expected one of {}, got \"{}\"", fmt::join(key.words, ", "), word));
+      values.push_back(static_cast<double>(w - key.words.begin()));
+      pos = text.size() + 1;
+    }
     while (pos <= text.size()) {
       const size_t comma = std::min(text.find(',', pos), text.size());
       const std::string item = trim(text.substr(pos, comma - pos));
@@ -118,18 +139,23 @@ void applyConfigFile(ScenarioConfig& config, const std::filesystem::path& path) 
       if (!(values[1] > values[0])) throw data::InputError(file, line_no, name, "t_end must exceed t_start");
       if (values[2] != 1 && values[2] != 2 && values[2] != 3) throw data::InputError(file, line_no, name, "LED must be 1, 2 or 3");
     }
-    if (name == "physics_substeps" && values[0] != std::floor(values[0]))
+    if ((name == "physics_substeps" || name == "mjpg_quality") && values[0] != std::floor(values[0]))
       throw data::InputError(file, line_no, name, fmt::format("expected an integer, got {}", values[0]));
     if (name == "encoder_rate" && std::abs(1000.0 / values[0] - std::round(1000.0 / values[0])) > 1e-9)
       throw data::InputError(file, line_no, name, fmt::format("{} Hz does not divide the 1 kHz physics rate", values[0]));
-    for (const char* flag : {"ideal_servos", "true_geometry_targets", "random_occlusion", "powered_wheels", "encoder_random_start"})
+    if (name == "bit_depth" && values[0] != 8 && values[0] != 16)
+      throw data::InputError(file, line_no, name, fmt::format("expected 8 or 16, got {}", values[0]));
+    for (const char* flag : {"blooming", "ideal_servos", "true_geometry_targets", "random_occlusion", "powered_wheels", "encoder_random_start"})
       if (name == flag)
         for (double v : values)
           if (v != 0 && v != 1) throw data::InputError(file, line_no, name, fmt::format("expected 0 or 1, got {}", v));
     key.apply(config, values);
     if (name == "mu_static" || name == "mu_kinetic") mu_line = line_no;
     if (name == "encoder_jitter" || name == "encoder_rate") jitter_line = line_no;
+    if (name == "bit_depth" || name == "video_codec") bit_depth_line = line_no;
   }
+  if (config.camera.bit_depth == 16 && config.camera.codec == VideoCodec::kMjpg)
+    throw data::InputError(file, bit_depth_line, "bit_depth", "16 with video_codec mjpg: JPEG frames are 8-bit");
   if (!(2.0 * config.encoders.jitter_s * config.encoders.rate_hz < 1.0))
     throw data::InputError(file, jitter_line, "encoder_jitter",
                            fmt::format("{} s must stay below half the logging period ({} Hz)", config.encoders.jitter_s, config.encoders.rate_hz));

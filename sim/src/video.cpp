@@ -8,8 +8,13 @@
 #include <future>
 #include <random>
 #include <stdexcept>
+#include <vector>
 
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
+
+#include "camera_effects.h"
 
 namespace omniloc::sim {
 
@@ -21,9 +26,7 @@ Eigen::Vector3d distractorWorld(const CameraSimParams& cam, double t) {
 }
 
 cv::Mat renderSimFrame(const ScenarioConfig& c, const SimResult& r, const data::CameraModel& camera, size_t k) {
-  render::CameraEffects fx;
-  fx.reflections_world = c.camera.reflections_world;
-  fx.noise_sigma = c.camera.noise_sigma;
+  const render::CameraEffects fx = cameraEffects(c.camera);
   const int steps = std::max(1, static_cast<int>(std::lround(c.camera.exposure_s / c.dt_s)));
   const double t = r.frames.t_camera_s[k] + c.camera.time_offset_s;  // exposure middle, encoder clock
   render::FrameScene scene;
@@ -39,7 +42,19 @@ cv::Mat renderSimFrame(const ScenarioConfig& c, const SimResult& r, const data::
   // Frame k: its own noise generator (seed, k), so the video does not depend on threading.
   std::seed_seq seq{static_cast<uint32_t>(c.seed), static_cast<uint32_t>(c.seed >> 32), static_cast<uint32_t>(k)};
   std::mt19937 rng(seq);
-  return render::renderFrame(camera, c.nominal, scene, fx, rng);
+  const cv::Mat image = render::renderFrame(camera, c.nominal, scene, fx, rng);
+  return c.camera.codec == VideoCodec::kMjpg ? mjpgLuma(image, c.camera.mjpg_quality) : image;
+}
+
+cv::Mat mjpgLuma(const cv::Mat& gray, int quality, size_t* jpeg_bytes) {
+  CV_Assert(gray.type() == CV_8UC1);
+  cv::Mat bgr;
+  cv::cvtColor(gray, bgr, cv::COLOR_GRAY2BGR);  // a USB camera's colour frame: white LEDs, neutral chroma
+  std::vector<uchar> jpeg;
+  if (!cv::imencode(".jpg", bgr, jpeg, {cv::IMWRITE_JPEG_QUALITY, quality}))
+    throw std::runtime_error("mjpgLuma: JPEG encoding failed");
+  if (jpeg_bytes) *jpeg_bytes = jpeg.size();
+  return cv::imdecode(jpeg, cv::IMREAD_GRAYSCALE);
 }
 
 size_t writeVideo(const ScenarioConfig& c, const SimResult& r, const std::filesystem::path& out, bool progress) {
@@ -47,6 +62,9 @@ size_t writeVideo(const ScenarioConfig& c, const SimResult& r, const std::filesy
   const data::CameraModel camera = simCamera(c);
   data::writeCamera(camera, out / "camera.yaml");
   const std::filesystem::path path = out / "video.mkv";
+  if (c.camera.bit_depth != 8)
+    throw std::runtime_error(path.string() + ": bit_depth " + std::to_string(c.camera.bit_depth) +
+                             ": OpenCV 4.6's FFmpeg writer takes 8-bit frames only (16-bit frames: renderSimFrame)");
   cv::VideoWriter writer(path.string(), cv::CAP_FFMPEG, cv::VideoWriter::fourcc('F', 'F', 'V', '1'), c.camera.fps,
                          cv::Size(camera.image_width, camera.image_height), false);
   if (!writer.isOpened()) throw std::runtime_error(path.string() + ": cannot open an FFV1 video writer");

@@ -84,9 +84,93 @@ void addSpot(cv::Mat& image, const Eigen::Vector2d& centre_px, double sigma_px, 
   }
 }
 
+void bloom(cv::Mat& charge, double full_well_dn) {
+  CV_Assert(charge.type() == CV_32FC1);
+  if (!(full_well_dn > 0)) throw std::invalid_argument("bloom: full_well_dn must be > 0");
+  double max_charge = 0;
+  cv::minMaxLoc(charge, nullptr, &max_charge);
+  if (max_charge <= full_well_dn) return;
+  constexpr double kResidualDn = 1e-6;  // spilling stops when every excess is below this
+  constexpr int kMaxSweeps = 100000;
+  std::vector<double> q(static_cast<size_t>(charge.rows));
+  for (int c = 0; c < charge.cols; ++c) {
+    bool over = false;
+    for (int r = 0; r < charge.rows; ++r) {
+      q[static_cast<size_t>(r)] = charge.at<float>(r, c);
+      over = over || q[static_cast<size_t>(r)] > full_well_dn;
+    }
+    if (!over) continue;
+    // Gauss-Seidel sweeps, alternately down and up the column: each full pixel keeps the well
+    // and passes half its excess to each vertical neighbour (past the first / last row: lost).
+    const int n = charge.rows;
+    for (int sweep = 0; sweep < kMaxSweeps; ++sweep) {
+      bool moved = false;
+      for (int i = 0; i < n; ++i) {
+        const int r = (sweep % 2 == 0) ? i : n - 1 - i;
+        double& qr = q[static_cast<size_t>(r)];
+        if (qr <= full_well_dn + kResidualDn) continue;
+        const double half = 0.5 * (qr - full_well_dn);
+        qr = full_well_dn;
+        if (r > 0) q[static_cast<size_t>(r - 1)] += half;
+        if (r + 1 < n) q[static_cast<size_t>(r + 1)] += half;
+        moved = true;
+      }
+      if (!moved) break;
+    }
+    for (int r = 0; r < n; ++r) charge.at<float>(r, c) = static_cast<float>(q[static_cast<size_t>(r)]);
+  }
+}
+
+cv::Mat vignettingGain(const data::CameraModel& camera, double strength) {
+  const int w = camera.image_width, h = camera.image_height;
+  cv::Mat K, D;
+  K = (cv::Mat_<double>(3, 3) << camera.camera_matrix(0, 0), camera.camera_matrix(0, 1),
+       camera.camera_matrix(0, 2), 0, camera.camera_matrix(1, 1), camera.camera_matrix(1, 2), 0, 0, 1);
+  D = (cv::Mat_<double>(1, 5) << camera.distortion[0], camera.distortion[1], camera.distortion[2],
+       camera.distortion[3], camera.distortion[4]);
+  std::vector<cv::Point2d> px, xn;
+  px.reserve(static_cast<size_t>(w * h));
+  for (int r = 0; r < h; ++r)
+    for (int c = 0; c < w; ++c) px.emplace_back(c, r);
+  cv::undistortPoints(px, xn, K, D, cv::noArray(), cv::noArray(),
+                      cv::TermCriteria(cv::TermCriteria::COUNT, 30, 0));
+  cv::Mat gain(h, w, CV_32FC1);
+  for (int r = 0; r < h; ++r)
+    for (int c = 0; c < w; ++c) {
+      const cv::Point2d& x = xn[static_cast<size_t>(r * w + c)];
+      const double cos2 = 1.0 / (1.0 + x.x * x.x + x.y * x.y);  // cos^2 of the field angle
+      gain.at<float>(r, c) = static_cast<float>(1.0 - strength * (1.0 - cos2 * cos2));
+    }
+  return gain;
+}
+
+namespace {
+// vignettingGain of the last camera and strength this thread rendered (undistorting every pixel
+// costs about as much as rendering a few hundred frames).
+const cv::Mat& cachedVignettingGain(const data::CameraModel& camera, double strength) {
+  struct Cache {
+    Eigen::Matrix3d K = Eigen::Matrix3d::Zero();
+    Eigen::Matrix<double, 5, 1> d = Eigen::Matrix<double, 5, 1>::Zero();
+    int w = 0, h = 0;
+    double strength = -1;
+    cv::Mat gain;
+  };
+  thread_local Cache cache;
+  if (cache.gain.empty() || cache.K != camera.camera_matrix || cache.d != camera.distortion ||
+      cache.w != camera.image_width || cache.h != camera.image_height || cache.strength != strength) {
+    cache.gain = vignettingGain(camera, strength);
+    cache.K = camera.camera_matrix, cache.d = camera.distortion;
+    cache.w = camera.image_width, cache.h = camera.image_height, cache.strength = strength;
+  }
+  return cache.gain;
+}
+}  // namespace
+
 cv::Mat renderFrame(const data::CameraModel& camera, const data::Platform& platform,
                     const FrameScene& scene, const CameraEffects& fx, std::mt19937& rng) {
   if (!(fx.spot_sigma_px > 0)) throw std::invalid_argument("renderFrame: spot_sigma_px must be > 0");
+  if (!(fx.vignetting >= 0 && fx.vignetting <= 1)) throw std::invalid_argument("renderFrame: vignetting must be in [0, 1]");
+  if (fx.blooming && !(fx.full_well_dn > 0)) throw std::invalid_argument("renderFrame: full_well_dn must be > 0");
   if (camera.image_width <= 0 || camera.image_height <= 0)
     throw std::invalid_argument("renderFrame: camera has no image size");
   const std::vector<mrpt::math::TPose2D> poses =
@@ -106,6 +190,8 @@ cv::Mat renderFrame(const data::CameraModel& camera, const data::Platform& platf
     addSpot(image, projectWorldPoint(camera, p), fx.spot_sigma_px, fx.reflection_peak);
   for (const Eigen::Vector3d& p : scene.distractors_world)
     addSpot(image, projectWorldPoint(camera, p), fx.spot_sigma_px, fx.distractor_peak);
+  if (fx.vignetting != 0.0) cv::multiply(image, cachedVignettingGain(camera, fx.vignetting), image);
+  if (fx.blooming) bloom(image, fx.full_well_dn);
   if (fx.gain != 1.0) cv::multiply(image, cv::Scalar(fx.gain), image);
   if (fx.noise_sigma > 0) {
     cv::RNG cv_rng((static_cast<uint64_t>(rng()) << 32) | rng());

@@ -53,12 +53,26 @@ struct ArmMove {
   Eigen::Vector2d arm_com_body_m;
 };
 
+// The frames writeVideo stores (FFV1, lossless, video.mkv): as rendered, or as an MJPG USB
+// camera delivers them (mjpgLuma: JPEG at mjpg_quality, colour, 4:2:0, decoded to the luma the
+// tracker uses).
+enum class VideoCodec { kFfv1, kMjpg };
+
 struct CameraSimParams {
   double fps = 30.0;
   double exposure_s = 0.008;
   double time_offset_s = 0.0375;    // t_encoder = t_camera + offset
   double drop_probability = 0.01;
   double noise_sigma = 2.0;          // sensor noise [DN, 8-bit scale]
+  // Image effects (render/camera_render.h; defaults = render::CameraEffects'):
+  double led_peak_dn = 180;          // LED spot peak at gain 1 [DN, 8-bit scale]; > 255 saturates
+  double spot_sigma_px = 1.3;        // LED spot sigma before motion blur
+  bool blooming = false;             // charge above the full well (255 DN) spills along the column
+  double vignetting = 0.0;           // strength a of V = 1 - a (1 - cos^4 field angle)
+  double gain = 1.0;                 // amplifier gain
+  int bit_depth = 8;                 // 8 or 16 (renderSimFrame only: writeVideo writes 8-bit)
+  VideoCodec codec = VideoCodec::kFfv1;
+  int mjpg_quality = 90;             // JPEG quality 1..100 of VideoCodec::kMjpg
   std::vector<Interval> occlusions;  // LED occlusions, encoder clock (--config)
   bool random_occlusion = true;      // plus one seeded 0.6 s occlusion of a random LED
   // Static reflections (world [m]) and a bright distractor circling at distractor_height_m.
@@ -151,14 +165,24 @@ void writeDataset(const ScenarioConfig& config, const SimResult& result, const s
 std::string truthJson(const ScenarioConfig& config, const SimResult& result);
 
 // Renders the delivered frames (omniloc::render, default ceiling camera) into out/video.mkv
-// (FFV1, lossless) and writes out/camera.yaml; returns the frames written. `progress` draws
-// a bar on stderr. Throws std::runtime_error when the video cannot be written.
+// (FFV1, lossless, gray: the frames of renderSimFrame, so with VideoCodec::kMjpg after mjpgLuma) and
+// writes out/camera.yaml; returns the frames written. `progress` draws a bar on stderr. Throws
+// std::runtime_error when the video cannot be written and for bit_depth 16 (OpenCV 4.6's FFmpeg
+// writer takes no 16-bit frames).
+// Why not an MJPG .avi: OpenCV 4.6's FFmpeg writer ignores VIDEOWRITER_PROP_QUALITY, and its own
+// MJPEG writer (cv::CAP_OPENCV_MJPEG) truncates the entropy-coded data of some frames (libjpeg:
+// "premature end of data segment", the last 8 rows wrong; opencv/opencv#24171).
 size_t writeVideo(const ScenarioConfig& config, const SimResult& result, const std::filesystem::path& out,
                   bool progress);
+// An MJPG camera's frame as the tracker sees it: `gray` (CV_8UC1) as a colour frame (B = G = R),
+// JPEG-encoded by libjpeg at `quality` (1..100; colour: 4:2:0 chroma), decoded to its luma Y
+// (what vision::VideoReader's mjpg_luma path decodes). jpeg_bytes: the JPEG's size.
+cv::Mat mjpgLuma(const cv::Mat& gray, int quality, size_t* jpeg_bytes = nullptr);
 // The ceiling camera of writeVideo.
 data::CameraModel simCamera(const ScenarioConfig& config);
 // Delivered frame k of `result` (0-based row of result.frames) exactly as writeVideo renders
-// it (noise seeded by (seed, k)); CV_8UC1. Used by writeVideo and by live rendering.
+// it (noise seeded by (seed, k); with VideoCodec::kMjpg through mjpgLuma); CV_8UC1, CV_16UC1
+// with bit_depth 16. Used by writeVideo and by live rendering.
 cv::Mat renderSimFrame(const ScenarioConfig& config, const SimResult& result, const data::CameraModel& camera,
                        size_t k);
 // Distractor position at time t (encoder clock).

@@ -5,8 +5,19 @@
 // z = led_height; p_camera = T_camera_world * p_world; pixels follow OpenCV (pinhole, 5-coefficient
 // distortion k1 k2 p1 p2 k3, pixel (c, r) centred at u = c, v = r, covering [c-0.5, c+0.5]).
 //
-// Image model (DN on the 8-bit scale): I = gain * (background + sum of spots) + N(0, noise_sigma),
-// rounded and saturated (8-bit: [0, 255]; 16-bit: x256, [0, 65535]). A spot is an isotropic
+// Image model (DN on the 8-bit scale), in the order a camera forms it:
+//   light  L = V(u, v) * (background + sum of spots)        (optics: vignetting V)
+//   charge Q = bloom(L)                                       (sensor: full well, blooming)
+//   I = round_sat(gain * Q + N(0, noise_sigma))               (amplifier, read noise, ADC)
+// round_sat rounds and saturates (8-bit: [0, 255]; 16-bit: x256, [0, 65535]): a spot whose
+// peak exceeds full scale clips there (saturation). Effects, each off by default:
+// - vignetting: V = 1 - a (1 - cos^4 theta), theta the pixel's field angle (its undistorted ray
+//   against the optical axis), a = CameraEffects::vignetting (1: the natural cos^4 law).
+// - blooming: a pixel's charge above the full well (full_well_dn) spills into its two vertical
+//   neighbours of the same column, half to each, repeated until no pixel exceeds the well (as
+//   CCD / CMOS columns bloom); charge is conserved except what spills past the top or bottom
+//   row. Off: charge above the well stays where it is and only the ADC clips it.
+// Rolling shutter is not modelled (every row sees the same exposure). A spot is an isotropic
 // Gaussian of peak `peak` and sigma `spot_sigma_px` centred at the projected point, integrated
 // exactly over each pixel's area (erf), so that its intensity centroid is the projection. Motion
 // blur: the spot is averaged over `exposure_samples` sub-poses spread evenly (mid-sample times)
@@ -30,7 +41,10 @@ struct CameraEffects {            // defaults: a realistic 640x480 ceiling camer
   double led_peak = 180;          // peak DN at gain 1 (8-bit scale)
   double background = 15;         // DN
   double noise_sigma = 2.0;       // DN, Gaussian sensor noise (0 = none)
-  double gain = 1.0;
+  double gain = 1.0;               // amplifier gain applied to the charge (before noise)
+  double vignetting = 0.0;        // a of V = 1 - a (1 - cos^4 theta); 0 = off, 1 = cos^4
+  bool blooming = false;          // charge above full_well_dn spills along the column
+  double full_well_dn = 255.0;    // pixel well [DN at gain 1]; blooming only
   int exposure_samples = 8;       // sub-poses integrated over the exposure (motion blur)
   bool sixteen_bit = false;       // CV_16UC1 (DN scaled x256) instead of CV_8UC1
   bool colour = false;            // 3-channel BGR (gray replicated) instead of one channel
@@ -58,9 +72,16 @@ std::vector<mrpt::math::TPose2D> exposureSubPoses(
     const std::vector<mrpt::math::TPose2D>& T_world_body_exposure, int samples);
 
 // The frame: CV_8UC1 (or CV_16UC1 / CV_8UC3 / CV_16UC3 per effects). Throws
-// std::invalid_argument for an empty exposure or non-positive samples or sigma.
+// std::invalid_argument for an empty exposure, non-positive samples or sigma,
+// vignetting outside [0, 1] or (with blooming) a non-positive full well.
 cv::Mat renderFrame(const data::CameraModel&, const data::Platform&, const FrameScene&,
                     const CameraEffects&, std::mt19937& rng);
+
+// Blooming of a CV_32FC1 charge image at full_well_dn (the model above), in place.
+void bloom(cv::Mat& charge_f32, double full_well_dn);
+
+// The vignetting gain V of every pixel (CV_32FC1, camera image size) for strength a.
+cv::Mat vignettingGain(const data::CameraModel&, double strength);
 
 // Adds one pixel-integrated Gaussian spot to a CV_32FC1 image (cost ~ spot area).
 void addSpot(cv::Mat& image_f32, const Eigen::Vector2d& centre_px, double sigma_px, double peak);
