@@ -10,6 +10,7 @@
 // on clipped spots the Gaussian fit's residual carries the clipped core's misfit, which inflates
 // it (a factor 2 at 1.3 x full scale).
 #include <omniloc/data/camera.h>
+#include <omniloc/data/error.h>
 #include <omniloc/data/frames.h>
 #include <omniloc/data/metrics.h>
 #include <omniloc/data/platform.h>
@@ -225,6 +226,45 @@ TEST(CameraEffects, MjpgQualityChangesTheError) {
     EXPECT_LT(bytes, previous_bytes) << quality;
     previous_rms = rms, previous_bytes = bytes;
   }
+}
+
+// The camera keys of `omniloc sim --config` set CameraSimParams; bad values name file, line and key.
+TEST(CameraEffects, ConfigKeysSetTheCameraAndReportBadValues) {
+  test::TempDir dir;
+  sim::ScenarioConfig c = sim::makeScenario("square", 1);
+  const sim::CameraSimParams defaults = c.camera;
+  EXPECT_EQ(defaults.codec, sim::VideoCodec::kFfv1);
+  EXPECT_EQ(defaults.led_peak_dn, render::CameraEffects{}.led_peak);  // the renderer's defaults
+  EXPECT_EQ(defaults.spot_sigma_px, render::CameraEffects{}.spot_sigma_px);
+  EXPECT_EQ(defaults.gain, render::CameraEffects{}.gain);
+  EXPECT_EQ(defaults.vignetting, render::CameraEffects{}.vignetting);
+  EXPECT_EQ(defaults.blooming, render::CameraEffects{}.blooming);
+  sim::applyConfigFile(c, dir.write("cam.yaml", "camera_exposure: 0.004\nled_peak: 331.5\nspot_sigma: 1.6\nblooming: 1\n"
+                                                "vignetting: 0.5\ncamera_gain: 0.7\nvideo_codec: mjpg  # USB\n"
+                                                "mjpg_quality: 75\n"));
+  EXPECT_EQ(c.camera.exposure_s, 0.004);
+  EXPECT_EQ(c.camera.led_peak_dn, 331.5);
+  EXPECT_EQ(c.camera.spot_sigma_px, 1.6);
+  EXPECT_TRUE(c.camera.blooming);
+  EXPECT_EQ(c.camera.vignetting, 0.5);
+  EXPECT_EQ(c.camera.gain, 0.7);
+  EXPECT_EQ(c.camera.codec, sim::VideoCodec::kMjpg);
+  EXPECT_EQ(c.camera.mjpg_quality, 75);
+  auto error = [&](const std::string& text) {
+    sim::ScenarioConfig d = sim::makeScenario("square", 1);
+    try {
+      sim::applyConfigFile(d, dir.write("bad.yaml", text));
+    } catch (const data::InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  const std::string bad = (dir.path() / "bad.yaml").string();
+  EXPECT_EQ(error("\nvideo_codec: h264\n"), bad + ":2: video_codec: expected one of ffv1, mjpg, got \"h264\"");
+  EXPECT_EQ(error("mjpg_quality: 90.5\n"), bad + ":1: mjpg_quality: expected an integer, got 90.5");
+  EXPECT_EQ(error("bit_depth: 12\n"), bad + ":1: bit_depth: expected 8 or 16, got 12");
+  EXPECT_EQ(error("blooming: 2\n"), bad + ":1: blooming: 2 outside [0, 1]");
+  EXPECT_EQ(error("bit_depth: 16\nvideo_codec: mjpg\n"), bad + ":2: bit_depth: 16 with video_codec mjpg: JPEG frames are 8-bit");
 }
 
 // The effect-by-effect table of docs/vision.md "Camera effects" (seeds 1-3, each 9 s of
