@@ -31,6 +31,7 @@
 #include <utility>
 #include <vector>
 #include <numbers>
+#include <random>
 #include <string>
 
 #include <fmt/format.h>
@@ -265,6 +266,35 @@ TEST(CameraEffects, ConfigKeysSetTheCameraAndReportBadValues) {
   EXPECT_EQ(error("bit_depth: 12\n"), bad + ":1: bit_depth: expected 8 or 16, got 12");
   EXPECT_EQ(error("blooming: 2\n"), bad + ":1: blooming: 2 outside [0, 1]");
   EXPECT_EQ(error("bit_depth: 16\nvideo_codec: mjpg\n"), bad + ":2: bit_depth: 16 with video_codec mjpg: JPEG frames are 8-bit");
+}
+
+// Defaults render as before the effect keys existed: renderSimFrame's frames are those of the
+// CameraEffects the simulator used then (renderer defaults, the scenario's reflections and noise).
+TEST(CameraEffects, DefaultKeysRenderAsBefore) {
+  sim::ScenarioConfig c = sim::makeScenario("square", 7);
+  c.duration_s = 1.0;
+  const sim::SimResult r = sim::simulate(c);
+  const data::CameraModel camera = sim::simCamera(c);
+  for (size_t k = 0; k < r.frames.size(); k += 7) {
+    render::CameraEffects fx;
+    fx.reflections_world = c.camera.reflections_world;
+    fx.noise_sigma = c.camera.noise_sigma;
+    render::FrameScene scene;
+    const int steps = static_cast<int>(std::lround(c.camera.exposure_s / c.dt_s));
+    const double t = r.frames.t_camera_s[k] + c.camera.time_offset_s;
+    for (int i = 0; i <= steps; ++i) {
+      mrpt::math::TPose2D pose;
+      ASSERT_TRUE(data::interpolate(r.truth_1khz, t - 0.5 * c.camera.exposure_s + c.camera.exposure_s * i / steps, pose));
+      scene.T_world_body_exposure.push_back(pose);
+    }
+    for (const sim::Interval& o : r.occlusions)
+      if (t >= o.t_start_s && t <= o.t_end_s) scene.led_visible[static_cast<size_t>(o.index - 1)] = false;
+    scene.distractors_world = {sim::distractorWorld(c.camera, t)};
+    std::seed_seq seq{static_cast<uint32_t>(c.seed), static_cast<uint32_t>(c.seed >> 32), static_cast<uint32_t>(k)};
+    std::mt19937 rng(seq);
+    const cv::Mat before = render::renderFrame(camera, c.nominal, scene, fx, rng);
+    EXPECT_EQ(cv::norm(sim::renderSimFrame(c, r, camera, k), before, cv::NORM_INF), 0.0) << "frame " << k;
+  }
 }
 
 // The effect-by-effect table of docs/vision.md "Camera effects" (seeds 1-3, each 9 s of
