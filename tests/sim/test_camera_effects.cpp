@@ -8,7 +8,7 @@
 // true pose, for the LEDs the tracker used. The tracker's own bound (TrackResult::pose_bound,
 // the `omniloc track --log` crb_* columns) is computed from the fitted spots and reported too:
 // on clipped spots the Gaussian fit's residual carries the clipped core's misfit, which inflates
-// it (a factor 2 at 1.3 x full scale).
+// it (3.8 times the true bound at 1.3 x full scale).
 #include <omniloc/data/camera.h>
 #include <omniloc/data/error.h>
 #include <omniloc/data/frames.h>
