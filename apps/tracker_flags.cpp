@@ -24,6 +24,9 @@ void addTrackerFlags(CLI::App* cmd, vision::TrackerOptions& t) {
       ->capture_default_str()->check(CLI::Range(2, 200))->group(group);
   cmd->add_option("--track-max-coast", t.max_coast_s, "Track age beyond which it is dropped [s]")
       ->capture_default_str()->check(CLI::PositiveNumber)->group(group);
+  cmd->add_option("--track-censor-margin", t.detector.censor_margin_dn,
+                  "Pixels within this of full scale count as clipped in the spot fit (\"at least this bright\") [DN, 8-bit scale]")
+      ->capture_default_str()->check(CLI::Range(0.0, 100.0))->group(group);
 }
 
 }  // namespace omniloc::apps

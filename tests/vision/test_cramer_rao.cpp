@@ -82,8 +82,8 @@ TEST(CramerRao, DetectorAgainstTheCentreBound) {
                mc.bound_px, mc.spread_px / mc.bound_px, mc.bias_px, mc.found, mc.trials);
   EXPECT_EQ(free.found, free.trials);
   EXPECT_EQ(clipped.found, clipped.trials);
-  // Measured 2026-12-22 (400 spots each; the ratio's own Monte Carlo sd is ~4 %): 0.973, 0.993
-  // (1.028 before censoring), 0.968, 0.999 at 4 x full scale; the face-value fit (peak printed
+  // Measured 2026-12-22 (400 spots each; the ratio's own Monte Carlo sd is ~4 %): 0.973, 1.003
+  // (1.028 at face value), 0.968, 1.016 at 4 x full scale; the face-value fit (peak printed
   // negative) 13.9 with a 0.14 px bias.
   EXPECT_NEAR(free.spread_px / free.bound_px, 1.0, 0.12);
   EXPECT_NEAR(small.spread_px / small.bound_px, 1.0, 0.12);

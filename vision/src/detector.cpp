@@ -150,8 +150,10 @@ bool fitSpot(const cv::Mat& g, int c, int r, double background, const DetectorOp
     }
   if (!(sw > 0)) return false;
   double u = su / sw, v = sv / sw;
-  // A pixel within 1e-3 DN of full scale is clipped (8-bit: 255; 16-bit: 65535 / 256).
-  const double clip = o.censor_clipped && full_scale_dn > 0 ? full_scale_dn - 1e-3 : 1e300;
+  // Censored: pixels at or above the level (full scale less the margin, within 1e-3 DN; 8-bit:
+  // 255, 16-bit: 65535 / 256) say only "at least the level".
+  const double level = full_scale_dn - o.censor_margin_dn;
+  const double clip = o.censor_clipped && full_scale_dn > 0 ? level - 1e-3 : 1e300;
   const bool censored = peak >= clip;
   // A clipped plateau's first maximum is its top-left pixel: centre the window on the spot.
   if (recentre && censored && (std::abs(u) >= 1 || std::abs(v) >= 1)) {
@@ -196,8 +198,10 @@ bool fitSpot(const cv::Mat& g, int c, int r, double background, const DetectorOp
       for (int dc = -h; dc <= h; ++dc, ++k) {
         const double dx = dc - t[0];
         const double e = std::exp(-dx * dx * inv2s2) * ey;
-        const double res = t[4] + t[2] * e - I[static_cast<size_t>(k)];
-        if (censored && I[static_cast<size_t>(k)] >= clip && res >= 0) continue;  // "at least full scale"
+        const double model = t[4] + t[2] * e;
+        const bool at_level = censored && I[static_cast<size_t>(k)] >= clip;
+        if (at_level && model >= level) continue;  // "at least the level"
+        const double res = model - (at_level ? level : I[static_cast<size_t>(k)]);
         ssr += res * res;
         if (count) ++*count;
         if (!JtJ) continue;
@@ -295,7 +299,7 @@ std::vector<Spot> detectSpots(const cv::Mat& frame_in, const DetectorOptions& o,
     Spot s;
     // A clipped peak gets a margin of h around its window, for refineSpot's re-centring.
     const cv::Rect wide(rect.x - h, rect.y - h, rect.width + 2 * h, rect.height + 2 * h);
-    if (o.censor_clipped && value * scale >= full - 1e-3 && (wide & cv::Rect(0, 0, frame.cols, frame.rows)) == wide) {
+    if (o.censor_clipped && value * scale >= full - o.censor_margin_dn - 1e-3 && (wide & cv::Rect(0, 0, frame.cols, frame.rows)) == wide) {
       if (!refineSpot(grayPatch(frame, wide), 2 * h, 2 * h, background, o, s, full)) continue;
       s.centre_px += Eigen::Vector2d(wide.x, wide.y);
     } else {

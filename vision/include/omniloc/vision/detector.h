@@ -10,10 +10,11 @@
 // Centre: least-squares fit of b + A exp(-|p - c|^2 / (2 s^2)) over a (2 fit_half + 1)^2 window
 // (Levenberg-Marquardt from the background-subtracted centroid); its covariance is the fit's
 // (J^T J)^-1 scaled by the residual variance, i.e. the expected pixel noise of the centre.
-// Clipped pixels (at the frame's full scale: 255, or 65535 / 256 on the 8-bit scale for 16-bit
-// frames) are censored: they only say "at least full scale", so they add a residual only
-// while the model is below full scale (the zero-noise limit of the Tobit likelihood of
-// cramer_rao.h); deep in saturation the centre then comes from the flanks.
+// Clipped pixels (within censor_margin_dn of the frame's full scale: 255, or 65535 / 256 on the
+// 8-bit scale for 16-bit frames) are censored: they only say "at least full scale less the
+// margin" and add a residual only while the model is below that level (the zero-noise limit of
+// the Tobit likelihood of cramer_rao.h); deep in saturation the centre comes from the flanks.
+// The margin absorbs what lossy video (JPEG ringing) does to a clipped plateau.
 
 #include <Eigen/Core>
 #include <vector>
@@ -46,6 +47,7 @@ struct DetectorOptions {
   int max_spots = 24;          // brightest candidates kept by a full search
   double max_sigma_px = 6.0;   // fits wider than this (or below 0.3 px) are rejected
   bool censor_clipped = true;  // clipped pixels as censored (false: taken at face value)
+  double censor_margin_dn = 8; // censored from full scale less this (JPEG ringing moves clipped pixels)
 };
 
 struct DetectorStats {
