@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <stdexcept>
 
 #include <fmt/format.h>
 #include <opencv2/core.hpp>
@@ -89,6 +90,15 @@ std::string kinematicsProblem(const Platform& p, std::string& field, bool check_
 
 }  // namespace detail
 
+Eigen::Matrix<double, 4, 2> AprilTagMarker::cornersBody() const {
+  const double h = 0.5 * size_m, c = std::cos(yaw_rad), s = std::sin(yaw_rad);
+  const double tag[4][2] = {{-h, -h}, {h, -h}, {h, h}, {-h, h}};
+  Eigen::Matrix<double, 4, 2> out;
+  for (int i = 0; i < 4; ++i)
+    out.row(i) << centre_body_m.x() + c * tag[i][0] - s * tag[i][1], centre_body_m.y() + s * tag[i][0] + c * tag[i][1];
+  return out;
+}
+
 Platform readPlatform(const std::filesystem::path& path) {
   detail::YamlFile yaml(path);
   Platform p;
@@ -109,6 +119,32 @@ Platform readPlatform(const std::filesystem::path& path) {
     if (!(area > 1e-3 * longest * longest))
       yaml.fail("led_positions", fmt::format("the three LEDs are (nearly) collinear (triangle area {:.3g} m^2)", area));
     p.led_positions_body_m = leds;
+    p.led_height_m = yaml.number("led_height");
+  }
+  if (yaml.has("marker")) {
+    const std::string kind = yaml.text("marker");
+    if (kind == "apriltag")
+      p.marker = MarkerKind::kAprilTag;
+    else if (kind != "leds")
+      yaml.fail("marker", fmt::format("must be leds or apriltag, got \"{}\"", kind));
+  }
+  // The tag entry is read (and checked) whenever present; `marker` says which is tracked.
+  if (p.marker == MarkerKind::kAprilTag || yaml.has("apriltag")) {
+    cv::FileNode node = yaml.node("apriltag");
+    if (!node.isMap()) yaml.fail("apriltag", "must be a map of family, id, size, x, y, yaw");
+    AprilTagMarker tag;
+    tag.family = yaml.textIn(node, "family", "apriltag.");
+    if (tag.family != "tag36h11")
+      yaml.fail("apriltag.family", fmt::format("only tag36h11 is supported, got \"{}\"", tag.family));
+    const double id = yaml.numberIn(node, "id", "apriltag.");
+    if (id != std::floor(id) || id < 0 || id > 586)  // tag36h11 has 587 codes
+      yaml.fail("apriltag.id", fmt::format("must be an integer in [0, 586] for tag36h11, got {}", id));
+    tag.id = static_cast<int>(id);
+    tag.size_m = yaml.numberIn(node, "size", "apriltag.");
+    if (!(tag.size_m > 0)) yaml.fail("apriltag.size", fmt::format("must be positive, got {}", tag.size_m));
+    tag.centre_body_m = {yaml.numberIn(node, "x", "apriltag."), yaml.numberIn(node, "y", "apriltag.")};
+    tag.yaw_rad = yaml.numberIn(node, "yaw", "apriltag.");
+    p.apriltag = tag;
     p.led_height_m = yaml.number("led_height");
   }
   if (yaml.has("wheels")) {
@@ -150,6 +186,15 @@ void writePlatform(const Platform& p, const std::filesystem::path& path) {
     cv::eigen2cv(m, leds);
     fs << "led_positions" << leds;
     fs << "led_height" << p.led_height_m;
+  }
+  if (p.marker == MarkerKind::kAprilTag && !p.apriltag)
+    throw std::invalid_argument("writePlatform: marker apriltag without its apriltag entry");
+  if (p.apriltag) {
+    if (!p.led_positions_body_m) fs << "led_height" << p.led_height_m;
+    const AprilTagMarker& t = *p.apriltag;
+    if (p.marker == MarkerKind::kAprilTag) fs << "marker" << "apriltag";
+    fs << "apriltag" << "{" << "family" << t.family << "id" << t.id << "size" << t.size_m << "x" << t.centre_body_m.x()
+       << "y" << t.centre_body_m.y() << "yaw" << t.yaw_rad << "}";
   }
   if (!p.wheels.empty()) {
     fs << "wheels" << "[";

@@ -70,6 +70,20 @@ double YamlFile::numberIn(const cv::FileNode& parent, const std::string& key,
   return v;
 }
 
+std::string YamlFile::text(const std::string& key) const {
+  cv::FileNode n = node(key);
+  if (!n.isString()) fail(key, "not a string");
+  return static_cast<std::string>(n);
+}
+
+std::string YamlFile::textIn(const cv::FileNode& parent, const std::string& key, const std::string& prefix) const {
+  if (!parent.isMap()) fail(prefix.empty() ? key : prefix.substr(0, prefix.size() - 1), "must be a map");
+  cv::FileNode n = parent[key];
+  if (n.empty()) fail(prefix + key, "missing");
+  if (!n.isString()) fail(prefix + key, "not a string");
+  return static_cast<std::string>(n);
+}
+
 std::vector<double> YamlFile::numbers(const std::string& key) const {
   cv::FileNode n = node(key);
   if (!n.isSeq()) fail(key, "must be a sequence of numbers");

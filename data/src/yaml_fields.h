@@ -21,6 +21,8 @@ class YamlFile {
   double number(const std::string& key) const;
   double positive(const std::string& key) const;
   double numberIn(const cv::FileNode& parent, const std::string& key, const std::string& prefix) const;
+  std::string text(const std::string& key) const;  // a string value
+  std::string textIn(const cv::FileNode& parent, const std::string& key, const std::string& prefix) const;
   std::vector<double> numbers(const std::string& key) const;
   Eigen::MatrixXd matrix(const std::string& key, int rows, int cols) const;
   [[noreturn]] void fail(const std::string& field, const std::string& reason) const;

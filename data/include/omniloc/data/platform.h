@@ -1,5 +1,6 @@
 #pragma once
-// Platform model: wheel layout, encoders and LEDs (`platform.yaml`, OpenCV FileStorage YAML).
+// Platform model: wheel layout, encoders and the marker the ceiling camera tracks
+// (`platform.yaml`, OpenCV FileStorage YAML).
 //
 // Body frame: origin at the platform centre, x forward, y left, z up; body twist
 // (vx, vy, omega) in m/s and rad/s (or increments in m and rad).
@@ -11,10 +12,22 @@
 // Without explicit `wheels`, the paper's layout (Nakazato et al., Eq. (1)): wheel i at
 // (L,0), (0,-L), (-L,0), (0,L), each driving counter-clockwise along the tangent, rows
 // [0,1,L], [1,0,L], [0,-1,L], [-1,0,L] / r.
+//
+// Marker (`marker: leds`, the default when the key is absent, or `marker: apriltag`, which
+// needs the `apriltag` entry; an entry present is checked whatever `marker` says): LEDs and
+// tag both lie on the marker plane z = led_height [m] above the floor (the trackers' world).
+// LEDs: `led_positions` (3x2, body frame x, y [m]). AprilTag: a map
+//   apriltag: { family: tag36h11, id: 0, size: 0.24, x: 0, y: 0, yaw: 0 }
+// `size` [m] is the edge of the black border's OUTER square (libapriltag's pose convention;
+// the white quiet zone of one cell lies outside it); (x, y) [m] the tag centre and `yaw`
+// [rad] the tag's rotation in the body frame. Tag frame, seen from above (the camera's side):
+// x along the columns of the family's tag image (apriltag_to_image, left to right), y up its
+// rows (bottom to top), origin at the centre; p_body = (x, y) + R(yaw) p_tag.
 
 #include <Eigen/Core>
 #include <filesystem>
 #include <optional>
+#include <string>
 #include <vector>
 
 namespace omniloc::data {
@@ -50,6 +63,20 @@ struct MotionTerms {
   }
 };
 
+enum class MarkerKind { kLeds, kAprilTag };
+
+struct AprilTagMarker {
+  std::string family = "tag36h11";  // libapriltag family (only tag36h11 so far)
+  int id = 0;                       // the tag that counts; others are ignored
+  double size_m = 0.0;              // black border's outer edge [m]
+  Eigen::Vector2d centre_body_m = Eigen::Vector2d::Zero();  // tag centre in the body frame
+  double yaw_rad = 0.0;             // rotation of the tag frame in the body frame
+  // Corners of the black border's outer square in the body frame [m], rows in the order of
+  // the tag frame's (-s/2, -s/2), (s/2, -s/2), (s/2, s/2), (-s/2, s/2) (counter-clockwise
+  // seen from above).
+  Eigen::Matrix<double, 4, 2> cornersBody() const;
+};
+
 struct Platform {
   double wheel_radius_m = 0.0;       // nominal radius, used for wheels without their own
   double half_base_m = 0.0;          // L: centre to wheel (paper layout), lever-arm scale otherwise
@@ -57,7 +84,9 @@ struct Platform {
   double encoder_counts_per_rev = 0; // counts per motor revolution
   int encoder_bits = 0;              // counter width; counts wrap modulo 2^bits; 0 = no wrap
   std::optional<Eigen::Matrix<double, 3, 2>> led_positions_body_m;  // rows: LED 1..3 (x, y)
-  double led_height_m = 0.0;         // LED plane height above the floor
+  double led_height_m = 0.0;         // marker plane (LEDs or tag) height above the floor
+  MarkerKind marker = MarkerKind::kLeds;  // what the camera tracks
+  std::optional<AprilTagMarker> apriltag;  // needed by marker == kAprilTag
   std::vector<WheelGeometry> wheels; // explicit layout; empty = the paper's four wheels
   MotionTerms motion;                // from a calibration; not part of platform.yaml
 
