@@ -34,6 +34,7 @@ find_package(CLI11 CONFIG REQUIRED)
 find_package(nlohmann_json 3 CONFIG REQUIRED)
 find_package(fmt CONFIG REQUIRED)
 find_package(spdlog CONFIG REQUIRED)
+find_package(apriltag CONFIG REQUIRED)  # Debian's libapriltag-dev (vision, render)
 
 include(cmake/omniloc.cmake)
 

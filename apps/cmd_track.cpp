@@ -3,6 +3,7 @@
 #include <omniloc/data/error.h>
 #include <omniloc/data/frames.h>
 #include <omniloc/data/platform.h>
+#include <omniloc/vision/pose_tracker.h>
 #include <omniloc/vision/track_video.h>
 
 #include <filesystem>
@@ -62,8 +63,7 @@ Command addTrackCommand(CLI::App& app) {
     namespace fs = std::filesystem;
     const fs::path folder = *dataset;
     const data::Platform platform = data::readPlatform(folder / "platform.yaml");
-    if (!platform.led_positions_body_m)
-      throw data::InputError((folder / "platform.yaml").string(), 0, "led_positions", "missing: needed to track the LEDs");
+    vision::requireMarker(platform, (folder / "platform.yaml").string());
     const fs::path camera_file = folder / "camera.yaml", frames_file = folder / "frames.csv";
     if (!fs::exists(camera_file)) throw data::InputError(camera_file.string(), 0, "", "missing");
     if (!fs::exists(frames_file)) throw data::InputError(frames_file.string(), 0, "", "missing");
@@ -100,7 +100,8 @@ Command addTrackCommand(CLI::App& app) {
       for (size_t k = 0; k < summary.results.size(); ++k) {
         const vision::TrackResult& r = summary.results[k];
         const char* status = r.status == vision::TrackStatus::kThreeLeds ? "three_leds"
-                             : r.status == vision::TrackStatus::kTwoLeds ? "two_leds" : "no_pose";
+                             : r.status == vision::TrackStatus::kTwoLeds ? "two_leds"
+                             : r.status == vision::TrackStatus::kAprilTag ? "apriltag" : "no_pose";
         const std::string crb = r.pose_bound ? fmt::format("{:.4e},{:.4e},{:.4e}", (*r.pose_bound)(0, 0),
                                                            (*r.pose_bound)(1, 1), (*r.pose_bound)(2, 2))
                                              : ",,";
@@ -115,6 +116,10 @@ Command addTrackCommand(CLI::App& app) {
       }
     }
     const double n = static_cast<double>(std::max<size_t>(summary.frames, 1));
+    if (summary.apriltag > 0)
+      fmt::print("tracked {} frames: {} poses ({:.2f} %) from the AprilTag, {} without\n", summary.frames,
+                 summary.posed(), 100.0 * static_cast<double>(summary.posed()) / n, summary.no_pose);
+    else
     fmt::print("tracked {} frames: {} poses ({:.2f} %; {} from three LEDs, {} from two), {} without, "
                "{} full searches\n",
                summary.frames, summary.three_leds + summary.two_leds,

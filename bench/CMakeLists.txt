@@ -10,7 +10,6 @@ add_executable(bench_fusion bench_fusion.cpp)
 target_include_directories(bench_fusion PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(bench_fusion PRIVATE omniloc::fusion benchmark::benchmark_main)
 omniloc_warnings(bench_fusion)
-find_package(apriltag CONFIG REQUIRED)
 add_executable(bench_vision bench_vision.cpp)
 target_link_libraries(bench_vision PRIVATE omniloc::vision omniloc::render opencv_imgproc
   opencv_features2d apriltag::apriltag benchmark::benchmark)

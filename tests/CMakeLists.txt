@@ -43,6 +43,9 @@ omniloc_test(test_vision
     vision/test_camera_calib.cpp vision/test_video_reader.cpp vision/test_cramer_rao.cpp
   LIBS omniloc::vision omniloc::render opencv_imgproc opencv_calib3d opencv_imgcodecs opencv_videoio fmt::fmt Ceres::ceres)
 add_dependencies(test_vision omniloc)
+omniloc_test(test_apriltag
+  SOURCES vision/test_apriltag.cpp
+  LIBS omniloc::vision omniloc::render opencv_imgproc)
 omniloc_test(test_track_command
   SOURCES vision/test_track_command.cpp
   LIBS omniloc::render opencv_videoio)
@@ -80,6 +83,11 @@ omniloc_test(test_sim_video
   SOURCES sim/test_sim_video.cpp
   LIBS omniloc::data omniloc::render opencv_videoio opencv_imgproc mrpt::poses nlohmann_json::nlohmann_json)
 add_dependencies(test_sim_video omniloc)
+# issue 16: the AprilTag through sim, track and replay
+omniloc_test(test_sim_apriltag
+  SOURCES sim/test_sim_apriltag.cpp
+  LIBS omniloc::data mrpt::poses)
+add_dependencies(test_sim_apriltag omniloc)
 # fused trajectory and online estimator (issue 6)
 omniloc_test(test_fused
   SOURCES fusion/test_smoother.cpp fusion/test_online_estimator.cpp fusion/test_increments_fold.cpp

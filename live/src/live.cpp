@@ -187,6 +187,9 @@ cv::Mat drawOverlay(const cv::Mat& frame, const data::Platform& platform, const 
     for (int i = 0; i < 3; ++i)
       if (r.led_used[static_cast<size_t>(i)]) tri.push_back(px(r.led_px[static_cast<size_t>(i)]));
     if (tri.size() >= 2) cv::polylines(img, tri, tri.size() == 3, green, 1, cv::LINE_AA);
+    std::vector<cv::Point> tag;
+    for (const Eigen::Vector2d& p : r.marker_corners_px) tag.push_back(px(p));
+    if (!tag.empty()) cv::polylines(img, tag, true, green, 2, cv::LINE_AA);
     for (int i = 0; i < 3; ++i) {
       if (!r.led_used[static_cast<size_t>(i)]) continue;
       const cv::Point p = px(r.led_px[static_cast<size_t>(i)]);
@@ -199,7 +202,9 @@ cv::Mat drawOverlay(const cv::Mat& frame, const data::Platform& platform, const 
       cv::arrowedLine(img, c, px(project(T.x + 0.15 * std::cos(T.phi), T.y + 0.15 * std::sin(T.phi))), red, 2,
                       cv::LINE_AA);
       pose_text = fmt::format("camera x {:+.4f} m  y {:+.4f} m  phi {:+.2f} deg  ({})", T.x, T.y, T.phi * 180 / M_PI,
-                              r.status == vision::TrackStatus::kThreeLeds ? "3 LEDs" : "2 LEDs");
+                              r.status == vision::TrackStatus::kThreeLeds  ? "3 LEDs"
+                              : r.status == vision::TrackStatus::kAprilTag ? "AprilTag"
+                                                                           : "2 LEDs");
     } else {
       pose_text = "no pose: " + r.reason;
     }
@@ -294,8 +299,7 @@ int runLive(const LiveConfig& cfg, const std::atomic<bool>& stop) {
   const data::Platform& recorded_platform = models.recorded_platform;
   const data::CameraModel& camera = *models.camera;
   const LiveOptions& options = models.options;
-  if (!platform.led_positions_body_m)
-    throw data::InputError(cfg.platform_file, 0, "led_positions", "missing: needed to track the LEDs");
+  vision::requireMarker(platform, cfg.platform_file);
   if (cfg.print != "camera" && cfg.print != "fused") throw data::InputError("--print", 0, cfg.print, "camera or fused");
 
   std::unique_ptr<EncoderSource> encoders = openEncoderSource(cfg.encoders, platform.wheelCount(), cfg.max_consecutive_bad, sim, cfg.speed);

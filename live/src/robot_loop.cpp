@@ -6,6 +6,7 @@
 #include <omniloc/data/error.h>
 #include <omniloc/live/commands.h>
 #include <omniloc/live/live.h>
+#include <omniloc/vision/pose_tracker.h>
 
 #include <array>
 #include <chrono>
@@ -107,8 +108,7 @@ int runRobotLoop(const LiveConfig& cfg, const std::atomic<bool>& stop) {
   if (!driving && !cfg.control.empty())
     throw data::InputError("--control", 0, cfg.control, "with --camera none, --control drives a robot through --commands");
   const LiveModels m = loadLiveModels(cfg, nullptr, with_camera);
-  if (with_camera && !m.platform.led_positions_body_m)
-    throw data::InputError(cfg.platform_file, 0, "led_positions", "missing: needed to track the LEDs");
+  if (with_camera) vision::requireMarker(m.platform, cfg.platform_file);
   const int wheels = m.platform.wheelCount();
   const controller::MotionLimits limits{cfg.max_speed_mps, cfg.max_accel_mps2, controller::MotionLimits{}.omega_max_radps,
                                         controller::MotionLimits{}.alpha_max_radps2};

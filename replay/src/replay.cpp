@@ -7,6 +7,7 @@
 #include <omniloc/replay/rawlog.h>
 #include <omniloc/replay/report.h>
 #include <omniloc/vision/video_reader.h>
+#include <omniloc/vision/pose_tracker.h>
 
 #include <algorithm>
 #include <chrono>
@@ -115,8 +116,7 @@ data::Trajectory trackVideoPipelined(const data::Dataset& d, vision::TrackSummar
                                      bool progress, const std::filesystem::path* save_frames_dir,
                                      std::pair<size_t, cv::Mat>* report_frame, vision::TrackVideoOptions to) {
   if (!d.video || !d.frames || !d.camera) throw std::invalid_argument("trackVideoPipelined: dataset without video");
-  if (!d.platform.led_positions_body_m)
-    throw data::InputError((d.folder / "platform.yaml").string(), 0, "led_positions", "needed to track the LEDs");
+  vision::requireMarker(d.platform, (d.folder / "platform.yaml").string());
   to.stop = stop;
   ProgressBar bar(progress, d.frames->size());
   to.on_frame = [&](size_t k, const cv::Mat& frame, const vision::TrackResult& r) {
@@ -124,7 +124,7 @@ data::Trajectory trackVideoPipelined(const data::Dataset& d, vision::TrackSummar
         !cv::imwrite((*save_frames_dir / fmt::format("frame_{:06d}.png", d.frames->frame[k])).string(), frame))
       throw std::runtime_error(fmt::format("{}: cannot write frame {}", save_frames_dir->string(), d.frames->frame[k]));
     if (report_frame && report_frame->second.empty() && 2 * k >= d.frames->size() &&
-        r.status == vision::TrackStatus::kThreeLeds)
+        (r.status == vision::TrackStatus::kThreeLeds || r.status == vision::TrackStatus::kAprilTag))
       *report_frame = {k, frame};
     bar.update(k + 1);
   };
@@ -207,8 +207,11 @@ ReplayResult runReplay(const ReplayOptions& opt) {
                           r.track->truncated ? "TRUNCATED VIDEO" : "INTERRUPTED while tracking", r.track->frames,
                           d.frames->size(), t_cut));
     }
-    note(r, fmt::format("tracked {} frames: {} poses ({} from three LEDs, {} from two)", r.track->frames,
-                        camera_clock.size(), r.track->three_leds, r.track->two_leds));
+    if (r.track->apriltag > 0)
+      note(r, fmt::format("tracked {} frames: {} poses from the AprilTag", r.track->frames, camera_clock.size()));
+    else
+      note(r, fmt::format("tracked {} frames: {} poses ({} from three LEDs, {} from two)", r.track->frames,
+                          camera_clock.size(), r.track->three_leds, r.track->two_leds));
     if (camera_clock.empty() && r.track->frames > 0)
       fail(r, opt.allow_fallback,
            fmt::format("{}: no pose from any of {} frames (LEDs not found; check camera.yaml, the LED geometry in "
@@ -500,6 +503,7 @@ void writeMetricsJson(const ReplayResult& r, const std::filesystem::path& path, 
                    {"posed", r.camera ? r.camera->size() : 0},
                    {"three_leds", r.track->three_leds},
                    {"two_leds", r.track->two_leds}};
+  if (r.track && r.track->apriltag > 0) j["frames"]["apriltag"] = r.track->apriltag;
   else
     j["frames"] = nullptr;
   double slip_s = 0;

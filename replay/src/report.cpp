@@ -168,9 +168,19 @@ std::string framePng(const ReplayResult& r, std::string& caption) {
     cv::putText(bgr, fmt::format("{}", i + 1), c + cv::Point2d(8, -7), cv::FONT_HERSHEY_SIMPLEX, 0.35, colours[i], 1,
                 cv::LINE_AA);
   }
-  // Zoom on the LEDs: a crop around their centre, magnified 2.5x (nearest neighbour: pixels stay visible).
+  // The AprilTag's corners: its outline, corner 1 marked.
+  std::vector<cv::Point> outline;
+  for (const Eigen::Vector2d& p : t.marker_corners_px) outline.emplace_back(cvRound(p.x()), cvRound(p.y()));
+  if (!outline.empty()) {
+    cv::polylines(bgr, outline, true, colours[1], 1, cv::LINE_AA);
+    cv::circle(bgr, outline[0], 4, colours[0], 1, cv::LINE_AA);
+  }
+  // Zoom on the marker: a crop around its centre, magnified 2.5x (nearest neighbour: pixels stay visible).
   Eigen::Vector2d centre = Eigen::Vector2d::Zero();
-  for (int i = 0; i < 3; ++i) centre += t.led_px[static_cast<size_t>(i)] / 3.0;
+  if (!t.marker_corners_px.empty())
+    for (const Eigen::Vector2d& p : t.marker_corners_px) centre += p / static_cast<double>(t.marker_corners_px.size());
+  else
+    for (int i = 0; i < 3; ++i) centre += t.led_px[static_cast<size_t>(i)] / 3.0;
   const int cw = std::min(bgr.cols, 280), ch = std::min(bgr.rows, 200);
   const int x0 = std::clamp(static_cast<int>(centre.x()) - cw / 2, 0, bgr.cols - cw);
   const int y0 = std::clamp(static_cast<int>(centre.y()) - ch / 2, 0, bgr.rows - ch);
@@ -178,9 +188,10 @@ std::string framePng(const ReplayResult& r, std::string& caption) {
   cv::resize(bgr(cv::Rect(x0, y0, cw, ch)), zoom, cv::Size(), 2.5, 2.5, cv::INTER_NEAREST);
   std::vector<uchar> png;
   cv::imencode(".png", zoom, png);
-  caption = fmt::format("Frame {} (t_camera {:.3f} s), pixels ({}, {}) to ({}, {}) magnified 2.5x: detected LEDs "
-                        "circled; pose x {:.4f} m, y {:.4f} m, phi {:.2f} deg.",
-                        r.dataset.frames->frame[best], r.dataset.frames->t_camera_s[best], x0, y0, x0 + cw, y0 + ch, t.T_world_body.x,
+  caption = fmt::format("Frame {} (t_camera {:.3f} s), pixels ({}, {}) to ({}, {}) magnified 2.5x: {}; pose x {:.4f} m, y {:.4f} m, phi {:.2f} deg.",
+                        r.dataset.frames->frame[best], r.dataset.frames->t_camera_s[best], x0, y0, x0 + cw, y0 + ch,
+                        t.marker_corners_px.empty() ? "detected LEDs circled" : "the AprilTag outlined, corner 1 circled",
+                        t.T_world_body.x,
                         t.T_world_body.y, t.T_world_body.phi * 180.0 / std::numbers::pi);
   return base64(std::string(png.begin(), png.end()));
 }
@@ -378,7 +389,7 @@ void writeReport(const ReplayResult& r, const std::filesystem::path& path) {
                    r.dataset.encoders.size() ? r.dataset.encoders.t_encoder_s.back() - r.dataset.encoders.t_encoder_s.front() : 0.0,
                    r.platform.wheelCount(),
                    r.track ? fmt::format(", {} video frames ({} with a pose)", r.track->frames,
-                                         r.track->three_leds + r.track->two_leds)
+                                         r.track->posed())
                            : ", no video");
   if (!r.failures.empty()) {
     h += "<div class=\"fail\"><b>Replay could not do everything expected of this recording:</b><ul>\n";

@@ -62,6 +62,13 @@ const std::map<std::string, Key>& keys() {
       {"camera_noise", {1, 0.0, 50.0, "sensor noise sigma [DN]", [](ScenarioConfig& c, const std::vector<double>& v) { c.camera.noise_sigma = v[0]; }}},
       {"random_occlusion", {1, 0.0, 1.0, "1: one seeded 0.6 s occlusion of a random LED", [](ScenarioConfig& c, const std::vector<double>& v) { c.camera.random_occlusion = v[0] != 0; }}},
       {"drop_probability", {1, 0.0, 0.5, "probability that a frame is dropped", [](ScenarioConfig& c, const std::vector<double>& v) { c.camera.drop_probability = v[0]; }}},
+      {"apriltag", {2, 0.0, 586.0, "tag edge (black border, outer) [m], tag36h11 id: track an AprilTag at the body origin instead of the LEDs", [](ScenarioConfig& c, const std::vector<double>& v) {
+         c.nominal.marker = data::MarkerKind::kAprilTag;
+         data::AprilTagMarker tag;
+         tag.size_m = v[0];
+         tag.id = static_cast<int>(v[1]);
+         c.nominal.apriltag = tag;
+       }}},
       {"occlusion", {3, 0.0, kInf, "t_start, t_end [s], LED 1..3 (repeatable)", [](ScenarioConfig& c, const std::vector<double>& v) { c.camera.occlusions.push_back({v[0], v[1], static_cast<int>(v[2])}); }}},
   };
   return k;
@@ -117,6 +124,10 @@ void applyConfigFile(ScenarioConfig& config, const std::filesystem::path& path) 
     if (name == "occlusion") {
       if (!(values[1] > values[0])) throw data::InputError(file, line_no, name, "t_end must exceed t_start");
       if (values[2] != 1 && values[2] != 2 && values[2] != 3) throw data::InputError(file, line_no, name, "LED must be 1, 2 or 3");
+    }
+    if (name == "apriltag") {
+      if (!(values[0] >= 0.02 && values[0] <= 1.0)) throw data::InputError(file, line_no, name, fmt::format("tag edge {} m outside [0.02, 1]", values[0]));
+      if (values[1] != std::floor(values[1])) throw data::InputError(file, line_no, name, fmt::format("tag id must be an integer, got {}", values[1]));
     }
     if (name == "physics_substeps" && values[0] != std::floor(values[0]))
       throw data::InputError(file, line_no, name, fmt::format("expected an integer, got {}", values[0]));

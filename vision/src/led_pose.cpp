@@ -91,12 +91,14 @@ std::optional<Eigen::Vector2d> PlaneCamera::planeToPixel(const Eigen::Vector2d& 
   return Eigen::Vector2d(K(0, 0) * xd.x() + K(0, 1) * xd.y() + K(0, 2), K(1, 1) * xd.y() + K(1, 2));
 }
 
-std::optional<PoseFit> fitPose(const Eigen::Matrix<double, 3, 2>& P,
+std::optional<PoseFit> fitPose(Eigen::Ref<const Eigen::Matrix<double, Eigen::Dynamic, 2>> P,
                                const std::vector<LedObservation>& obs, double extra_sigma_m) {
   if (obs.size() < 2) return std::nullopt;
-  for (size_t i = 0; i < obs.size(); ++i)
+  for (size_t i = 0; i < obs.size(); ++i) {
+    if (obs[i].led < 0 || obs[i].led >= P.rows()) return std::nullopt;
     for (size_t j = i + 1; j < obs.size(); ++j)
       if (obs[i].led == obs[j].led) return std::nullopt;
+  }
   std::vector<Eigen::Matrix2d> W;
   for (const LedObservation& o : obs)
     W.push_back((o.covariance_m2 + extra_sigma_m * extra_sigma_m * Eigen::Matrix2d::Identity()).inverse());

@@ -15,8 +15,7 @@ data::Trajectory trackVideo(const std::filesystem::path& video, const data::Fram
                             const std::filesystem::path& frames_file, const data::CameraModel& camera,
                             const std::filesystem::path& camera_file, const data::Platform& platform,
                             const TrackVideoOptions& options, TrackSummary* summary) {
-  if (!platform.led_positions_body_m)
-    throw data::InputError("platform.yaml", 0, "led_positions", "needed to track the LEDs");
+  requireMarker(platform, "platform.yaml");
   VideoReaderOptions ro = options.reader;
   ro.tracking_image = true;
   VideoReader reader(video, frames.size(), ro);
@@ -55,6 +54,7 @@ data::Trajectory trackVideo(const std::filesystem::path& video, const data::Fram
     s.full_searches += r.full_search;
     if (r.status == TrackStatus::kThreeLeds) ++s.three_leds;
     else if (r.status == TrackStatus::kTwoLeds) ++s.two_leds;
+    else if (r.status == TrackStatus::kAprilTag) ++s.apriltag;
     else ++s.no_pose;
     if (r.has_pose()) out.push_back(t + options.time_offset_s, r.T_world_body);
     if (options.on_frame) options.on_frame(k, frame, r);

@@ -2,12 +2,20 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
+#include <map>
+#include <mutex>
 #include <numbers>
 #include <stdexcept>
 
 #include <opencv2/core.hpp>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
+
+extern "C" {
+#include <apriltag.h>
+#include <tag36h11.h>
+}
 
 namespace omniloc::render {
 
@@ -96,7 +104,8 @@ cv::Mat renderFrame(const data::CameraModel& camera, const data::Platform& platf
   image.create(camera.image_height, camera.image_width, CV_32FC1);
   image.setTo(cv::Scalar(fx.background));
   const double weight = 1.0 / static_cast<double>(poses.size());
-  for (int led = 0; led < 3; ++led) {
+  if (platform.marker == data::MarkerKind::kAprilTag) addAprilTag(image, camera, platform, poses, fx);
+  for (int led = 0; led < 3 && platform.marker == data::MarkerKind::kLeds; ++led) {
     if (!scene.led_visible[static_cast<size_t>(led)]) continue;
     for (const mrpt::math::TPose2D& T_world_body : poses)
       addSpot(image, projectWorldPoint(camera, ledWorld(platform, T_world_body, led)),
@@ -120,6 +129,119 @@ cv::Mat renderFrame(const data::CameraModel& camera, const data::Platform& platf
     image.convertTo(out, CV_8UC1);
   if (fx.colour) cv::cvtColor(out, out, cv::COLOR_GRAY2BGR);
   return out;
+}
+
+cv::Mat aprilTagCells(int id) {
+  static std::mutex mutex;
+  static std::map<int, cv::Mat> cache;
+  const std::lock_guard<std::mutex> lock(mutex);
+  auto it = cache.find(id);
+  if (it != cache.end()) return it->second;
+  apriltag_family_t* family = tag36h11_create();
+  if (id < 0 || static_cast<uint32_t>(id) >= family->ncodes) {
+    tag36h11_destroy(family);
+    throw std::invalid_argument("aprilTagCells: no such tag36h11 id");
+  }
+  image_u8_t* tag = apriltag_to_image(family, static_cast<uint32_t>(id));
+  cv::Mat cells = cv::Mat(tag->height, tag->width, CV_8U, tag->buf, static_cast<size_t>(tag->stride)).clone();
+  std::free(tag->buf);  // image_u8_destroy is not exported by Debian's libapriltag 3.3
+  std::free(tag);
+  tag36h11_destroy(family);
+  return cache.emplace(id, cells).first->second;
+}
+
+void addAprilTag(cv::Mat& image, const data::CameraModel& camera, const data::Platform& platform,
+                 const std::vector<mrpt::math::TPose2D>& poses, const CameraEffects& fx) {
+  CV_Assert(image.type() == CV_32FC1);
+  if (!platform.apriltag) throw std::invalid_argument("addAprilTag: platform has no apriltag entry");
+  if (poses.empty() || fx.tag_supersample < 1) throw std::invalid_argument("addAprilTag: no sub-poses or supersample < 1");
+  const data::AprilTagMarker& tag = *platform.apriltag;
+  const cv::Mat cells = aprilTagCells(tag.id);
+  const int n = cells.cols;                    // total width in cells (quiet zone included)
+  const double cell_m = tag.size_m / (n - 2);  // the black border spans n - 2 cells
+  const double half_m = 0.5 * n * cell_m, h = platform.led_height_m;
+  // Tag poses in the world: T_world_tag = T_world_body * T_body_tag.
+  struct TagPose {
+    double x, y, c, s;
+  };
+  std::vector<TagPose> tag_poses;
+  int c0 = image.cols, c1 = -1, r0 = image.rows, r1 = -1;
+  for (const mrpt::math::TPose2D& T : poses) {
+    const double cb = std::cos(T.phi), sb = std::sin(T.phi), a = T.phi + tag.yaw_rad;
+    const TagPose p{T.x + cb * tag.centre_body_m.x() - sb * tag.centre_body_m.y(),
+                    T.y + sb * tag.centre_body_m.x() + cb * tag.centre_body_m.y(), std::cos(a), std::sin(a)};
+    tag_poses.push_back(p);
+    for (const double u : {-half_m, half_m})
+      for (const double v : {-half_m, half_m}) {
+        const Eigen::Vector2d px = projectWorldPoint(camera, {p.x + p.c * u - p.s * v, p.y + p.s * u + p.c * v, h});
+        c0 = std::min(c0, static_cast<int>(std::floor(px.x())));
+        c1 = std::max(c1, static_cast<int>(std::ceil(px.x())));
+        r0 = std::min(r0, static_cast<int>(std::floor(px.y())));
+        r1 = std::max(r1, static_cast<int>(std::ceil(px.y())));
+      }
+  }
+  const int margin = 2 + static_cast<int>(std::ceil(3 * fx.tag_blur_sigma_px));
+  c0 = std::max(0, c0 - margin), r0 = std::max(0, r0 - margin);
+  c1 = std::min(image.cols - 1, c1 + margin), r1 = std::min(image.rows - 1, r1 + margin);
+  if (c0 > c1 || r0 > r1) return;
+  // Undistorted normalised coordinates of the pixel centres of the box and one pixel around.
+  const int w = c1 - c0 + 3, hgt = r1 - r0 + 3;
+  cv::Mat K = (cv::Mat_<double>(3, 3) << camera.camera_matrix(0, 0), camera.camera_matrix(0, 1),
+               camera.camera_matrix(0, 2), 0, camera.camera_matrix(1, 1), camera.camera_matrix(1, 2), 0, 0, 1);
+  cv::Mat D = (cv::Mat_<double>(1, 5) << camera.distortion[0], camera.distortion[1], camera.distortion[2],
+               camera.distortion[3], camera.distortion[4]);
+  std::vector<cv::Point2d> px, xn;
+  px.reserve(static_cast<size_t>(w * hgt));
+  for (int r = r0 - 1; r <= r1 + 1; ++r)
+    for (int c = c0 - 1; c <= c1 + 1; ++c) px.emplace_back(c, r);
+  cv::undistortPoints(px, xn, K, D, cv::noArray(), cv::noArray(), cv::TermCriteria(cv::TermCriteria::COUNT, 30, 0));
+  auto at = [&](int c, int r) {
+    const cv::Point2d& p = xn[static_cast<size_t>((r - r0 + 1) * w + (c - c0 + 1))];
+    return Eigen::Vector2d(p.x, p.y);
+  };
+  const Eigen::Isometry3d T_world_camera = camera.T_camera_world.inverse();
+  const Eigen::Matrix3d R = T_world_camera.linear();
+  const Eigen::Vector3d C = T_world_camera.translation();
+  const int m = fx.tag_supersample;
+  const double weight = 1.0 / (m * m * static_cast<double>(tag_poses.size()));
+  cv::Mat roi = image(cv::Rect(c0, r0, c1 - c0 + 1, r1 - r0 + 1));
+  for (int r = r0; r <= r1; ++r) {
+    float* row = image.ptr<float>(r);
+    for (int c = c0; c <= c1; ++c) {
+      const Eigen::Vector2d x0 = at(c, r), du = (at(c + 1, r) - at(c - 1, r)) / 2, dv = (at(c, r + 1) - at(c, r - 1)) / 2;
+      double sum = 0;
+      int inside = 0;
+      for (int a = 0; a < m; ++a)
+        for (int b = 0; b < m; ++b) {
+          // Stratified jittered samples (a fixed hash of pixel and sample): a regular grid would
+          // quantise an edge along the pixel grid to 1 / m px in every pixel alike.
+          uint64_t z = (static_cast<uint64_t>(r) << 40) ^ (static_cast<uint64_t>(c) << 16) ^ static_cast<uint64_t>(a * m + b);
+          z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+          z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+          z ^= z >> 31;
+          const double ja = static_cast<double>(z & 0xffffffu) / 16777216.0, jb = static_cast<double>((z >> 32) & 0xffffffu) / 16777216.0;
+          const Eigen::Vector2d x = x0 + du * ((a + ja) / m - 0.5) + dv * ((b + jb) / m - 0.5);
+          const Eigen::Vector3d d = R * Eigen::Vector3d(x.x(), x.y(), 1.0);
+          const double s = (h - C.z()) / d.z();
+          if (!(s > 0)) continue;
+          const double qx = C.x() + s * d.x(), qy = C.y() + s * d.y();
+          for (const TagPose& p : tag_poses) {
+            const double ex = qx - p.x, ey = qy - p.y;
+            const double u = p.c * ex + p.s * ey, v = -p.s * ex + p.c * ey;  // tag frame [m]
+            const double col = std::floor(u / cell_m + 0.5 * n), rw = std::floor(0.5 * n - v / cell_m);
+            if (col < 0 || col >= n || rw < 0 || rw >= n) continue;
+            sum += cells.at<uint8_t>(static_cast<int>(rw), static_cast<int>(col)) ? fx.tag_white : fx.tag_black;
+            ++inside;
+          }
+        }
+      if (inside > 0) row[c] = static_cast<float>(row[c] * (1 - inside * weight) + sum * weight);
+    }
+  }
+  if (fx.tag_blur_sigma_px > 0) {
+    cv::Mat blurred;
+    cv::GaussianBlur(roi, blurred, cv::Size(0, 0), fx.tag_blur_sigma_px, fx.tag_blur_sigma_px, cv::BORDER_REPLICATE);
+    blurred.copyTo(roi);
+  }
 }
 
 cv::Mat renderChessboard(const data::CameraModel& camera, const Eigen::Isometry3d& T_camera_board,

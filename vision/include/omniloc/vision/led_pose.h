@@ -5,7 +5,8 @@
 // plane z = led_height. A pixel is undistorted (Newton on OpenCV's k1 k2 p1 p2 k3 model), cast
 // as a ray from the camera centre and cut with that plane, giving q_world (x, y) [m] and its
 // Jacobian J_q_px, so that Cov(q) = J_q_px Cov(px) J_q_px^T.
-// Pose model: q_i = t + R(phi) p_i for LED i at p_i in the body frame; fitPose minimises
+// Pose model: q_i = t + R(phi) p_i for point i (an LED, a tag corner) at p_i in the body
+// frame; fitPose minimises
 // sum_i r_i^T Cov(q_i)^-1 r_i, r_i = t + R(phi) p_i - q_i (weighted Procrustes start, then
 // Gauss-Newton); covariance of (x, y, phi) = H^-1 at the optimum.
 
@@ -44,8 +45,9 @@ class PlaneCamera {
   double metres_per_px_;
 };
 
+// One plane point of a body point: an LED (LedTracker) or a tag corner (AprilTagTracker).
 struct LedObservation {
-  int led = 0;                                            // 0..2, row of led_positions
+  int led = 0;                                            // row of the body points (LED 0..2, corner 0..3)
   Eigen::Vector2d q_world = Eigen::Vector2d::Zero();      // on the LED plane [m]
   Eigen::Matrix2d covariance_m2 = Eigen::Matrix2d::Identity();
 };
@@ -56,10 +58,11 @@ struct PoseFit {
   double chi2 = 0;  // sum of r^T Cov^-1 r at the optimum; 2 n - 3 degrees of freedom
 };
 
-// Needs >= 2 observations of distinct LEDs; nullopt otherwise.
+// points_body_m: rows p_i (x, y) [m] (the three LEDs, the four tag corners). Needs >= 2
+// observations of distinct rows; nullopt otherwise.
 // extra_sigma_m: isotropic model error added to every Cov(q_i) for the weights (0 = pure
 // pixel noise) - the gates use it to allow for LED-position and calibration errors.
-std::optional<PoseFit> fitPose(const Eigen::Matrix<double, 3, 2>& leds_body_m,
+std::optional<PoseFit> fitPose(Eigen::Ref<const Eigen::Matrix<double, Eigen::Dynamic, 2>> points_body_m,
                                const std::vector<LedObservation>& observations,
                                double extra_sigma_m = 0.0);
 

@@ -11,12 +11,17 @@
 #include <omniloc/vision/tracker.h>
 
 #include <memory>
+#include <string>
 
 namespace omniloc::vision {
 
-// The tracker of the platform's marker: the three-LED tracker (tracker.h; the only marker so
-// far). Throws data::InputError naming platform.yaml's field when the platform does not
-// describe its marker (no led_positions).
+// The tracker of the platform's marker (Platform::marker): the three-LED tracker (tracker.h)
+// or the AprilTag tracker (apriltag_tracker.h). Throws data::InputError naming platform.yaml's
+// field when the platform does not describe its marker (no led_positions, no apriltag).
+// The check of makePoseTracker alone, naming `platform_file`: the platform's marker needs
+// led_positions (LEDs) or the apriltag entry (AprilTag).
+void requireMarker(const data::Platform& platform, const std::string& platform_file);
+
 std::unique_ptr<PoseTracker> makePoseTracker(const data::CameraModel& camera, const data::Platform& platform,
                                              const TrackerOptions& options = {});
 

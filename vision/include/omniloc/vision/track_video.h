@@ -21,7 +21,8 @@
 namespace omniloc::vision {
 
 struct TrackSummary {
-  size_t frames = 0, three_leds = 0, two_leds = 0, no_pose = 0, full_searches = 0;
+  size_t frames = 0, three_leds = 0, two_leds = 0, apriltag = 0, no_pose = 0, full_searches = 0;
+  size_t posed() const { return three_leds + two_leds + apriltag; }
   double decode_s = 0, track_s = 0;  // time spent decoding (summed over the decoders) and tracking
   std::string decoding;              // VideoReader::describe()
   std::vector<TrackResult> results;  // one per frame, in file order

@@ -23,14 +23,29 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include <mrpt/math/TPose2D.h>
 #include <opencv2/core/mat.hpp>
 
 namespace omniloc::vision {
 
+// AprilTagTracker (apriltag_tracker.h).
+struct AprilTagOptions {
+  // Corner pixel noise of the covariance (isotropic, independent): 0.025 px gives a mean NEES
+  // near 3 for (x, y, phi) on rendered frames (AprilTag.PoseOnRenderedFramesAgainstTruth; the
+  // refined corners scatter by 0.032 px per axis, partly as a common scale the SE(2) fit absorbs).
+  double corner_sigma_px = 0.025;
+  int max_hamming = 0;           // corrected bits allowed (tag36h11: codes 11 bits apart)
+  double min_decision_margin = 40;  // weaker decodes are rejected (libapriltag's decision_margin)
+  double quad_decimate = 1.0;    // libapriltag's quad_decimate (edges are refined at full resolution)
+  double model_sigma_m = 0.5e-3; // tag size / print / calibration error allowed by the chi2 gate
+  bool refine_corners = true;    // refineTagCorners after libapriltag (apriltag_tracker.h)
+};
+
 struct TrackerOptions {
   DetectorOptions detector;
+  AprilTagOptions apriltag;
   int window_half_px = 10;        // tracking window half size around a predicted LED (+ motion bound)
   int max_window_half_px = 40;    // larger predicted windows fall back to a full search
   double max_speed_mps = 2.0;     // platform limits, for the motion-consistency bounds
@@ -49,6 +64,7 @@ struct TrackerOptions {
 enum class TrackStatus {
   kThreeLeds,   // pose from all three LEDs
   kTwoLeds,     // pose from two LEDs and the track
+  kAprilTag,    // pose from the four corners of the platform's AprilTag
   kNoPose,      // see TrackResult::reason
 };
 
@@ -61,6 +77,11 @@ struct TrackResult {
   std::array<Eigen::Vector2d, 3> led_px;  // centres of the used LEDs
   std::array<double, 3> led_flux{0, 0, 0};  // fitted amplitude * sigma^2 of the used LEDs
   std::array<Spot, 3> led_spot;           // the fitted spots of the used LEDs
+  // Marker detections (AprilTag): the used tag's corners [px] in the order of
+  // AprilTagMarker::cornersBody (empty for the LEDs), its id and decision margin.
+  std::vector<Eigen::Vector2d> marker_corners_px;
+  int marker_id = -1;
+  double marker_decision_margin = 0;
   bool full_search = false;               // a full-frame search ran for this frame
   std::string reason;                     // why there is no pose
   // Cramér-Rao bound of (x, y, phi) from the fitted spots (cramer_rao.h: each used LED a
@@ -77,7 +98,7 @@ class PoseTracker {
   virtual TrackResult track(const cv::Mat& frame, double t_s) = 0;
   // Forget the track (the next frame is searched in full).
   virtual void reset() = 0;
-  virtual std::string_view marker() const = 0;  // "leds"
+  virtual std::string_view marker() const = 0;  // "leds", "apriltag"
 };
 
 class LedTracker final : public PoseTracker {

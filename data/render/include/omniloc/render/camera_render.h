@@ -11,6 +11,14 @@
 // exactly over each pixel's area (erf), so that its intensity centroid is the projection. Motion
 // blur: the spot is averaged over `exposure_samples` sub-poses spread evenly (mid-sample times)
 // along the piecewise-linear SE(2) path through T_world_body_exposure.
+// AprilTag (platform marker apriltag, instead of the LEDs): the family's tag image
+// (apriltag_to_image: the 8 x 8 cells inside the black border's outer edge plus a one-cell
+// white quiet zone) lies on the marker plane at AprilTagMarker's pose; white cells record
+// tag_white, black cells tag_black (DN at gain 1, replacing the background). Each pixel
+// averages tag_supersample^2 points over its area (stratified, jittered by a fixed hash of pixel
+// and sample so that an edge along the pixel grid is not quantised alike in every pixel; rays
+// through the distortion cut with the plane) at each exposure sub-pose, then a Gaussian of
+// tag_blur_sigma_px (optics).
 
 #include <omniloc/data/camera.h>
 #include <omniloc/data/platform.h>
@@ -37,6 +45,10 @@ struct CameraEffects {            // defaults: a realistic 640x480 ceiling camer
   std::vector<Eigen::Vector3d> reflections_world;  // static bright spots, world frame [m]
   double reflection_peak = 150;
   double distractor_peak = 180;   // DN of FrameScene::distractors_world spots
+  double tag_white = 200;         // AprilTag white cells [DN]
+  double tag_black = 25;          // AprilTag black cells [DN]
+  int tag_supersample = 4;        // points per pixel side (pixel-area integration)
+  double tag_blur_sigma_px = 0.8; // optical blur of the tag (0 = none)
 };
 
 struct FrameScene {
@@ -61,6 +73,15 @@ std::vector<mrpt::math::TPose2D> exposureSubPoses(
 // std::invalid_argument for an empty exposure or non-positive samples or sigma.
 cv::Mat renderFrame(const data::CameraModel&, const data::Platform&, const FrameScene&,
                     const CameraEffects&, std::mt19937& rng);
+
+// Renders the platform's AprilTag (marker apriltag) into a CV_32FC1 image at the given
+// sub-poses (each weighted equally), as renderFrame does. Throws std::invalid_argument
+// without an apriltag entry.
+void addAprilTag(cv::Mat& image_f32, const data::CameraModel&, const data::Platform&,
+                 const std::vector<mrpt::math::TPose2D>& T_world_body_sub_poses, const CameraEffects&);
+
+// The family's tag image (tag36h11): CV_8UC1, total_width^2 cells, 255 white, 0 black.
+cv::Mat aprilTagCells(int id);
 
 // Adds one pixel-integrated Gaussian spot to a CV_32FC1 image (cost ~ spot area).
 void addSpot(cv::Mat& image_f32, const Eigen::Vector2d& centre_px, double sigma_px, double peak);
