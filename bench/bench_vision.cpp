@@ -3,8 +3,11 @@
 // cv::SimpleBlobDetector, blur + threshold + connectedComponentsWithStats, AprilTag 3 tag36h11
 // (one tag on a frame of the same size and noise), and touching every pixel once.
 // Decoding is excluded: frames are rendered into memory first.
+// BM_AprilTagTracker: the AprilTag tracker (apriltag_tracker.h) per frame on the same poses and
+// camera, the platform carrying a 0.24 m tag36h11 instead of the LEDs (render::addAprilTag).
 
 #include <omniloc/render/camera_render.h>
+#include <omniloc/vision/apriltag_tracker.h>
 #include <omniloc/vision/detector.h>
 #include <omniloc/vision/tracker.h>
 
@@ -42,6 +45,8 @@ struct Fixture {
   std::vector<cv::Mat> frames;
   std::vector<double> t_s;
   cv::Mat apriltag_frame;
+  data::Platform tag_platform;
+  std::vector<cv::Mat> tag_frames;
   Fixture() {
     platform.led_positions_body_m = render::defaultLedPositions();
     platform.led_height_m = kLedHeight;
@@ -53,6 +58,17 @@ struct Fixture {
       s.T_world_body_exposure = {truthAt(t - 0.004), truthAt(t), truthAt(t + 0.004)};
       frames.push_back(render::renderFrame(camera, platform, s, fx, rng).clone());
       t_s.push_back(t);
+    }
+    tag_platform.led_height_m = kLedHeight;
+    tag_platform.marker = data::MarkerKind::kAprilTag;
+    tag_platform.apriltag = data::AprilTagMarker{};
+    tag_platform.apriltag->size_m = 0.24;
+    std::mt19937 tag_rng(1);
+    for (int k = 0; k < kFrames; ++k) {
+      const double t = k / 30.0;
+      render::FrameScene s;
+      s.T_world_body_exposure = {truthAt(t - 0.004), truthAt(t), truthAt(t + 0.004)};
+      tag_frames.push_back(render::renderFrame(camera, tag_platform, s, fx, tag_rng).clone());
     }
     // A 10x10-cell tag36h11 (id 0) 200 px wide, on the same background and noise.
     apriltag_family_t* family = tag36h11_create();
@@ -200,6 +216,45 @@ void BM_AprilTag36h11(benchmark::State& state) {
   tag36h11_destroy(family);
 }
 BENCHMARK(BM_AprilTag36h11);
+
+// The AprilTag tracker in tracking mode: one frame after the other (the tag searched in the
+// window around its last pose); primed outside the timing when the sequence wraps.
+void BM_AprilTagTrackerTrackingMode(benchmark::State& state) {
+  const Fixture& f = fixture();
+  auto tracker = std::make_unique<vision::AprilTagTracker>(f.camera, f.tag_platform);
+  tracker->track(f.tag_frames[0], f.t_s[0]);
+  size_t k = 1, poses = 0, full = 0, n = 0;
+  for (auto _ : state) {
+    if (k == f.tag_frames.size()) {
+      state.PauseTiming();
+      tracker = std::make_unique<vision::AprilTagTracker>(f.camera, f.tag_platform);
+      tracker->track(f.tag_frames[0], f.t_s[0]);
+      k = 1;
+      state.ResumeTiming();
+    }
+    const vision::TrackResult r = tracker->track(f.tag_frames[k], f.t_s[k]);
+    poses += r.has_pose(), full += r.full_search, ++n, ++k;
+  }
+  state.counters["pose_rate"] = static_cast<double>(poses) / static_cast<double>(n);
+  state.counters["full_search_rate"] = static_cast<double>(full) / static_cast<double>(n);
+}
+BENCHMARK(BM_AprilTagTrackerTrackingMode);
+
+// The AprilTag tracker on the tag frames, every frame a full-frame detection. Arg: quad_decimate.
+void BM_AprilTagTracker(benchmark::State& state) {
+  const Fixture& f = fixture();
+  vision::TrackerOptions o;
+  o.apriltag.quad_decimate = static_cast<double>(state.range(0));
+  vision::AprilTagTracker tracker(f.camera, f.tag_platform, o);
+  size_t k = 0, poses = 0, n = 0;
+  for (auto _ : state) {
+    tracker.reset();
+    poses += tracker.track(f.tag_frames[k], f.t_s[k]).has_pose(), ++n;
+    k = (k + 1) % f.tag_frames.size();
+  }
+  state.counters["pose_rate"] = static_cast<double>(poses) / static_cast<double>(n);
+}
+BENCHMARK(BM_AprilTagTracker)->Arg(1)->Arg(2);
 
 void BM_TouchEveryPixel(benchmark::State& state) {
   const Fixture& f = fixture();

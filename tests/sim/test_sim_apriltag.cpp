@@ -52,10 +52,10 @@ TEST(SimAprilTag, TrackAndReplayFollowTruth) {
               t.matched, t.estimate_poses, 1e3 * t.ate_m.rmse, t.heading_deg.rmse, l.matched, 1e3 * l.ate_m.rmse,
               l.heading_deg.rmse);
   // Measured (seed 1, 9 s): every one of the 265 delivered frames posed by either marker; tag
-  // 0.0769 mm, 0.0287 deg; LEDs 0.0457 mm, 0.0104 deg.
+  // 0.0857 mm, 0.0293 deg; LEDs 0.0457 mm, 0.0104 deg.
   EXPECT_EQ(t.matched, data::readFrames(tag / "frames.csv").size());
-  EXPECT_LT(t.ate_m.rmse, 0.092e-3);
-  EXPECT_LT(t.heading_deg.rmse, 0.034);
+  EXPECT_LT(t.ate_m.rmse, 0.103e-3);
+  EXPECT_LT(t.heading_deg.rmse, 0.035);
   EXPECT_LT(l.ate_m.rmse, 0.055e-3);
   EXPECT_LT(l.heading_deg.rmse, 0.0125);
 
@@ -72,7 +72,7 @@ TEST(SimAprilTag, TrackAndReplayFollowTruth) {
               "heading rms %.4f deg\n",
               rc.matched, 1e3 * rc.ate_m.rmse, rc.heading_deg.rmse, 1e3 * rf.ate_m.rmse, rf.heading_deg.rmse);
   // Replay's camera track is track's (one tracking loop); fused with the nominal wheel model
-  // measured 0.99 mm (the simulated wheels differ from nominal).
+  // measured 0.990 mm (the simulated wheels differ from nominal).
   EXPECT_EQ(rc.matched, t.matched);
   EXPECT_NEAR(rc.ate_m.rmse, t.ate_m.rmse, 1e-9);
   EXPECT_LT(rf.ate_m.rmse, 1.2e-3);

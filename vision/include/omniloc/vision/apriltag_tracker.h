@@ -8,7 +8,7 @@
 // +0.5 (pixel c covers [c, c + 1]); its corners are shifted by -0.5 px into OpenCV's convention
 // (pixel c centred at c, camera_render.h), then refined (refineTagCorners, refine_corners):
 // libapriltag's corners carry a bias that depends on the tag's heading against the pixel grid
-// (position rms 0.54 mm with the edges along it, 0.11-0.20 mm otherwise; refined 0.071-0.086 mm,
+// (position rms 0.71 mm with the edges along it, 0.09-0.19 mm otherwise; refined 0.071-0.085 mm,
 // AprilTag.RefinedCornersAtEveryHeading). Refined corners on rendered frames: bias < 0.005 px,
 // 0.032 px rms per axis. cv::cornerSubPix (5x5 window) on libapriltag's corners made the pose
 // worse (0.29 mm against 0.11 mm rms, and 11 % of the frames rejected): not used.

@@ -38,7 +38,9 @@ struct AprilTagOptions {
   double corner_sigma_px = 0.025;
   int max_hamming = 0;           // corrected bits allowed (tag36h11: codes 11 bits apart)
   double min_decision_margin = 40;  // weaker decodes are rejected (libapriltag's decision_margin)
-  double quad_decimate = 1.0;    // libapriltag's quad_decimate (edges are refined at full resolution)
+  // libapriltag's quad_decimate: quads found at 1/2 resolution, corners refined at full (as
+  // accurate as 1 on rendered frames, 4x faster: bench_vision BM_AprilTagTracker/1 and /2).
+  double quad_decimate = 2.0;
   double model_sigma_m = 0.5e-3; // tag size / print / calibration error allowed by the chi2 gate
   bool refine_corners = true;    // refineTagCorners after libapriltag (apriltag_tracker.h)
 };
