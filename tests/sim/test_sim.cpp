@@ -216,6 +216,19 @@ TEST(Sim, ConfigErrorsNameFileLineAndKey) {
   const auto substeps = dir.write("i.yaml", "physics_substeps: 2.5\n");
   test::expectError<data::InputError>([&] { applyConfigFile(c, substeps); },
                                       substeps.string() + ":1: physics_substeps: expected an integer, got 2.5");
+  const auto tag_small = dir.write("j.yaml", "apriltag: 0.01, 0\n");
+  test::expectError<data::InputError>([&] { applyConfigFile(c, tag_small); },
+                                      tag_small.string() + ":1: apriltag: tag edge 0.01 m outside [0.02, 1]");
+  const auto tag_id = dir.write("k.yaml", "apriltag: 0.24, 2.5\n");
+  test::expectError<data::InputError>([&] { applyConfigFile(c, tag_id); },
+                                      tag_id.string() + ":1: apriltag: tag id must be an integer, got 2.5");
+  c = makeScenario("square", 1);
+  EXPECT_EQ(c.nominal.marker, data::MarkerKind::kLeds);
+  applyConfigFile(c, dir.write("l.yaml", "apriltag: 0.3, 17\n"));
+  EXPECT_EQ(c.nominal.marker, data::MarkerKind::kAprilTag);
+  ASSERT_TRUE(c.nominal.apriltag);
+  EXPECT_EQ(c.nominal.apriltag->size_m, 0.3);
+  EXPECT_EQ(c.nominal.apriltag->id, 17);
   c = makeScenario("square", 1);
   const auto good = dir.write("f.yaml", "mu_static: 0.3 # low\nmu_kinetic: 0.25\nfloor_heights: 0, 0.01, 0, 0\n");
   applyConfigFile(c, good);
