@@ -86,7 +86,7 @@ add_dependencies(test_sim_video omniloc)
 # issue 16: the AprilTag through sim, track and replay
 omniloc_test(test_sim_apriltag
   SOURCES sim/test_sim_apriltag.cpp
-  LIBS omniloc::data mrpt::poses)
+  LIBS omniloc::data mrpt::poses nlohmann_json::nlohmann_json)
 add_dependencies(test_sim_apriltag omniloc)
 # fused trajectory and online estimator (issue 6)
 omniloc_test(test_fused

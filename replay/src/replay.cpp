@@ -503,9 +503,9 @@ void writeMetricsJson(const ReplayResult& r, const std::filesystem::path& path, 
                    {"posed", r.camera ? r.camera->size() : 0},
                    {"three_leds", r.track->three_leds},
                    {"two_leds", r.track->two_leds}};
-  if (r.track && r.track->apriltag > 0) j["frames"]["apriltag"] = r.track->apriltag;
   else
     j["frames"] = nullptr;
+  if (r.track && r.track->apriltag > 0) j["frames"]["apriltag"] = r.track->apriltag;
   double slip_s = 0;
   for (const odometry::SlipInterval& s : r.odometry.slips) slip_s += s.t_end_s - s.t_start_s;
   j["slips"] = {{"intervals", r.odometry.slips.size()}, {"total_s", slip_s},

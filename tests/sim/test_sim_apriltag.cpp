@@ -8,9 +8,11 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
 #include <string>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "support/temp_dir.h"
 
@@ -66,6 +68,10 @@ TEST(SimAprilTag, TrackAndReplayFollowTruth) {
   ASSERT_EQ(run("replay " + tag.string() + " --out " + (dir.path() / "replay").string() + " --calib " + calib.string() +
                 " --quiet --no-report --no-exports"),
             0);
+  std::ifstream metrics_file(dir.path() / "replay" / "metrics.json");
+  const nlohmann::json metrics = nlohmann::json::parse(metrics_file);
+  EXPECT_EQ(metrics["frames"]["apriltag"], t.matched) << metrics["frames"].dump();
+  EXPECT_EQ(metrics["frames"]["three_leds"], 0);
   const data::EvaluationResult rc = score(tag / "groundtruth.tum", dir.path() / "replay" / "camera.tum");
   const data::EvaluationResult rf = score(tag / "groundtruth.tum", dir.path() / "replay" / "fused.tum");
   std::printf("[sim-apriltag] replay: camera %zu poses, ATE rms %.4f mm, heading rms %.4f deg; fused ATE rms %.4f mm, "
