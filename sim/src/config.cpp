@@ -75,6 +75,13 @@ const std::map<std::string, Key>& keys() {
       {"bit_depth", {1, 8.0, 16.0, "8 or 16: frame depth (16: in-memory frames only: no video, no mjpg)", [](ScenarioConfig& c, const std::vector<double>& v) { c.camera.bit_depth = static_cast<int>(v[0]); }}},
       {"video_codec", {1, 0.0, 1.0, "ffv1: frames as rendered; mjpg: through JPEG at mjpg_quality as a USB camera sends them", [](ScenarioConfig& c, const std::vector<double>& v) { c.camera.codec = v[0] == 0 ? VideoCodec::kFfv1 : VideoCodec::kMjpg; }, {"ffv1", "mjpg"}}},
       {"mjpg_quality", {1, 1.0, 100.0, "JPEG quality of video_codec mjpg", [](ScenarioConfig& c, const std::vector<double>& v) { c.camera.mjpg_quality = static_cast<int>(v[0]); }}},
+      {"apriltag", {2, 0.0, 586.0, "tag edge (black border, outer) [m], tag36h11 id: track an AprilTag at the body origin instead of the LEDs", [](ScenarioConfig& c, const std::vector<double>& v) {
+         c.nominal.marker = data::MarkerKind::kAprilTag;
+         data::AprilTagMarker tag;
+         tag.size_m = v[0];
+         tag.id = static_cast<int>(v[1]);
+         c.nominal.apriltag = tag;
+       }}},
       {"occlusion", {3, 0.0, kInf, "t_start, t_end [s], LED 1..3 (repeatable)", [](ScenarioConfig& c, const std::vector<double>& v) { c.camera.occlusions.push_back({v[0], v[1], static_cast<int>(v[2])}); }}},
       {"rolling_shutter_readout", {1, 0.0, 0.5, "first-to-last row readout [s]; 0 = global shutter (camera.yaml)", [](ScenarioConfig& c, const std::vector<double>& v) { c.camera.rolling_shutter_readout_s = v[0]; }}},
   };
@@ -139,6 +146,10 @@ void applyConfigFile(ScenarioConfig& config, const std::filesystem::path& path) 
     if (name == "occlusion") {
       if (!(values[1] > values[0])) throw data::InputError(file, line_no, name, "t_end must exceed t_start");
       if (values[2] != 1 && values[2] != 2 && values[2] != 3) throw data::InputError(file, line_no, name, "LED must be 1, 2 or 3");
+    }
+    if (name == "apriltag") {
+      if (!(values[0] >= 0.02 && values[0] <= 1.0)) throw data::InputError(file, line_no, name, fmt::format("tag edge {} m outside [0.02, 1]", values[0]));
+      if (values[1] != std::floor(values[1])) throw data::InputError(file, line_no, name, fmt::format("tag id must be an integer, got {}", values[1]));
     }
     if ((name == "physics_substeps" || name == "mjpg_quality") && values[0] != std::floor(values[0]))
       throw data::InputError(file, line_no, name, fmt::format("expected an integer, got {}", values[0]));
