@@ -2,7 +2,9 @@
 // 2 DN, 8 ms blur, distortion, tilt), against peers on the same frames in the same run:
 // cv::SimpleBlobDetector, blur + threshold + connectedComponentsWithStats, AprilTag 3 tag36h11
 // (one tag on a frame of the same size and noise), and touching every pixel once.
-// Decoding is excluded: frames are rendered into memory first.
+// Decoding is excluded: frames are rendered into memory first. Arg 2 of the tracker and
+// connected-components benchmarks: issue 16's camera (LED peak 1.3 x full scale, sigma 1.6 px,
+// noise 2.5 DN, 4 ms blur), whose clipped spots take the censored fit (detector.h).
 // BM_AprilTagTracker: the AprilTag tracker (apriltag_tracker.h) per frame on the same poses and
 // camera, the platform carrying a 0.24 m tag36h11 instead of the LEDs (render::addAprilTag).
 
@@ -42,7 +44,7 @@ mrpt::math::TPose2D truthAt(double t) {
 struct Fixture {
   data::CameraModel camera = render::defaultCeilingCamera(kLedHeight);
   data::Platform platform;
-  std::vector<cv::Mat> frames;
+  std::vector<cv::Mat> frames, saturated_frames;
   std::vector<double> t_s;
   cv::Mat apriltag_frame;
   data::Platform tag_platform;
@@ -51,25 +53,27 @@ struct Fixture {
     platform.led_positions_body_m = render::defaultLedPositions();
     platform.led_height_m = kLedHeight;
     render::CameraEffects fx;
-    std::mt19937 rng(1);
-    for (int k = 0; k < kFrames; ++k) {
-      const double t = k / 30.0;
-      render::FrameScene s;
-      s.T_world_body_exposure = {truthAt(t - 0.004), truthAt(t), truthAt(t + 0.004)};
-      frames.push_back(render::renderFrame(camera, platform, s, fx, rng).clone());
-      t_s.push_back(t);
-    }
+    for (int k = 0; k < kFrames; ++k) t_s.push_back(k / 30.0);
+    // kFrames frames at t_s, exposure_s of blur, noise seeded 1.
+    auto sequence = [&](const data::Platform& p, const render::CameraEffects& e, double exposure_s) {
+      std::vector<cv::Mat> out;
+      std::mt19937 rng(1);
+      for (double t : t_s) {
+        render::FrameScene s;
+        s.T_world_body_exposure = {truthAt(t - exposure_s / 2), truthAt(t), truthAt(t + exposure_s / 2)};
+        out.push_back(render::renderFrame(camera, p, s, e, rng).clone());
+      }
+      return out;
+    };
+    frames = sequence(platform, fx, 0.008);
+    render::CameraEffects sat = fx;
+    sat.led_peak = 1.3 * 255, sat.spot_sigma_px = 1.6, sat.noise_sigma = 2.5;
+    saturated_frames = sequence(platform, sat, 0.004);
     tag_platform.led_height_m = kLedHeight;
     tag_platform.marker = data::MarkerKind::kAprilTag;
     tag_platform.apriltag = data::AprilTagMarker{};
     tag_platform.apriltag->size_m = 0.24;
-    std::mt19937 tag_rng(1);
-    for (int k = 0; k < kFrames; ++k) {
-      const double t = k / 30.0;
-      render::FrameScene s;
-      s.T_world_body_exposure = {truthAt(t - 0.004), truthAt(t), truthAt(t + 0.004)};
-      tag_frames.push_back(render::renderFrame(camera, tag_platform, s, fx, tag_rng).clone());
-    }
+    tag_frames = sequence(tag_platform, fx, 0.008);
     // A 10x10-cell tag36h11 (id 0) 200 px wide, on the same background and noise.
     apriltag_family_t* family = tag36h11_create();
     image_u8_t* tag = apriltag_to_image(family, 0);
@@ -108,11 +112,16 @@ const std::vector<cv::Mat>& bgrFrames() {
   return bgr;
 }
 
+// Arg 0: gray frames; 1: the same as BGR (what cv::VideoCapture delivers); 2: issue 16's camera.
+const std::vector<cv::Mat>& framesOf(int64_t arg) {
+  return arg == 1 ? bgrFrames() : arg == 2 ? fixture().saturated_frames : fixture().frames;
+}
+
 // Tracking mode: one frame after the other; the tracker is primed (outside the timing) when
-// the sequence wraps. Arg 1: the frames as BGR (what cv::VideoCapture delivers).
+// the sequence wraps. Arg: framesOf.
 void BM_TrackerTrackingMode(benchmark::State& state) {
   const Fixture& f = fixture();
-  const std::vector<cv::Mat>& frames = state.range(0) ? bgrFrames() : f.frames;
+  const std::vector<cv::Mat>& frames = framesOf(state.range(0));
   auto tracker = std::make_unique<vision::LedTracker>(f.camera, f.platform);
   tracker->track(frames[0], f.t_s[0]);
   size_t k = 1, poses = 0, full = 0, n = 0;
@@ -130,13 +139,13 @@ void BM_TrackerTrackingMode(benchmark::State& state) {
   state.counters["pose_rate"] = static_cast<double>(poses) / static_cast<double>(n);
   state.counters["full_search_rate"] = static_cast<double>(full) / static_cast<double>(n);
 }
-BENCHMARK(BM_TrackerTrackingMode)->Arg(0)->Arg(1);
+BENCHMARK(BM_TrackerTrackingMode)->Arg(0)->Arg(1)->Arg(2);
 
 // Full search: a fresh track on every frame (detection of every spot, identification, pose).
-// Arg 1: BGR frames.
+// Arg: framesOf.
 void BM_TrackerFullSearch(benchmark::State& state) {
   const Fixture& f = fixture();
-  const std::vector<cv::Mat>& frames = state.range(0) ? bgrFrames() : f.frames;
+  const std::vector<cv::Mat>& frames = framesOf(state.range(0));
   vision::LedTracker tracker(f.camera, f.platform);
   size_t k = 0, poses = 0, n = 0;
   for (auto _ : state) {
@@ -146,7 +155,7 @@ void BM_TrackerFullSearch(benchmark::State& state) {
   }
   state.counters["pose_rate"] = static_cast<double>(poses) / static_cast<double>(n);
 }
-BENCHMARK(BM_TrackerFullSearch)->Arg(0)->Arg(1);
+BENCHMARK(BM_TrackerFullSearch)->Arg(0)->Arg(1)->Arg(2);
 
 void BM_DetectSpotsFullFrame(benchmark::State& state) {
   const Fixture& f = fixture();
@@ -184,18 +193,18 @@ void BM_SimpleBlobDetector(benchmark::State& state) {
 BENCHMARK(BM_SimpleBlobDetector);
 
 void BM_BlurThresholdConnectedComponents(benchmark::State& state) {
-  const Fixture& f = fixture();
+  const std::vector<cv::Mat>& frames = framesOf(state.range(0));
   cv::Mat blurred, binary, labels, stats, centroids;
   size_t k = 0, spots = 0, n = 0;
   for (auto _ : state) {
-    cv::GaussianBlur(f.frames[k], blurred, cv::Size(5, 5), 0);
+    cv::GaussianBlur(frames[k], blurred, cv::Size(5, 5), 0);
     cv::threshold(blurred, binary, 60, 255, cv::THRESH_BINARY);
     spots += static_cast<size_t>(cv::connectedComponentsWithStats(binary, labels, stats, centroids) - 1), ++n;
-    k = (k + 1) % f.frames.size();
+    k = (k + 1) % frames.size();
   }
   state.counters["spots"] = static_cast<double>(spots) / static_cast<double>(n);
 }
-BENCHMARK(BM_BlurThresholdConnectedComponents);
+BENCHMARK(BM_BlurThresholdConnectedComponents)->Arg(0)->Arg(2);
 
 void BM_AprilTag36h11(benchmark::State& state) {
   const Fixture& f = fixture();

@@ -159,7 +159,9 @@ void bloom(cv::Mat& charge, double full_well_dn) {
   }
 }
 
-cv::Mat vignettingGain(const data::CameraModel& camera, double strength) {
+// Undistorted normalised coordinates of every pixel centre, row-major (OpenCV, run to
+// convergence).
+static std::vector<cv::Point2d> undistortedPixelGrid(const data::CameraModel& camera) {
   const int w = camera.image_width, h = camera.image_height;
   cv::Mat K, D;
   K = (cv::Mat_<double>(3, 3) << camera.camera_matrix(0, 0), camera.camera_matrix(0, 1),
@@ -172,6 +174,12 @@ cv::Mat vignettingGain(const data::CameraModel& camera, double strength) {
     for (int c = 0; c < w; ++c) px.emplace_back(c, r);
   cv::undistortPoints(px, xn, K, D, cv::noArray(), cv::noArray(),
                       cv::TermCriteria(cv::TermCriteria::COUNT, 30, 0));
+  return xn;
+}
+
+cv::Mat vignettingGain(const data::CameraModel& camera, double strength) {
+  const int w = camera.image_width, h = camera.image_height;
+  const std::vector<cv::Point2d> xn = undistortedPixelGrid(camera);
   cv::Mat gain(h, w, CV_32FC1);
   for (int r = 0; r < h; ++r)
     for (int c = 0; c < w; ++c) {
@@ -370,18 +378,7 @@ void addAprilTag(cv::Mat& image, const data::CameraModel& camera, const data::Pl
 cv::Mat renderChessboard(const data::CameraModel& camera, const Eigen::Isometry3d& T_camera_board,
                          const BoardRender& b, std::mt19937& rng) {
   const int w = camera.image_width, h = camera.image_height;
-  // Undistorted normalised coordinates of every pixel centre (OpenCV, run to convergence).
-  cv::Mat K, D;
-  K = (cv::Mat_<double>(3, 3) << camera.camera_matrix(0, 0), camera.camera_matrix(0, 1),
-       camera.camera_matrix(0, 2), 0, camera.camera_matrix(1, 1), camera.camera_matrix(1, 2), 0, 0, 1);
-  D = (cv::Mat_<double>(1, 5) << camera.distortion[0], camera.distortion[1], camera.distortion[2],
-       camera.distortion[3], camera.distortion[4]);
-  std::vector<cv::Point2d> px, xn;
-  px.reserve(static_cast<size_t>(w * h));
-  for (int r = 0; r < h; ++r)
-    for (int c = 0; c < w; ++c) px.emplace_back(c, r);
-  cv::undistortPoints(px, xn, K, D, cv::noArray(), cv::noArray(),
-                      cv::TermCriteria(cv::TermCriteria::COUNT, 30, 0));
+  const std::vector<cv::Point2d> xn = undistortedPixelGrid(camera);
   auto at = [&](int c, int r) {
     c = std::clamp(c, 0, w - 1), r = std::clamp(r, 0, h - 1);
     const cv::Point2d& p = xn[static_cast<size_t>(r * w + c)];
