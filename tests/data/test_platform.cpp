@@ -114,8 +114,9 @@ TEST(Platform, AprilTagMarkerRoundTrip) {
 
   // Both markers described, the LEDs chosen: the tag entry survives the round trip.
   p.marker = MarkerKind::kLeds;
-  p.led_positions_body_m = Eigen::Matrix<double, 3, 2>();
-  *p.led_positions_body_m << 0.22, 0.0, -0.08, 0.14, -0.12, -0.12;
+  Eigen::Matrix<double, 3, 2> leds;
+  leds << 0.22, 0.0, -0.08, 0.14, -0.12, -0.12;
+  p.led_positions_body_m = leds;
   writePlatform(p, dir.path() / "both.yaml");
   const Platform b = readPlatform(dir.path() / "both.yaml");
   EXPECT_EQ(b.marker, MarkerKind::kLeds);
