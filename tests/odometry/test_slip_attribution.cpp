@@ -62,13 +62,15 @@ test::SimLog fourEventLog(const data::Platform& p, unsigned seed) {
   return test::simulate(p, o);
 }
 
-// Seed s of the benchmark: a 60 s log, radii 1.5 % off, speeds drawn, four events.
-test::SimLog benchmarkLog(const data::Platform& p, unsigned seed, std::vector<test::SlipEvent>& events) {
+// Seed s of the benchmark: a 60 s log, radii 1.5 % off (radius_sigma), speeds drawn, four
+// events. Everything but the radii is the same whatever radius_sigma.
+test::SimLog benchmarkLog(const data::Platform& p, unsigned seed, std::vector<test::SlipEvent>& events,
+                          double radius_sigma = 0.015) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> U(0.0, 1.0);
   test::SimOptions o;
   o.seed = seed;
-  o.radius_sigma = 0.015;
+  o.radius_sigma = radius_sigma;
   o.speed_m_s = 0.1 + 0.4 * U(rng);
   o.yaw_rate_rad_s = 0.1 + 0.5 * U(rng);
   o.slips = events = drawEvents(rng);
@@ -271,6 +273,66 @@ TEST(SlipAttribution, RefitNamedWheelAgainstPosteriorMean) {
   EXPECT_LE(train[0][1].worse, train[0][0].worse);
   EXPECT_LE(held[0][1].worse, 1u);
   EXPECT_LT(held[0][1].worst, 1.03);
+}
+
+// What perfect slip handling does to the same metric: the oracle knows every event's increments
+// and wheel (truth replaces the detected intervals, one-hot posterior). With radii 1.5 % off it
+// is still worse than plain least squares on some logs, because there a slip's least-squares
+// error partly cancels the drift of the radius errors; with the same logs at nominal radii it is
+// never worse. So "never worse on every recording" in max position error is out of reach of
+// any attribution once radii are off; what slip handling can be held to is its mean and the
+// oracle's count (docs/slip-real.md).
+TEST(SlipAttribution, PerfectSlipHandlingLosesWhereRadiusDriftCancelsSlip) {
+  const data::Platform p = test::simPlatform();
+  struct Score {
+    double sum = 0, worst = 0;
+    size_t worse = 0, logs = 0;
+    double mean() const { return sum / static_cast<double>(logs); }
+    void add(double ratio) { sum += ratio, worse += ratio > 1, ++logs, worst = std::max(worst, ratio); }
+  };
+  Score handled[2], oracle[2];  // radii 1.5 % off, nominal
+  for (int nominal = 0; nominal < 2; ++nominal)
+    for (unsigned seed = 120; seed < 400; ++seed) {
+      std::vector<test::SlipEvent> truth;
+      const test::SimLog sim = benchmarkLog(p, seed, truth, nominal ? 0.0 : 0.015);
+      OdometryOptions o, plain, perfect;
+      o.covariance = plain.covariance = perfect.covariance = false;
+      plain.slip.enabled = false;
+      perfect.identify_slip_wheels = [&truth](const DecodedEncoders& dec, std::vector<SlipInterval>& slips) {
+        slips.clear();
+        for (const test::SlipEvent& e : truth) {  // increment k spans (t_(k-1), t_k], t_k = k / 100 Hz
+          SlipInterval iv;
+          iv.first = static_cast<size_t>(std::floor(e.t_start_s * 100.0)) + 1;
+          iv.last = std::min(dec.size() - 1, static_cast<size_t>(std::ceil(e.t_end_s * 100.0)));
+          iv.t_start_s = dec.t_s[iv.first - 1], iv.t_end_s = dec.t_s[iv.last];
+          iv.wheel = e.wheel, iv.confidence = 1.0;
+          iv.wheel_probability.assign(4, 0.0);
+          iv.wheel_probability[static_cast<size_t>(e.wheel)] = 1.0;
+          slips.push_back(iv);
+        }
+      };
+      const double e_plain = maxPositionError(sim.truth, robustOdometry(p, sim.log, plain).trajectory);
+      handled[nominal].add(maxPositionError(sim.truth, robustOdometry(p, sim.log, o).trajectory) / e_plain);
+      oracle[nominal].add(maxPositionError(sim.truth, robustOdometry(p, sim.log, perfect).trajectory) / e_plain);
+    }
+  for (int nominal = 0; nominal < 2; ++nominal)
+    std::printf("radii %s: robust / plain %.4f (worst %.3f), worse on %zu of %zu; perfect handling %.4f (worst %.3f), "
+                "worse on %zu\n",
+                nominal ? "nominal" : "1.5 % off", handled[nominal].mean(), handled[nominal].worst,
+                handled[nominal].worse, handled[nominal].logs, oracle[nominal].mean(), oracle[nominal].worst,
+                oracle[nominal].worse);
+  // Measured 2026-12-22 (seeds 120-399): radii 1.5 % off, robust 0.287 (worst 3.38) worse on 9,
+  // perfect 0.249 (worst 1.57) worse on 7; nominal radii, robust 0.071 worse on 1, perfect
+  // 0.0014 worse on none.
+  EXPECT_GE(oracle[0].worse, 4u);
+  EXPECT_LE(oracle[0].worse, 10u);
+  EXPECT_GT(oracle[0].worst, 1.3);
+  EXPECT_LT(oracle[0].mean(), 0.28);
+  EXPECT_EQ(oracle[1].worse, 0u);
+  EXPECT_LT(oracle[1].mean(), 0.002);
+  EXPECT_LE(handled[0].worse, oracle[0].worse + 3);
+  EXPECT_LE(handled[1].worse, 2u);
+  EXPECT_LT(handled[1].mean(), 0.09);
 }
 
 // The posterior mean's two ends: a uniform posterior (the history cannot tell) gives plain least
