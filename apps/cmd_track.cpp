@@ -116,15 +116,7 @@ Command addTrackCommand(CLI::App& app) {
       }
     }
     const double n = static_cast<double>(std::max<size_t>(summary.frames, 1));
-    if (summary.apriltag > 0)
-      fmt::print("tracked {} frames: {} poses ({:.2f} %) from the AprilTag, {} without\n", summary.frames,
-                 summary.posed(), 100.0 * static_cast<double>(summary.posed()) / n, summary.no_pose);
-    else
-    fmt::print("tracked {} frames: {} poses ({:.2f} %; {} from three LEDs, {} from two), {} without, "
-               "{} full searches\n",
-               summary.frames, summary.three_leds + summary.two_leds,
-               100.0 * static_cast<double>(summary.three_leds + summary.two_leds) / n, summary.three_leds,
-               summary.two_leds, summary.no_pose, summary.full_searches);
+    fmt::print("{}\n", vision::describe(summary));
     fmt::print("time per frame: decode {:.3f} ms (summed over the decoders: {}), track {:.3f} ms\n",
                1e3 * summary.decode_s / n, summary.decoding, 1e3 * summary.track_s / n);
     fmt::print("wrote {} ({} poses, {} clock)\n", *out, trajectory.size(),

@@ -26,18 +26,20 @@ using Clock = std::chrono::steady_clock;
 }
 
 LiveTracker::LiveTracker(const data::Platform& platform, const data::CameraModel& camera, const LiveOptions& options)
-    : LiveTracker(platform, options) {
-  tracker_ = vision::makePoseTracker(camera, platform, options.tracker);
-  prior_.reset();
-}
+    : LiveTracker(platform, options, vision::makePoseTracker(camera, platform, options.tracker)) {}
 
 LiveTracker::LiveTracker(const data::Platform& platform, const LiveOptions& options)
+    : LiveTracker(platform, options, nullptr) {}
+
+LiveTracker::LiveTracker(const data::Platform& platform, const LiveOptions& options,
+                         std::unique_ptr<vision::PoseTracker> tracker)
     : platform_(platform),
       options_(options),
-      prior_(std::make_pair(Eigen::Vector3d::Zero(), Eigen::Matrix3d::Zero())),
+      tracker_(std::move(tracker)),
       estimator_(options.online),
       kinematics_(platform.layout()),
       travel_(platform) {
+  if (!tracker_) prior_.emplace(Eigen::Vector3d::Zero(), Eigen::Matrix3d::Zero());
   slip_.residual_rad.assign(static_cast<size_t>(platform.wheelCount()), 0.0);
   slip_.level.assign(static_cast<size_t>(platform.wheelCount()), 0.0);
   slip_.z_threshold = odometry::slipThreshold(options.false_alarms_per_hour, options.slip_window_s);

@@ -13,6 +13,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <memory>
 #include <mutex>
 #include <numbers>
 #include <thread>
@@ -123,9 +124,15 @@ int runRobotLoop(const LiveConfig& cfg, const std::atomic<bool>& stop) {
   if (!cfg.headless && !with_camera) spdlog::info("--camera none: no window (nothing to show); poses on stdout with --headless");
   std::unique_ptr<EncoderSource> encoders = openEncoderSource(cfg.encoders, wheels, cfg.max_consecutive_bad, nullptr, cfg.speed);
   std::unique_ptr<CommandSink> sink = driving ? openCommandSink(cfg.commands, cfg.command_rate_hz, wheels) : nullptr;
-  std::FILE* log = nullptr;
-  if (!cfg.command_log.empty() && !(log = std::fopen(cfg.command_log.c_str(), "w")))
+  // Closed on every way out (flushed line by line: nothing sent is lost on an error).
+  struct Close {
+    void operator()(std::FILE* f) const { std::fclose(f); }
+  };
+  const std::unique_ptr<std::FILE, Close> log_file(cfg.command_log.empty() ? nullptr
+                                                                            : std::fopen(cfg.command_log.c_str(), "w"));
+  if (!cfg.command_log.empty() && !log_file)
     throw data::InputError(cfg.command_log, 0, "--command-log", "cannot create the file");
+  std::FILE* const log = log_file.get();
   std::unique_ptr<CameraSource> cam = with_camera ? openCameraSource(cfg.camera, nullptr, cfg.speed) : nullptr;
   std::unique_ptr<LiveTracker> live = with_camera ? std::make_unique<LiveTracker>(m.platform, *m.camera, m.options)
                                                   : std::make_unique<LiveTracker>(m.platform, m.options);
@@ -270,10 +277,8 @@ int runRobotLoop(const LiveConfig& cfg, const std::atomic<bool>& stop) {
     stopRobot(why);
   } catch (...) {
     stopRobot("error");
-    if (log) std::fclose(log);
     throw;
   }
-  if (log) std::fclose(log);
   if (recorder) {
     recorder->close();
     spdlog::info("recorded {} frames and {} encoder samples into {}", recorder->frames(), recorder->samples(),

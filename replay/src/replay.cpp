@@ -207,11 +207,7 @@ ReplayResult runReplay(const ReplayOptions& opt) {
                           r.track->truncated ? "TRUNCATED VIDEO" : "INTERRUPTED while tracking", r.track->frames,
                           d.frames->size(), t_cut));
     }
-    if (r.track->apriltag > 0)
-      note(r, fmt::format("tracked {} frames: {} poses from the AprilTag", r.track->frames, camera_clock.size()));
-    else
-      note(r, fmt::format("tracked {} frames: {} poses ({} from three LEDs, {} from two)", r.track->frames,
-                          camera_clock.size(), r.track->three_leds, r.track->two_leds));
+    note(r, vision::describe(*r.track));
     if (camera_clock.empty() && r.track->frames > 0)
       fail(r, opt.allow_fallback,
            fmt::format("{}: no pose from any of {} frames (LEDs not found; check camera.yaml, the LED geometry in "

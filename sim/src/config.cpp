@@ -92,7 +92,9 @@ const std::map<std::string, Key>& keys() {
 
 std::string configKeysHelp() {
   std::string s;
-  for (const auto& [name, key] : keys()) s += fmt::format("  {:<22} {}\n", name, key.help);
+  size_t width = 0;
+  for (const auto& entry : keys()) width = std::max(width, entry.first.size());
+  for (const auto& [name, key] : keys()) s += fmt::format("  {:<{}} {}\n", name, width, key.help);
   return s;
 }
 

@@ -22,6 +22,7 @@
 
 #include "support/temp_dir.h"
 #include "support/trajectory_rms.h"
+#include "support/udp_port.h"
 
 namespace omniloc {
 namespace {
@@ -74,20 +75,9 @@ TEST(EncoderLineParser, NamesTheBadField) {
                                       "the t,enc1,...,enc4 protocol)");
 }
 
-int freeUdpPort(int& fd) {
-  fd = ::socket(AF_INET, SOCK_DGRAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  EXPECT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
-  socklen_t len = sizeof a;
-  ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
-  return ntohs(a.sin_port);
-}
-
 TEST(EncoderSources, UdpPortInUseIsOneClearError) {
   int fd = -1;
-  const int port = freeUdpPort(fd);
+  const int port = test::boundUdpPort(fd);
   test::expectError<data::InputError>(
       [&] { live::openEncoderSource("udp:" + std::to_string(port), 4, 10, nullptr); },
       "--encoders: udp:" + std::to_string(port) + ": cannot listen on UDP port " + std::to_string(port) +
@@ -97,7 +87,7 @@ TEST(EncoderSources, UdpPortInUseIsOneClearError) {
 
 TEST(EncoderSources, UdpReceivesDatagramsOfWholeLines) {
   int fd = -1;
-  const int port = freeUdpPort(fd);
+  const int port = test::boundUdpPort(fd);
   ::close(fd);  // free again (a race with other processes is possible but unlikely)
   auto src = live::openEncoderSource("udp:" + std::to_string(port), 4, 10, nullptr);
   const int tx = ::socket(AF_INET, SOCK_DGRAM, 0);
@@ -242,7 +232,7 @@ TEST(LiveApp, ReferenceSenderOverUdp) {
                                   a.string()),
             0);
   int fd = -1;
-  const int port = freeUdpPort(fd);
+  const int port = test::boundUdpPort(fd);
   ::close(fd);
   // Sender at twice real time from 1 s on (done at ~2.5 s), video at half speed (6 s).
   const std::string send = "(sleep 1; python3 " + (test::sourceDir() / "scripts/send-encoders.py").string() + " " +
@@ -336,7 +326,7 @@ TEST(LiveApp, BadSourcesExitNonZeroWithOneMessage) {
             2);
   EXPECT_EQ(slurp(dir.path() / "size.err"), "omniloc: error: --encoders: udp:0: port must be an integer in 1..65535\n");
   int fd = -1;
-  const int port = freeUdpPort(fd);
+  const int port = test::boundUdpPort(fd);
   ::close(fd);
   EXPECT_EQ(omniloc(dir, "size", "live --camera " + (dir.path() / "small.mkv").string() + " --encoders udp:" +
                                      std::to_string(port) + " --platform " +

@@ -26,29 +26,14 @@
 
 #include "support/temp_dir.h"
 #include "support/trajectory_rms.h"
+#include "support/udp_port.h"
 
 namespace omniloc {
 namespace {
 
 using test::slurp;
 
-// n distinct UDP ports that were free a moment ago (a race with other processes is possible but
-// unlikely).
-std::vector<int> freeUdpPorts(int n) {
-  std::vector<int> fds, ports;
-  for (int k = 0; k < n; ++k) {
-    fds.push_back(::socket(AF_INET, SOCK_DGRAM, 0));
-    sockaddr_in a{};
-    a.sin_family = AF_INET;
-    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    EXPECT_EQ(::bind(fds.back(), reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
-    socklen_t len = sizeof a;
-    ::getsockname(fds.back(), reinterpret_cast<sockaddr*>(&a), &len);
-    ports.push_back(ntohs(a.sin_port));
-  }
-  for (int fd : fds) ::close(fd);
-  return ports;
-}
+using test::freeUdpPorts;
 int freeUdpPort() { return freeUdpPorts(1)[0]; }
 
 TEST(WheelCommands, LinesRoundTripAndErrorsNameTheField) {

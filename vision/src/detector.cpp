@@ -32,6 +32,12 @@ double dnScale(const cv::Mat& frame) { return frame.depth() == CV_16U ? 1.0 / 25
 // The clip level on the 8-bit DN scale.
 double fullScale(const cv::Mat& frame) { return frame.depth() == CV_16U ? 65535.0 / 256 : 255.0; }
 
+// Censored pixels (at or above full scale less the margin, within 1e-3 DN; 8-bit: 255, 16-bit:
+// 65535 / 256) say only "at least the level"; 1e300 when censoring is off.
+double censorThreshold(const DetectorOptions& o, double full_scale_dn) {
+  return o.censor_clipped && full_scale_dn > 0 ? full_scale_dn - o.censor_margin_dn - 1e-3 : 1e300;
+}
+
 // Median and noise sigma of a sample [DN]: RMS about the median of the values within
 // max(4 * 1.4826 * MAD, 3 DN) of it (robust to spots, exact for integer-quantised noise).
 std::pair<double, double> robustLevel(std::vector<float>& v) {
@@ -150,10 +156,8 @@ bool fitSpot(const cv::Mat& g, int c, int r, double background, const DetectorOp
     }
   if (!(sw > 0)) return false;
   double u = su / sw, v = sv / sw;
-  // Censored: pixels at or above the level (full scale less the margin, within 1e-3 DN; 8-bit:
-  // 255, 16-bit: 65535 / 256) say only "at least the level".
   const double level = full_scale_dn - o.censor_margin_dn;
-  const double clip = o.censor_clipped && full_scale_dn > 0 ? level - 1e-3 : 1e300;
+  const double clip = censorThreshold(o, full_scale_dn);
   const bool censored = peak >= clip;
   // A clipped plateau's first maximum is its top-left pixel: centre the window on the spot.
   if (recentre && censored && (std::abs(u) >= 1 || std::abs(v) >= 1)) {
@@ -218,7 +222,8 @@ bool fitSpot(const cv::Mat& g, int c, int r, double background, const DetectorOp
   };
   Eigen::Matrix<double, 5, 5> JtJ;
   Eigen::Matrix<double, 5, 1> Jtr;
-  double ssr = cost(th, &JtJ, &Jtr), lambda = 1e-3;
+  int active = 0;  // pixels with a residual at th (censored ones at or above the model carry none)
+  double ssr = cost(th, &JtJ, &Jtr, &active), lambda = 1e-3;
   for (int it = 0; it < 30; ++it) {
     Eigen::Matrix<double, 5, 5> A = JtJ;
     A.diagonal() *= 1 + lambda;
@@ -227,7 +232,8 @@ bool fitSpot(const cv::Mat& g, int c, int r, double background, const DetectorOp
     const double ssr_c = (cand[3] > 0.2) ? cost(cand, nullptr, nullptr) : 1e300;
     if (ssr_c < ssr) {
       th = cand;
-      ssr = cost(th, &JtJ, &Jtr);
+      active = 0;
+      ssr = cost(th, &JtJ, &Jtr, &active);
       lambda = std::max(lambda / 10, 1e-9);
       if (step.head<2>().norm() < 1e-6) break;
     } else {
@@ -238,12 +244,7 @@ bool fitSpot(const cv::Mat& g, int c, int r, double background, const DetectorOp
   if (!(std::abs(th[0]) <= h && std::abs(th[1]) <= h && th[2] > 0 && th[3] > 0.3 &&
         th[3] < o.max_sigma_px))
     return false;
-  int active = n;  // pixels with a residual (censored ones at or above the model carry none)
-  if (censored) {
-    active = 0;
-    cost(th, nullptr, nullptr, &active);
-    if (active <= 5) return false;
-  }
+  if (active <= 5) return false;
   const double sigma2 = ssr / (active - 5);
   const Eigen::Matrix<double, 5, 5> cov = JtJ.inverse() * sigma2;
   spot.centre_px = Eigen::Vector2d(c + th[0], r + th[1]);
@@ -299,7 +300,7 @@ std::vector<Spot> detectSpots(const cv::Mat& frame_in, const DetectorOptions& o,
     Spot s;
     // A clipped peak gets a margin of h around its window, for refineSpot's re-centring.
     const cv::Rect wide(rect.x - h, rect.y - h, rect.width + 2 * h, rect.height + 2 * h);
-    if (o.censor_clipped && value * scale >= full - o.censor_margin_dn - 1e-3 && (wide & cv::Rect(0, 0, frame.cols, frame.rows)) == wide) {
+    if (value * scale >= censorThreshold(o, full) && (wide & cv::Rect(0, 0, frame.cols, frame.rows)) == wide) {
       if (!refineSpot(grayPatch(frame, wide), 2 * h, 2 * h, background, o, s, full)) continue;
       s.centre_px += Eigen::Vector2d(wide.x, wide.y);
     } else {

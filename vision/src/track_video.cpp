@@ -5,6 +5,7 @@
 #include <omniloc/data/error.h>
 #include <omniloc/vision/video_reader.h>
 
+#include <algorithm>
 #include <chrono>
 
 #include <fmt/format.h>
@@ -63,6 +64,15 @@ data::Trajectory trackVideo(const std::filesystem::path& video, const data::Fram
   s.decode_s = reader.decodeSeconds();
   s.decoding = reader.describe();
   return out;
+}
+
+std::string describe(const TrackSummary& s) {
+  const double percent = 100.0 * static_cast<double>(s.posed()) / static_cast<double>(std::max<size_t>(s.frames, 1));
+  if (s.apriltag > 0)
+    return fmt::format("tracked {} frames: {} poses ({:.2f} %) from the AprilTag, {} without", s.frames, s.posed(),
+                       percent, s.no_pose);
+  return fmt::format("tracked {} frames: {} poses ({:.2f} %; {} from three LEDs, {} from two), {} without, {} full searches",
+                     s.frames, s.posed(), percent, s.three_leds, s.two_leds, s.no_pose, s.full_searches);
 }
 
 }  // namespace omniloc::vision

@@ -81,6 +81,9 @@ class LiveTracker {
   const LiveOptions& options() const { return options_; }
 
  private:
+  // Both public constructors: a tracker (camera) or none (encoders only, prior at the origin).
+  LiveTracker(const data::Platform& platform, const LiveOptions& options, std::unique_ptr<vision::PoseTracker> tracker);
+
   data::Platform platform_;
   LiveOptions options_;
   std::unique_ptr<vision::PoseTracker> tracker_;  // none: encoders only

@@ -29,6 +29,10 @@ struct TrackSummary {
   std::optional<data::InputError> truncated;  // the video ended before frames.csv: frames read are kept
 };
 
+// One line: "tracked N frames: P poses (x %; a from three LEDs, b from two), c without, d full
+// searches", or for the AprilTag "tracked N frames: P poses (x %) from the AprilTag, c without".
+std::string describe(const TrackSummary& summary);
+
 struct TrackVideoOptions {
   TrackerOptions tracker;
   VideoReaderOptions reader;  // decoding (tracking_image is set); the poses do not depend on its decoders
