@@ -52,6 +52,33 @@ std::vector<SlipInterval> detectSlip(const DecodedEncoders& dec, const data::Pla
   return out;
 }
 
+void wheelPosterior(const SlipOptions& o, SlipInterval& iv) {
+  const auto& L = iv.wheel_log_likelihood;
+  const double top_L = *std::max_element(L.begin(), L.end());
+  const bool shape = o.shape_temperature > 0;
+  const double half_m = 0.5 * o.shape_temperature * iv.residual_samples;
+  const double burst = shape ? std::log1p(-o.loss_prior) - half_m * iv.burst_log_rss : 0.0;
+  double l[4], best = -std::numeric_limits<double>::infinity();
+  for (int i = 0; i < 4; ++i) {
+    const auto u = static_cast<size_t>(i);
+    l[i] = std::isfinite(L[u]) ? o.attribution_temperature * (L[u] - top_L) : -std::numeric_limits<double>::infinity();
+    if (shape && std::isfinite(L[u])) {  // log(pi RSS_loss^(-beta M/2) + (1 - pi) RSS_burst^(-beta M/2))
+      const double loss = std::log(o.loss_prior) - half_m * iv.loss_log_rss[u], top = std::max(loss, burst);
+      l[i] += top + std::log(std::exp(loss - top) + std::exp(burst - top));
+    }
+    best = std::max(best, l[i]);
+  }
+  double sum = 0;
+  iv.wheel_probability.assign(4, 0.0);
+  for (int i = 0; i < 4; ++i) sum += (iv.wheel_probability[static_cast<size_t>(i)] = std::exp(l[i] - best));
+  iv.confidence = 0;
+  iv.wheel = 0;
+  for (int i = 0; i < 4; ++i) {
+    const double p = iv.wheel_probability[static_cast<size_t>(i)] /= sum;
+    if (p > iv.confidence) iv.confidence = p, iv.wheel = i;
+  }
+}
+
 void writeSlipCsv(const std::vector<SlipInterval>& slips, const std::filesystem::path& path) {
   auto f = fmt::output_file(path.string());
   f.print("t_start,t_end,wheel,peak,confidence\n");

@@ -24,7 +24,7 @@ class WindowTest {
     W = windowSamples(dec, opt.window_s, dt_med);
     model_ = SlipWindowModel(nv, model, slipThreshold(opt.false_alarms_per_hour, static_cast<double>(W) * dt_med));
     change_point_end = opt.change_point_end;
-    attribution_temperature = opt.attribution_temperature;
+    options = opt;
   }
 
   // Increments per window of window_s, from the median sample period (of at most ~4096 evenly
@@ -72,7 +72,7 @@ class WindowTest {
   const SlipWindowModel& model() const { return model_; }
 
   bool change_point_end = false;  // SlipOptions::change_point_end
-  double attribution_temperature = 1.0;  // SlipOptions::attribution_temperature
+  SlipOptions options;  // attribution (wheelPosterior)
   Eigen::Index W = 1; // window [samples]
   Sums sums;          // of the windows pushed so far
 
@@ -152,10 +152,43 @@ inline Eigen::Index changePointEnd(const WindowTest& test, Eigen::Index k2, Eige
   return b;
 }
 
-// Leave-one-out roughness of the wheel rates over increments [lo, hi] (slip.h): fills
-// iv.wheel_probability (p_i ∝ R_i^(-m/2)), iv.wheel and iv.confidence.
-inline void identifyWheel(const DecodedEncoders& dec, const WindowTest& test, Eigen::Index lo, Eigen::Index hi,
+// Residual-shape evidence of slip.h's two slip models over the interval's increments [a, b]:
+// the cumulative residual C_j = sum s over a..j against the loss model C = -k n_i R_i (R_i wheel
+// i's rigid turn, T_i - C / n_i, since a; 0 <= k <= 1) and the burst model C = c (t_j - t_(a-1)).
+// Fills iv.loss_log_rss, iv.burst_log_rss and iv.residual_samples.
+inline void residualShape(const DecodedEncoders& dec, const WindowTest& test, Eigen::Index a, Eigen::Index b,
                           SlipInterval& iv) {
+  const double* n = test.model().n;
+  const double* d = dec.dtheta.data();
+  double C = 0, T[4] = {0, 0, 0, 0}, sCt = 0, stt = 0, sCC = 0, sCR[4] = {0, 0, 0, 0}, sRR[4] = {0, 0, 0, 0};
+  const double t0 = dec.t_s[static_cast<size_t>(a - 1)];
+  for (Eigen::Index j = a; j <= b; ++j) {
+    C += test.model().residual(d + 4 * j);  // decoding-excluded samples too: a stuck counter is a skid's clearest sign
+    for (int i = 0; i < 4; ++i) T[i] += d[4 * j + i];
+    const double t = dec.t_s[static_cast<size_t>(j)] - t0;
+    sCt += C * t, stt += t * t, sCC += C * C;
+    for (int i = 0; i < 4; ++i) {
+      if (std::abs(n[i]) < 1e-9) continue;
+      const double R = T[i] - C / n[i];
+      sCR[i] += C * R, sRR[i] += R * R;
+    }
+  }
+  iv.residual_samples = static_cast<double>(b - a + 1);
+  // No fit is better than quantisation: q^2/6 per increment (the model at rest).
+  const double kFloor = iv.residual_samples * test.model().noiseVariance(0.0);
+  iv.burst_log_rss = std::log(std::max(sCC - (stt > 0 ? sCt * sCt / stt : 0.0), kFloor));
+  iv.loss_log_rss.assign(4, std::numeric_limits<double>::infinity());
+  for (int i = 0; i < 4; ++i) {
+    if (std::abs(n[i]) < 1e-9) continue;
+    const double k = sRR[i] > 0 ? std::clamp(-sCR[i] / (sRR[i] * n[i]), 0.0, 1.0) : 0.0, c = -k * n[i];
+    iv.loss_log_rss[static_cast<size_t>(i)] = std::log(std::max(sCC - 2 * c * sCR[i] + c * c * sRR[i], kFloor));
+  }
+}
+
+// Leave-one-out roughness of the wheel rates over increments [lo, hi] (slip.h): fills
+// iv.wheel_log_likelihood, -(m/2) log R_i.
+inline void roughness(const DecodedEncoders& dec, const WindowTest& test, Eigen::Index lo, Eigen::Index hi,
+                      SlipInterval& iv) {
   const double* n = test.model().n;
   const double* d = dec.dtheta.data();
   double R[4] = {0, 0, 0, 0};
@@ -183,32 +216,15 @@ inline void identifyWheel(const DecodedEncoders& dec, const WindowTest& test, Ei
     for (int i = 0; i < 4; ++i) prev_w[i] = w[i];
     prev_sig = sig;
   }
-  // In logs; a tiny floor keeps log finite for noiseless rates.
-  double logp[4], best = -std::numeric_limits<double>::infinity();
-  for (int i = 0; i < 4; ++i) {
-    logp[i] = std::abs(n[i]) < 1e-9 ? -std::numeric_limits<double>::infinity()
-                                     : -0.5 * std::max(m, 1) * std::log(R[i] + 1e-300);
-    best = std::max(best, logp[i]);
-  }
-  double sum = 0;
-  iv.wheel_log_likelihood.assign(logp, logp + 4);
-  iv.wheel_probability.assign(4, 0.0);
-  iv.confidence = 0;
-  iv.wheel = 0;
-  const double tau = test.attribution_temperature;
-  for (int i = 0; i < 4; ++i) sum += (iv.wheel_probability[static_cast<size_t>(i)] = std::exp(tau * (logp[i] - best)));
-  for (int i = 0; i < 4; ++i) {
-    iv.wheel_probability[static_cast<size_t>(i)] /= sum;
-    if (iv.wheel_probability[static_cast<size_t>(i)] > iv.confidence) {
-      iv.confidence = iv.wheel_probability[static_cast<size_t>(i)];
-      iv.wheel = i;
-    }
-  }
+  iv.wheel_log_likelihood.assign(4, 0.0);
+  for (int i = 0; i < 4; ++i)  // a tiny floor keeps log finite for noiseless rates
+    iv.wheel_log_likelihood[static_cast<size_t>(i)] = std::abs(n[i]) < 1e-9 ? -std::numeric_limits<double>::infinity()
+                                                                            : -0.5 * std::max(m, 1) * std::log(R[i] + 1e-300);
 }
 
 // A group of flagged windows [k1, k2] (K samples in all) as a slip interval: its ends placed
-// by the rules of slip.h, its peak residual, and the slipping wheel by leave-one-out roughness
-// of the wheel rates over [a - W, b + W].
+// by the rules of slip.h, its peak residual, and the slipping wheel by slip.h's posterior
+// (roughness of the wheel rates over [a - W, b + W], residual shape over [a, b]).
 inline SlipInterval makeSlipInterval(const DecodedEncoders& dec, const WindowTest& test, Eigen::Index K,
                                      Eigen::Index k1, Eigen::Index k2) {
   const Eigen::Index W = test.W;
@@ -221,7 +237,9 @@ inline SlipInterval makeSlipInterval(const DecodedEncoders& dec, const WindowTes
   iv.t_start_s = dec.t_s[iv.first - 1];
   iv.t_end_s = dec.t_s[iv.last];
   for (Eigen::Index j = a; j <= b; ++j) iv.peak_rad = std::max(iv.peak_rad, std::abs(test.residual(j)));
-  identifyWheel(dec, test, std::max<Eigen::Index>(1, a - W), std::min<Eigen::Index>(K - 1, b + W), iv);
+  roughness(dec, test, std::max<Eigen::Index>(1, a - W), std::min<Eigen::Index>(K - 1, b + W), iv);
+  residualShape(dec, test, a, b, iv);
+  wheelPosterior(test.options, iv);  // slip.h
   return iv;
 }
 

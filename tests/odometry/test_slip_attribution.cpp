@@ -29,6 +29,32 @@ struct Outcome {
 
 using test::maxPositionError;
 
+// Reliability of `confidence`: bins against the fraction named right (printed when asked), the
+// expected calibration error, the names right and the wrong ones above 0.9.
+struct Reliability {
+  double ece = 0;
+  size_t right = 0, sure_wrong = 0;
+};
+Reliability reliability(const std::vector<Outcome>& out, bool print) {
+  const double edges[] = {0.25, 0.4, 0.6, 0.8, 0.9, 1.0001};
+  Reliability r;
+  if (print) std::printf("confidence bin   n  mean conf  fraction right\n");
+  for (int b = 0; b < 5; ++b) {
+    double c = 0;
+    size_t n = 0, k = 0;
+    for (const Outcome& x : out)
+      if (x.confidence >= edges[b] && x.confidence < edges[b + 1]) c += x.confidence, ++n, k += x.right;
+    if (n == 0) continue;
+    if (print)
+      std::printf("[%.2f, %.2f)  %3zu  %9.3f  %14.3f\n", edges[b], std::min(edges[b + 1], 1.0), n, c / n,
+                  static_cast<double>(k) / n);
+    r.ece += std::abs(c / n - static_cast<double>(k) / n) * static_cast<double>(n) / static_cast<double>(out.size());
+  }
+  for (const Outcome& x : out) r.right += x.right, r.sure_wrong += !x.right && x.confidence > 0.9;
+  return r;
+}
+
+
 // Four events per 60 s log, 12 s apart: spin (extra rate 1-4 rad/s, either sign), skid (rate
 // scale 0-0.6) or creep (0.85-0.95), 0.3-1.5 s long, on a random wheel.
 std::vector<test::SlipEvent> drawEvents(std::mt19937& rng) {
@@ -122,6 +148,92 @@ TEST(SlipAttribution, TemperatureFittedOnOtherSeedsIsTheDefault) {
   EXPECT_NEAR(best_tau, SlipOptions{}.attribution_temperature, 0.015);
 }
 
+// The residual-shape slip models (slip.h, SlipOptions::withSlipModels): tau, beta and pi fitted
+// like tau alone, by the NLL of the true wheel over the events of seeds 120-399 on a grid; then,
+// on the held-out seeds 100-119, their names, calibration and exclusion against the default
+// (smoothness alone). They are not the default: on the physics simulator they lose
+// (SlipSim.SlipHandlingOnThePhysicsSimulatorOverSixSeeds).
+TEST(SlipAttribution, SlipModelsFittedOnOtherSeedsAndHeldOut) {
+  const data::Platform p = test::simPlatform();
+  std::vector<std::pair<SlipInterval, int>> events;
+  for (unsigned seed = 120; seed < 400; ++seed) {
+    std::vector<test::SlipEvent> truth;
+    const test::SimLog sim = benchmarkLog(p, seed, truth);
+    OdometryOptions o;
+    o.covariance = false;
+    const OdometryResult r = robustOdometry(p, sim.log, o);
+    for (const test::SlipEvent& e : truth)
+      if (const SlipInterval* iv = matchingInterval(r.slips, e)) events.emplace_back(*iv, e.wheel);
+  }
+  auto nll = [&](const SlipOptions& so) {
+    double sum = 0;
+    for (auto& [iv, truth] : events) {
+      wheelPosterior(so, iv);
+      sum -= std::log(std::max(iv.wheel_probability[static_cast<size_t>(truth)], 1e-300));
+    }
+    return sum / static_cast<double>(events.size());
+  };
+  SlipOptions best, so;
+  double best_nll = std::numeric_limits<double>::infinity();
+  for (int k = 20; k <= 80; k += 2)
+    for (double beta : {0.01, 0.015, 0.02, 0.025, 0.03, 0.035, 0.04, 0.05, 0.06, 0.08})
+      for (double pi : {0.5, 0.7, 0.8, 0.9, 0.95, 0.97, 0.99}) {
+        so.attribution_temperature = k / 100.0, so.shape_temperature = beta, so.loss_prior = pi;
+        const double v = nll(so);
+        if (v < best_nll) best_nll = v, best = so;
+      }
+  const double nll_default = nll(SlipOptions{});
+  std::printf("%zu events in 280 logs: tau %.2f, beta %.3f, pi %.2f, mean NLL %.4f (smoothness alone: %.4f)\n",
+              events.size(), best.attribution_temperature, best.shape_temperature, best.loss_prior, best_nll,
+              nll_default);
+  const SlipOptions models = SlipOptions::withSlipModels();
+  EXPECT_NEAR(best.attribution_temperature, models.attribution_temperature, 0.011);
+  EXPECT_NEAR(best.shape_temperature, models.shape_temperature, 0.001);
+  EXPECT_NEAR(best.loss_prior, models.loss_prior, 0.001);
+  // Held out: seeds 100-119, both posteriors.
+  struct Held {
+    std::vector<Outcome> out;
+    double ratio = 0;
+    size_t worse = 0;
+  } held[2];
+  for (unsigned seed = 100; seed < 120; ++seed) {
+    std::vector<test::SlipEvent> truth;
+    const test::SimLog sim = benchmarkLog(p, seed, truth);
+    OdometryOptions plain;
+    plain.covariance = false;
+    plain.slip.enabled = false;
+    const double e_plain = maxPositionError(sim.truth, robustOdometry(p, sim.log, plain).trajectory);
+    for (int m = 0; m < 2; ++m) {
+      OdometryOptions o;
+      o.covariance = false;
+      if (m) o.slip = models;
+      const OdometryResult r = robustOdometry(p, sim.log, o);
+      const double ratio = maxPositionError(sim.truth, r.trajectory) / e_plain;
+      held[m].ratio += ratio / 20.0, held[m].worse += ratio > 1;
+      for (const test::SlipEvent& e : truth)
+        if (const SlipInterval* iv = matchingInterval(r.slips, e)) held[m].out.push_back({iv->confidence, iv->wheel == e.wheel});
+    }
+  }
+  Reliability rel[2];
+  for (int m = 0; m < 2; ++m) {
+    rel[m] = reliability(held[m].out, m == 1);
+    std::printf("held out, %s: %zu detected, right %zu, ECE %.3f, wrong above 0.9: %zu; robust / plain %.3f, worse on "
+                "%zu of 20\n",
+                m ? "slip models" : "smoothness alone", held[m].out.size(), rel[m].right, rel[m].ece, rel[m].sure_wrong,
+                held[m].ratio, held[m].worse);
+  }
+  // Measured 2026-12-22: fit tau 0.62, beta 0.035, pi 0.97, NLL 0.0567 (smoothness alone
+  // 0.1787). Held out: right 68 of 72 (66), ECE 0.031 (0.026), none wrong above 0.9 (none),
+  // robust / plain 0.305 (0.285), never worse (never).
+  EXPECT_LT(best_nll, 0.07);
+  EXPECT_GT(nll_default, 2.5 * best_nll);
+  EXPECT_GE(rel[1].right, rel[0].right + 1);
+  EXPECT_LT(rel[1].ece, 0.042);
+  EXPECT_EQ(rel[1].sure_wrong, 0u);
+  EXPECT_LT(held[1].ratio, 0.36);
+  EXPECT_EQ(held[1].worse, 0u);
+}
+
 TEST(SlipAttribution, EncoderOnlyReliabilityAndExclusionAgainstLeastSquares) {
   const data::Platform p = test::simPlatform();
   std::vector<Outcome> out;
@@ -148,22 +260,9 @@ TEST(SlipAttribution, EncoderOnlyReliabilityAndExclusionAgainstLeastSquares) {
       out.push_back({best->confidence, best->wheel == e.wheel});
     }
   }
-  // Reliability: confidence bins against the fraction named right.
-  const double edges[] = {0.25, 0.4, 0.6, 0.8, 0.9, 1.0001};
-  double ece = 0;
-  size_t right = 0, sure_wrong = 0;
-  std::printf("confidence bin   n  mean conf  fraction right\n");
-  for (int b = 0; b < 5; ++b) {
-    double c = 0;
-    size_t n = 0, k = 0;
-    for (const Outcome& x : out)
-      if (x.confidence >= edges[b] && x.confidence < edges[b + 1]) c += x.confidence, ++n, k += x.right;
-    if (n == 0) continue;
-    std::printf("[%.2f, %.2f)  %3zu  %9.3f  %14.3f\n", edges[b], std::min(edges[b + 1], 1.0), n, c / n,
-                static_cast<double>(k) / n);
-    ece += std::abs(c / n - static_cast<double>(k) / n) * static_cast<double>(n) / static_cast<double>(out.size());
-  }
-  for (const Outcome& x : out) right += x.right, sure_wrong += !x.right && x.confidence > 0.9;
+  const Reliability rel = reliability(out, true);
+  const double ece = rel.ece;
+  const size_t right = rel.right, sure_wrong = rel.sure_wrong;
   std::printf("%zu events in %zu logs, %zu detected, wheel right %zu, ECE %.3f, wrong above 0.9: %zu; "
               "robust/plain max error: mean %.3f, worse on %zu logs\n",
               events, logs, found, right, ece, sure_wrong, sum_ratio / static_cast<double>(logs), worse);

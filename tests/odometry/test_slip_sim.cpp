@@ -102,7 +102,8 @@ TEST(SlipSim, NoFalseIntervalInTenMinutesOfSlipFreeDriving) {
 // encoders only, nominal parameters, with the plant's geometry set to the nominal one so that
 // the dead-reckoning error is the slip's (a radius error is calibration's job, no slip rule can
 // remove it; printed too). Excluding the slipping wheel at least halves the max position error
-// of plain least squares.
+// of plain least squares on seed 1 (on other seeds it does not:
+// SlipSim.SlipHandlingOnThePhysicsSimulatorOverSixSeeds).
 TEST(SlipSim, ExcludingTheSlippingWheelHalvesTheDeadReckoningError) {
   auto maxError = [](const sim::ScenarioConfig& c, const sim::SimResult& r, bool handle) {
     OdometryOptions opt;
@@ -139,6 +140,54 @@ TEST(SlipSim, ExcludingTheSlippingWheelHalvesTheDeadReckoningError) {
   EXPECT_GT(plain, 2e-4);  // the slips do move plain least squares off
   EXPECT_LE(handled, 0.5 * plain);
   EXPECT_LE(handled_m, plain_m);
+}
+
+// The same over seeds 1-6 of the calibration scenario (nominal geometry, so the error is the
+// slip's), for the default posterior (smoothness alone) and the residual-shape slip models
+// (SlipOptions::withSlipModels, fitted on the kinematic generator of tests/support/slip_sim.h):
+// max position error of slip handling against plain least squares. The physics plant's slips
+// are not one wheel's loss or burst alone (the servos fight; one wheel sheds the fight), and
+// neither posterior is never worse here; the slip models lose more (docs/slip-real.md).
+TEST(SlipSim, SlipHandlingOnThePhysicsSimulatorOverSixSeeds) {
+  double sum[2] = {0, 0};
+  size_t worse[2] = {0, 0};
+  for (int seed = 1; seed <= 6; ++seed) {
+    sim::ScenarioConfig c = sim::makeScenario("calibration", seed);
+    for (sim::WheelParams& w : c.plant.wheels) {
+      w.radius_m = c.nominal.wheel_radius_m;
+      w.toe_rad = 0.0;
+    }
+    c.plant.half_base_m = c.nominal.half_base_m;
+    const sim::SimResult r = sim::simulate(c);
+    auto maxError = [&](const OdometryOptions& opt) {
+      OdometryResult o;
+      fusedOdometry(c.nominal, r.encoders, opt, o);
+      const data::Trajectory odo = anchorAt(o.trajectory, o.trajectory.t_s.front(), r.groundtruth.T_world_body.front());
+      double e = 0;
+      for (size_t k = 0; k < odo.size() && k < r.groundtruth.size(); ++k)
+        e = std::max(e, std::hypot(odo.T_world_body[k].x - r.groundtruth.T_world_body[k].x,
+                                   odo.T_world_body[k].y - r.groundtruth.T_world_body[k].y));
+      return e;
+    };
+    OdometryOptions plain, smooth, models;
+    plain.slip.enabled = false;
+    models.slip = SlipOptions::withSlipModels();
+    const double e_plain = maxError(plain), e_smooth = maxError(smooth), e_models = maxError(models);
+    std::printf("seed %d: plain %.3f mm, smoothness alone %.3f mm, slip models %.3f mm (%zu detectable slips)\n", seed,
+                e_plain * 1e3, e_smooth * 1e3, e_models * 1e3, r.detectable_slips.size());
+    sum[0] += e_smooth / e_plain / 6, sum[1] += e_models / e_plain / 6;
+    worse[0] += e_smooth > e_plain, worse[1] += e_models > e_plain;
+  }
+  std::printf("mean ratio to plain: smoothness alone %.2f (worse on %zu of 6), slip models %.2f (worse on %zu)\n", sum[0],
+              worse[0], sum[1], worse[1]);
+  // Measured 2026-12-22: smoothness alone 0.26 / 2.01 / 2.21 / 1.67 / 0.32 / 0.45 of plain (mean
+  // 1.15, worse on seeds 2-4); slip models 1.42 / 1.63 / 1.62 / 1.47 / 1.43 / 1.43 (mean 1.50,
+  // worse on all six). Issue 20's "never worse" does not hold on this simulator.
+  EXPECT_EQ(worse[0], 3u);
+  EXPECT_NEAR(sum[0], 1.15, 0.15);
+  EXPECT_EQ(worse[1], 6u);
+  EXPECT_NEAR(sum[1], 1.50, 0.2);
+  EXPECT_GT(sum[1], sum[0]);
 }
 
 }  // namespace

@@ -21,15 +21,28 @@
 // V_b = sum var(s_j), j = k2-W+1..b. A decaying slip's tail then counts while the window still
 // sees it. change_point_end = false keeps the trimmed end (single-increment rule only).
 //
-// Wheel identification (leave-one-out smoothness): a slipping wheel's rate jumps where the
-// body's motion stays smooth. For each wheel i, the rigid motion fitted to the other three
-// predicts wheel rates J xi^(-i) = omega - (sigma / n_i) e_i (sigma = s / dt); its roughness
-// R_i = sum_k |Delta (J xi^(-i))_k|^2 over the interval plus one window each side. With
-// Gaussian roughness of unknown variance the profile likelihood of "wheel i slipped" is
-// R_i^(-m/2) (m differences), so with a uniform prior and the temperature tau of SlipOptions
-//   confidence_i = R_i^(-tau m/2) / sum_j R_j^(-tau m/2);
-// the named wheel has the largest; 1/N means the history cannot tell the wheels apart.
-//
+// Wheel identification: a posterior over "wheel i slipped" from two kinds of evidence.
+// - Smoothness (leave-one-out): a slipping wheel's rate jumps where the body's motion stays
+//   smooth. For each wheel i, the rigid motion fitted to the other three predicts wheel rates
+//   J xi^(-i) = omega - (sigma / n_i) e_i (sigma = s / dt); its roughness R_i = sum_k |Delta (J
+//   xi^(-i))_k|^2 over the interval plus one window each side. With Gaussian roughness of unknown
+//   variance the profile likelihood is R_i^(-m/2) (m differences).
+// - Residual shape, from two explicit slip models over the interval's M increments, with the
+//   cumulative residual C_j = sum s since the interval's start:
+//   - loss (skid, creep): wheel i travels (1 - k) of its rigid turn R_i (T_i - C / n_i, the
+//     turn the other three imply), 0 <= k <= 1, so C = -k n_i R_i: the sign and the time profile
+//     of the residual follow that wheel's own motion;
+//   - burst (spin): an extra rate of either sign, C = c t, the same for every wheel.
+//   Each is fitted by least squares (k clamped to [0, 1]); the profile likelihood of unknown
+//   variance is RSS^(-M/2).
+// With a uniform prior over the wheels, the loss model's prior share pi (SlipOptions::loss_prior)
+// and the temperatures tau, beta of SlipOptions:
+//   p_i ∝ R_i^(-tau m/2) (pi RSS_loss,i^(-beta M/2) + (1 - pi) RSS_burst^(-beta M/2)).
+// The burst term is the same for every wheel: where no wheel's loss fits, the smoothness alone
+// names the wheel. The named wheel has the largest p_i; 1/N means the history cannot tell.
+// On a straight run at constant speed every wheel's R_i grows linearly, like t: no model can tell
+// the wheels apart by shape there, and none does.
+
 // Learned noise (SlipNoise::learned, slipNoiseModel): a real robot's residual is not the
 // quantisation-plus-tolerance model above (eccentric and worn wheels, roller ripple, backlash:
 // robust sd 0.003-0.005 rad per 0.1 s window on the OptiOdom omni4 runs, 2-5 times the model).
@@ -78,13 +91,24 @@ struct SlipOptions {
   // simulator's calibration slips the ends are within 0.06 s of truth.json's detectable
   // intervals (trim alone: one 0.15 s early); docs/odometry-speed.md.
   bool change_point_end = true;
-  // Temperature tau of the wheel posterior (above): the m roughness terms are not independent
-  // (differences of rates; slip models the profile likelihood does not know), so the plain
-  // likelihood is over-confident. tau = 0.39 minimises the negative log-likelihood of the true
-  // wheel over 987 detected events in 280 simulated logs (test_slip_attribution.cpp, seeds
-  // 120-399; 5-fold choices 0.37-0.41); on the held-out seeds 100-119 the expected calibration
-  // error is 0.026 with no wrong wheel above 0.9 (tau = 1: 0.059, two). 1: the plain likelihood.
-  double attribution_temperature = 0.39;
+  // The wheel posterior (above). The plain likelihoods (tau = beta = 1) are over-confident: the
+  // m roughness terms are differences of rates, not independent, and the models are
+  // approximations. The default is smoothness alone (beta = 0), tau = 0.39: it minimises the
+  // negative log-likelihood of the true wheel over 987 detected events in 280 simulated logs
+  // (test_slip_attribution.cpp, seeds 120-399; 5-fold choices 0.37-0.41); on the held-out
+  // seeds 100-119 ECE 0.026 with no wrong wheel above 0.9 (tau = 1: 0.059, two).
+  // withSlipModels() adds the residual-shape models, fitted the same way. On that generator
+  // they halve the NLL. On the physics simulator's slips they name the wrong wheel more often,
+  // so they are not the default (docs/slip-real.md).
+  double attribution_temperature = 0.39;  // tau
+  double shape_temperature = 0.0;         // beta; 0: smoothness alone
+  double loss_prior = 0.97;               // pi, in (0, 1)
+  // tau 0.62, beta 0.035, pi 0.97.
+  static SlipOptions withSlipModels() {
+    SlipOptions o;
+    o.attribution_temperature = 0.62, o.shape_temperature = 0.035, o.loss_prior = 0.97;
+    return o;
+  }
 };
 
 struct SlipInterval {
@@ -94,7 +118,10 @@ struct SlipInterval {
   double peak_rad = 0;                // largest |e_k| in the interval
   double confidence = 0;              // probability of `wheel` (see above)
   std::vector<double> wheel_probability;  // per wheel, sums to 1
-  std::vector<double> wheel_log_likelihood;  // per wheel: -(m/2) log R_i, before tau (-inf: not in n)
+  // The evidence (above), before the temperatures: per wheel -(m/2) log R_i (-inf: not in n)
+  // and log RSS of the loss model (inf: not in n); log RSS of the burst model; M.
+  std::vector<double> wheel_log_likelihood, loss_log_rss;
+  double burst_log_rss = 0, residual_samples = 0;
 };
 
 // The noise model the test used: nominal (b = 0, s0 = 0, s1 = radius_tolerance) or learned.
@@ -129,6 +156,10 @@ SlipNoiseModel slipNoiseModel(const DecodedEncoders& decoded, const data::Platfo
 
 // One line for logs and reports: the kind, the sd at the knots, the bias.
 std::string describe(const SlipNoiseModel& model);
+
+// The posterior above from iv's evidence and options' tau, beta, pi: fills wheel_probability,
+// wheel and confidence (detectSlip calls it; refitting the temperatures does too).
+void wheelPosterior(const SlipOptions& options, SlipInterval& iv);
 
 // slip.csv: header t_start,t_end,wheel,peak,confidence (wheel 1-based, peak [rad]).
 void writeSlipCsv(const std::vector<SlipInterval>& slips, const std::filesystem::path& path);
