@@ -143,14 +143,31 @@ TEST(SlipSim, ExcludingTheSlippingWheelHalvesTheDeadReckoningError) {
 }
 
 // The same over seeds 1-6 of the calibration scenario (nominal geometry, so the error is the
-// slip's), for the default posterior (smoothness alone) and the residual-shape slip models
-// (SlipOptions::withSlipModels, fitted on the kinematic generator of tests/support/slip_sim.h):
-// max position error of slip handling against plain least squares. The physics plant's slips
-// are not one wheel's loss or burst alone (the servos fight; one wheel sheds the fight), and
-// neither posterior is never worse here; the slip models lose more (docs/slip-real.md).
+// slip's): max position error of slip handling against plain least squares, for the default
+// (named wheel, smoothness alone), the posterior-mean re-fit, a confidence gate of 0.9, the
+// learned noise model (named and mean), and the residual-shape slip models
+// (SlipOptions::withSlipModels, fitted on the kinematic generator of tests/support/slip_sim.h).
+// The physics plant's slips are not one wheel's loss or burst alone (the servos fight; one
+// wheel sheds the fight), and no variant that changes anything is never worse here
+// (docs/slip-real.md).
 TEST(SlipSim, SlipHandlingOnThePhysicsSimulatorOverSixSeeds) {
-  double sum[2] = {0, 0};
-  size_t worse[2] = {0, 0};
+  OdometryOptions plain;
+  plain.slip.enabled = false;
+  std::vector<std::pair<const char*, OdometryOptions>> variants(6);
+  variants[0].first = "named (default)";
+  variants[1].first = "posterior mean";
+  variants[1].second.slip_refit = OdometryOptions::SlipRefit::kPosteriorMean;
+  variants[2].first = "gate 0.9";
+  variants[2].second.exclude_min_confidence = 0.9;
+  variants[3].first = "learned, named";
+  variants[3].second.slip.noise = SlipNoise::learned;
+  variants[4].first = "learned, mean";
+  variants[4].second = variants[1].second;
+  variants[4].second.slip.noise = SlipNoise::learned;
+  variants[5].first = "slip models";
+  variants[5].second.slip = SlipOptions::withSlipModels();
+  std::vector<double> sum(variants.size(), 0.0), worst(variants.size(), 0.0);
+  std::vector<size_t> worse(variants.size(), 0);
   for (int seed = 1; seed <= 6; ++seed) {
     sim::ScenarioConfig c = sim::makeScenario("calibration", seed);
     for (sim::WheelParams& w : c.plant.wheels) {
@@ -169,25 +186,32 @@ TEST(SlipSim, SlipHandlingOnThePhysicsSimulatorOverSixSeeds) {
                                    odo.T_world_body[k].y - r.groundtruth.T_world_body[k].y));
       return e;
     };
-    OdometryOptions plain, smooth, models;
-    plain.slip.enabled = false;
-    models.slip = SlipOptions::withSlipModels();
-    const double e_plain = maxError(plain), e_smooth = maxError(smooth), e_models = maxError(models);
-    std::printf("seed %d: plain %.3f mm, smoothness alone %.3f mm, slip models %.3f mm (%zu detectable slips)\n", seed,
-                e_plain * 1e3, e_smooth * 1e3, e_models * 1e3, r.detectable_slips.size());
-    sum[0] += e_smooth / e_plain / 6, sum[1] += e_models / e_plain / 6;
-    worse[0] += e_smooth > e_plain, worse[1] += e_models > e_plain;
+    const double e_plain = maxError(plain);
+    std::printf("seed %d (%zu detectable slips): plain %.3f mm; ratios", seed, r.detectable_slips.size(), e_plain * 1e3);
+    for (size_t v = 0; v < variants.size(); ++v) {
+      const double ratio = maxError(variants[v].second) / e_plain;
+      std::printf(" %.2f", ratio);
+      sum[v] += ratio / 6, worse[v] += ratio > 1, worst[v] = std::max(worst[v], ratio);
+    }
+    std::printf("\n");
   }
-  std::printf("mean ratio to plain: smoothness alone %.2f (worse on %zu of 6), slip models %.2f (worse on %zu)\n", sum[0],
-              worse[0], sum[1], worse[1]);
-  // Measured 2026-12-22: smoothness alone 0.26 / 2.01 / 2.21 / 1.67 / 0.32 / 0.45 of plain (mean
-  // 1.15, worse on seeds 2-4); slip models 1.42 / 1.63 / 1.62 / 1.47 / 1.43 / 1.43 (mean 1.50,
-  // worse on all six). Issue 20's "never worse" does not hold on this simulator.
+  for (size_t v = 0; v < variants.size(); ++v)
+    std::printf("%-16s mean ratio to plain %.2f, worst %.2f, worse on %zu of 6\n", variants[v].first, sum[v], worst[v],
+                worse[v]);
+  // Measured 2026-12-22, ratios for seeds 1-6:
+  //   named (default) 0.26 2.01 2.21 1.67 0.32 0.45 (mean 1.15, worse on 3)
+  //   posterior mean  0.93 1.26 0.94 1.17 0.55 0.64 (0.91, 2)
+  //   gate 0.9        1.00 on every seed (never worse, no gain)
+  //   learned, named  2.03 1.18 1.41 1.36 0.30 0.13 (1.07, 4)
+  //   learned, mean   1.24 0.71 0.78 1.19 0.76 0.46 (0.85, 2)
+  //   slip models     1.42 1.63 1.62 1.47 1.43 1.43 (1.50, 6)
   EXPECT_EQ(worse[0], 3u);
   EXPECT_NEAR(sum[0], 1.15, 0.15);
-  EXPECT_EQ(worse[1], 6u);
-  EXPECT_NEAR(sum[1], 1.50, 0.2);
-  EXPECT_GT(sum[1], sum[0]);
+  EXPECT_EQ(worse[1], 2u);
+  EXPECT_NEAR(sum[1], 0.91, 0.12);
+  EXPECT_LT(worst[1], worst[0]);
+  EXPECT_EQ(worse[5], 6u);
+  EXPECT_NEAR(sum[5], 1.50, 0.2);
 }
 
 }  // namespace
