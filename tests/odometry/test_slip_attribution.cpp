@@ -114,12 +114,9 @@ const SlipInterval* matchingInterval(const std::vector<SlipInterval>& slips, con
   return best;
 }
 
-// The default temperature is what the fit on other seeds gives: tau minimising the negative
-// log-likelihood of the true wheel, sum -log softmax(tau L)_true, over the events of seeds
-// 120-399 (L = wheel_log_likelihood, which does not depend on tau).
-TEST(SlipAttribution, TemperatureFittedOnOtherSeedsIsTheDefault) {
-  const data::Platform p = test::simPlatform();
-  std::vector<std::pair<std::vector<double>, int>> events;
+// The detected interval matching each event of the training seeds 120-399, with its true wheel.
+std::vector<std::pair<SlipInterval, int>> trainingEvents(const data::Platform& p) {
+  std::vector<std::pair<SlipInterval, int>> events;
   for (unsigned seed = 120; seed < 400; ++seed) {
     std::vector<test::SlipEvent> truth;
     const test::SimLog sim = benchmarkLog(p, seed, truth);
@@ -127,22 +124,35 @@ TEST(SlipAttribution, TemperatureFittedOnOtherSeedsIsTheDefault) {
     o.covariance = false;
     const OdometryResult r = robustOdometry(p, sim.log, o);
     for (const test::SlipEvent& e : truth)
-      if (const SlipInterval* iv = matchingInterval(r.slips, e)) events.emplace_back(iv->wheel_log_likelihood, e.wheel);
+      if (const SlipInterval* iv = matchingInterval(r.slips, e)) events.emplace_back(*iv, e.wheel);
   }
+  return events;
+}
+
+// Mean negative log-likelihood of the true wheel under the posterior of `so` (slip.h); the
+// evidence in each SlipInterval does not depend on so.
+double meanNll(std::vector<std::pair<SlipInterval, int>>& events, const SlipOptions& so) {
+  double sum = 0;
+  for (auto& [iv, truth] : events) {
+    wheelPosterior(so, iv);
+    sum -= std::log(std::max(iv.wheel_probability[static_cast<size_t>(truth)], 1e-300));
+  }
+  return sum / static_cast<double>(events.size());
+}
+
+// The default temperature is what the fit on other seeds gives: tau minimising the negative
+// log-likelihood of the true wheel, sum -log softmax(tau L)_true, over the events of seeds
+// 120-399 (smoothness alone; L = wheel_log_likelihood, which does not depend on tau).
+TEST(SlipAttribution, TemperatureFittedOnOtherSeedsIsTheDefault) {
+  std::vector<std::pair<SlipInterval, int>> events = trainingEvents(test::simPlatform());
+  SlipOptions so;  // beta = 0: smoothness alone
   double best_tau = 0, best_nll = std::numeric_limits<double>::infinity();
   for (int k = 10; k <= 100; ++k) {
-    const double tau = k / 100.0;
-    double nll = 0;
-    for (const auto& [L, truth] : events) {
-      const double top = *std::max_element(L.begin(), L.end());
-      double z = 0;
-      for (double l : L) z += std::exp(tau * (l - top));
-      nll -= tau * (L[static_cast<size_t>(truth)] - top) - std::log(z);
-    }
-    if (nll < best_nll) best_nll = nll, best_tau = tau;
+    so.attribution_temperature = k / 100.0;
+    const double nll = meanNll(events, so);
+    if (nll < best_nll) best_nll = nll, best_tau = so.attribution_temperature;
   }
-  std::printf("%zu events in 280 logs: tau %.2f, mean NLL %.4f\n", events.size(), best_tau,
-              best_nll / static_cast<double>(events.size()));
+  std::printf("%zu events in 280 logs: tau %.2f, mean NLL %.4f\n", events.size(), best_tau, best_nll);
   // Measured 2026-12-18: 987 events, tau 0.39, mean NLL 0.1787 (5-fold choices 0.37-0.41).
   EXPECT_EQ(events.size(), 987u);
   EXPECT_NEAR(best_tau, SlipOptions{}.attribution_temperature, 0.015);
@@ -155,24 +165,8 @@ TEST(SlipAttribution, TemperatureFittedOnOtherSeedsIsTheDefault) {
 // (SlipSim.SlipHandlingOnThePhysicsSimulatorOverSixSeeds).
 TEST(SlipAttribution, SlipModelsFittedOnOtherSeedsAndHeldOut) {
   const data::Platform p = test::simPlatform();
-  std::vector<std::pair<SlipInterval, int>> events;
-  for (unsigned seed = 120; seed < 400; ++seed) {
-    std::vector<test::SlipEvent> truth;
-    const test::SimLog sim = benchmarkLog(p, seed, truth);
-    OdometryOptions o;
-    o.covariance = false;
-    const OdometryResult r = robustOdometry(p, sim.log, o);
-    for (const test::SlipEvent& e : truth)
-      if (const SlipInterval* iv = matchingInterval(r.slips, e)) events.emplace_back(*iv, e.wheel);
-  }
-  auto nll = [&](const SlipOptions& so) {
-    double sum = 0;
-    for (auto& [iv, truth] : events) {
-      wheelPosterior(so, iv);
-      sum -= std::log(std::max(iv.wheel_probability[static_cast<size_t>(truth)], 1e-300));
-    }
-    return sum / static_cast<double>(events.size());
-  };
+  std::vector<std::pair<SlipInterval, int>> events = trainingEvents(p);
+  auto nll = [&](const SlipOptions& so) { return meanNll(events, so); };
   SlipOptions best, so;
   double best_nll = std::numeric_limits<double>::infinity();
   for (int k = 20; k <= 80; k += 2)
@@ -216,12 +210,13 @@ TEST(SlipAttribution, SlipModelsFittedOnOtherSeedsAndHeldOut) {
   }
   Reliability rel[2];
   for (int m = 0; m < 2; ++m) {
-    rel[m] = reliability(held[m].out, m == 1);
+    rel[m] = reliability(held[m].out, false);
     std::printf("held out, %s: %zu detected, right %zu, ECE %.3f, wrong above 0.9: %zu; robust / plain %.3f, worse on "
                 "%zu of 20\n",
                 m ? "slip models" : "smoothness alone", held[m].out.size(), rel[m].right, rel[m].ece, rel[m].sure_wrong,
                 held[m].ratio, held[m].worse);
   }
+  reliability(held[1].out, true);  // the slip models' table
   // Measured 2026-12-22: fit tau 0.62, beta 0.035, pi 0.97, NLL 0.0567 (smoothness alone
   // 0.1787). Held out: right 68 of 72 (66), ECE 0.031 (0.026), none wrong above 0.9 (none),
   // robust / plain 0.305 (0.285), never worse (never).
