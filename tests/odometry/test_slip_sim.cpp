@@ -168,6 +168,8 @@ TEST(SlipSim, SlipHandlingOnThePhysicsSimulatorOverSixSeeds) {
   variants[5].second.slip = SlipOptions::withSlipModels();
   std::vector<double> sum(variants.size(), 0.0), worst(variants.size(), 0.0);
   std::vector<size_t> worse(variants.size(), 0);
+  double oracle_sum = 0, oracle_worst = 0, confidence = 0;
+  size_t named = 0, named_right = 0;
   for (int seed = 1; seed <= 6; ++seed) {
     sim::ScenarioConfig c = sim::makeScenario("calibration", seed);
     for (sim::WheelParams& w : c.plant.wheels) {
@@ -193,8 +195,34 @@ TEST(SlipSim, SlipHandlingOnThePhysicsSimulatorOverSixSeeds) {
       std::printf(" %.2f", ratio);
       sum[v] += ratio / 6, worse[v] += ratio > 1, worst[v] = std::max(worst[v], ratio);
     }
-    std::printf("\n");
+    // The named wheel's fit with truth's wheel (the plant slip the interval overlaps).
+    OdometryOptions oracle = variants[0].second;
+    oracle.identify_slip_wheels = [&r](const DecodedEncoders&, std::vector<SlipInterval>& slips) {
+      for (SlipInterval& iv : slips) {
+        for (const sim::Interval& sl : r.detectable_slips)
+          if (std::min(iv.t_end_s, sl.t_end_s) > std::max(iv.t_start_s, sl.t_start_s)) iv.wheel = sl.index - 1;
+        iv.wheel_probability.assign(4, 0.0);
+        iv.wheel_probability[static_cast<size_t>(iv.wheel)] = 1.0;
+        iv.confidence = 1.0;
+      }
+    };
+    {  // the encoder history's names against truth's
+      OdometryResult o;
+      fusedOdometry(c.nominal, r.encoders, variants[0].second, o);
+      for (const SlipInterval& iv : o.slips)
+        for (const sim::Interval& sl : r.detectable_slips)
+          if (std::min(iv.t_end_s, sl.t_end_s) > std::max(iv.t_start_s, sl.t_start_s)) {
+            ++named, named_right += iv.wheel == sl.index - 1, confidence += iv.confidence;
+            break;
+          }
+    }
+    const double ratio = maxError(oracle) / e_plain;
+    std::printf("; true wheels %.2f\n", ratio);
+    oracle_sum += ratio / 6, oracle_worst = std::max(oracle_worst, ratio);
   }
+  std::printf("true wheels: mean ratio to plain %.2f, worst %.2f; the history named %zu of %zu right (mean confidence "
+              "%.2f)\n",
+              oracle_sum, oracle_worst, named_right, named, confidence / static_cast<double>(named));
   for (size_t v = 0; v < variants.size(); ++v)
     std::printf("%-16s mean ratio to plain %.2f, worst %.2f, worse on %zu of 6\n", variants[v].first, sum[v], worst[v],
                 worse[v]);
@@ -205,6 +233,9 @@ TEST(SlipSim, SlipHandlingOnThePhysicsSimulatorOverSixSeeds) {
   //   learned, named  2.03 1.18 1.41 1.36 0.30 0.13 (1.07, 4)
   //   learned, mean   1.24 0.71 0.78 1.19 0.76 0.46 (0.85, 2)
   //   slip models     1.42 1.63 1.62 1.47 1.43 1.43 (1.50, 6)
+  //   true wheels     0.26 0.14 0.70 0.40 0.19 0.45 (0.36, never worse): the exclusion is right,
+  //                   the names are not: 7 of 16 right at a mean confidence of 0.50 (the
+  //                   posterior says it cannot tell; the named fit bets anyway)
   EXPECT_EQ(worse[0], 3u);
   EXPECT_NEAR(sum[0], 1.15, 0.15);
   EXPECT_EQ(worse[1], 2u);
@@ -212,6 +243,10 @@ TEST(SlipSim, SlipHandlingOnThePhysicsSimulatorOverSixSeeds) {
   EXPECT_LT(worst[1], worst[0]);
   EXPECT_EQ(worse[5], 6u);
   EXPECT_NEAR(sum[5], 1.50, 0.2);
+  EXPECT_LT(oracle_worst, 0.85);
+  EXPECT_EQ(named, 16u);
+  EXPECT_LE(named_right, 9u);
+  EXPECT_LT(oracle_sum, 0.45);
 }
 
 }  // namespace
