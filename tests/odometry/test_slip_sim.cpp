@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 
 #include <gtest/gtest.h>
 
@@ -154,6 +155,7 @@ TEST(SlipSim, SlipHandlingOnThePhysicsSimulatorOverSixSeeds) {
   OdometryOptions plain;
   plain.slip.enabled = false;
   std::vector<std::pair<const char*, OdometryOptions>> variants(6);
+  std::vector<const char*> gate_labels;  // of variants 6 on
   variants[0].first = "named (default)";
   variants[1].first = "posterior mean";
   variants[1].second.slip_refit = OdometryOptions::SlipRefit::kPosteriorMean;
@@ -164,6 +166,12 @@ TEST(SlipSim, SlipHandlingOnThePhysicsSimulatorOverSixSeeds) {
   variants[4].first = "learned, mean";
   variants[4].second = variants[1].second;
   variants[4].second.slip.noise = SlipNoise::learned;
+  for (const char* g : {"0.5", "0.6", "0.7", "0.8"})
+    for (int mean = 0; mean < 2; ++mean) {  // confidence gates below 0.9, on both re-fits
+      variants.emplace_back(mean ? "mean, gate" : "named, gate", variants[static_cast<size_t>(mean)].second);
+      variants.back().second.exclude_min_confidence = std::atof(g);
+      gate_labels.push_back(g);
+    }
   variants[5].first = "slip models";
   variants[5].second.slip = SlipOptions::withSlipModels();
   std::vector<double> sum(variants.size(), 0.0), worst(variants.size(), 0.0);
@@ -224,8 +232,8 @@ TEST(SlipSim, SlipHandlingOnThePhysicsSimulatorOverSixSeeds) {
               "%.2f)\n",
               oracle_sum, oracle_worst, named_right, named, confidence / static_cast<double>(named));
   for (size_t v = 0; v < variants.size(); ++v)
-    std::printf("%-16s mean ratio to plain %.2f, worst %.2f, worse on %zu of 6\n", variants[v].first, sum[v], worst[v],
-                worse[v]);
+    std::printf("%-16s%-4s mean ratio to plain %.2f, worst %.2f, worse on %zu of 6\n", variants[v].first,
+                v >= 6 ? gate_labels[v - 6] : "", sum[v], worst[v], worse[v]);
   // Measured 2026-12-22, ratios for seeds 1-6:
   //   named (default) 0.26 2.01 2.21 1.67 0.32 0.45 (mean 1.15, worse on 3)
   //   posterior mean  0.93 1.26 0.94 1.17 0.55 0.64 (0.91, 2)
@@ -233,6 +241,8 @@ TEST(SlipSim, SlipHandlingOnThePhysicsSimulatorOverSixSeeds) {
   //   learned, named  2.03 1.18 1.41 1.36 0.30 0.13 (1.07, 4)
   //   learned, mean   1.24 0.71 0.78 1.19 0.76 0.46 (0.85, 2)
   //   slip models     1.42 1.63 1.62 1.47 1.43 1.43 (1.50, 6)
+  //   gates 0.5 / 0.6 / 0.7 / 0.8, named: mean 1.06 / 1.09 / 1.01 / 1.00, worse on 3 / 3 / 1 / 0;
+  //   with the mean: 0.99 / 1.02 / 0.99 / 1.00, worse on 2 / 2 / 0 / 0 (no gate gains)
   //   true wheels     0.26 0.14 0.70 0.40 0.19 0.45 (0.36, never worse): the exclusion is right,
   //                   the names are not: 7 of 16 right at a mean confidence of 0.50 (the
   //                   posterior says it cannot tell; the named fit bets anyway)
