@@ -23,7 +23,6 @@ class WindowTest {
     double dt_med = 0;
     W = windowSamples(dec, opt.window_s, dt_med);
     model_ = SlipWindowModel(nv, model, slipThreshold(opt.false_alarms_per_hour, static_cast<double>(W) * dt_med));
-    change_point_end = opt.change_point_end;
     options = opt;
   }
 
@@ -71,8 +70,7 @@ class WindowTest {
   bool push(Eigen::Index k) { return push(sums, k); }
   const SlipWindowModel& model() const { return model_; }
 
-  bool change_point_end = false;  // SlipOptions::change_point_end
-  SlipOptions options;  // attribution (wheelPosterior)
+  SlipOptions options;  // the end rule and the attribution (wheelPosterior)
   Eigen::Index W = 1; // window [samples]
   Sums sums;          // of the windows pushed so far
 
@@ -230,7 +228,7 @@ inline SlipInterval makeSlipInterval(const DecodedEncoders& dec, const WindowTes
   const Eigen::Index W = test.W;
   Eigen::Index a, b;  // a <= b
   trimEnds(test, k1, k2, a, b);
-  if (test.change_point_end) b = changePointEnd(test, k2, b);
+  if (test.options.change_point_end) b = changePointEnd(test, k2, b);
   SlipInterval iv;
   iv.first = static_cast<size_t>(a);
   iv.last = static_cast<size_t>(b);

@@ -114,6 +114,14 @@ const SlipInterval* matchingInterval(const std::vector<SlipInterval>& slips, con
   return best;
 }
 
+// Ratios of robust to plain least squares' max position error over logs: mean, worst, logs worse.
+struct Score {
+  double sum = 0, worst = 0;
+  size_t worse = 0, logs = 0;
+  double mean() const { return sum / static_cast<double>(logs); }
+  void add(double ratio) { sum += ratio, worse += ratio > 1, ++logs, worst = std::max(worst, ratio); }
+};
+
 // The detected interval matching each event of the training seeds 120-399, with its true wheel.
 std::vector<std::pair<SlipInterval, int>> trainingEvents(const data::Platform& p) {
   std::vector<std::pair<SlipInterval, int>> events;
@@ -187,8 +195,7 @@ TEST(SlipAttribution, SlipModelsFittedOnOtherSeedsAndHeldOut) {
   // Held out: seeds 100-119, both posteriors.
   struct Held {
     std::vector<Outcome> out;
-    double ratio = 0;
-    size_t worse = 0;
+    Score ratio;
   } held[2];
   for (unsigned seed = 100; seed < 120; ++seed) {
     std::vector<test::SlipEvent> truth;
@@ -203,7 +210,7 @@ TEST(SlipAttribution, SlipModelsFittedOnOtherSeedsAndHeldOut) {
       if (m) o.slip = models;
       const OdometryResult r = robustOdometry(p, sim.log, o);
       const double ratio = maxPositionError(sim.truth, r.trajectory) / e_plain;
-      held[m].ratio += ratio / 20.0, held[m].worse += ratio > 1;
+      held[m].ratio.add(ratio);
       for (const test::SlipEvent& e : truth)
         if (const SlipInterval* iv = matchingInterval(r.slips, e)) held[m].out.push_back({iv->confidence, iv->wheel == e.wheel});
     }
@@ -214,7 +221,7 @@ TEST(SlipAttribution, SlipModelsFittedOnOtherSeedsAndHeldOut) {
     std::printf("held out, %s: %zu detected, right %zu, ECE %.3f, wrong above 0.9: %zu; robust / plain %.3f, worse on "
                 "%zu of 20\n",
                 m ? "slip models" : "smoothness alone", held[m].out.size(), rel[m].right, rel[m].ece, rel[m].sure_wrong,
-                held[m].ratio, held[m].worse);
+                held[m].ratio.mean(), held[m].ratio.worse);
   }
   reliability(held[1].out, true);  // the slip models' table
   // Measured 2026-12-22: fit tau 0.62, beta 0.035, pi 0.97, NLL 0.0567 (smoothness alone
@@ -225,15 +232,15 @@ TEST(SlipAttribution, SlipModelsFittedOnOtherSeedsAndHeldOut) {
   EXPECT_GE(rel[1].right, rel[0].right + 1);
   EXPECT_LT(rel[1].ece, 0.042);
   EXPECT_EQ(rel[1].sure_wrong, 0u);
-  EXPECT_LT(held[1].ratio, 0.36);
-  EXPECT_EQ(held[1].worse, 0u);
+  EXPECT_LT(held[1].ratio.mean(), 0.36);
+  EXPECT_EQ(held[1].ratio.worse, 0u);
 }
 
 TEST(SlipAttribution, EncoderOnlyReliabilityAndExclusionAgainstLeastSquares) {
   const data::Platform p = test::simPlatform();
   std::vector<Outcome> out;
-  size_t events = 0, found = 0, worse = 0, logs = 0;
-  double sum_ratio = 0;
+  size_t events = 0, found = 0;
+  Score ratio;
   for (unsigned seed = 100; seed < 120; ++seed) {
     std::vector<test::SlipEvent> truth;
     const test::SimLog sim = benchmarkLog(p, seed, truth);
@@ -244,9 +251,7 @@ TEST(SlipAttribution, EncoderOnlyReliabilityAndExclusionAgainstLeastSquares) {
     plain.slip.enabled = false;
     const double e_plain = maxPositionError(sim.truth, robustOdometry(p, sim.log, plain).trajectory);
     const double e_robust = maxPositionError(sim.truth, r.trajectory);
-    sum_ratio += e_robust / e_plain;
-    worse += e_robust > e_plain;
-    ++logs;
+    ratio.add(e_robust / e_plain);
     for (const test::SlipEvent& e : truth) {
       ++events;
       const SlipInterval* best = matchingInterval(r.slips, e);
@@ -260,7 +265,7 @@ TEST(SlipAttribution, EncoderOnlyReliabilityAndExclusionAgainstLeastSquares) {
   const size_t right = rel.right, sure_wrong = rel.sure_wrong;
   std::printf("%zu events in %zu logs, %zu detected, wheel right %zu, ECE %.3f, wrong above 0.9: %zu; "
               "robust/plain max error: mean %.3f, worse on %zu logs\n",
-              events, logs, found, right, ece, sure_wrong, sum_ratio / static_cast<double>(logs), worse);
+              events, ratio.logs, found, right, ece, sure_wrong, ratio.mean(), ratio.worse);
   // Measured 2026-12-18: 80 events in 20 logs, 72 detected, wheel right 66; ECE 0.026 (plain
   // likelihood, tau = 1: 0.059); none wrong above 0.9 (tau = 1: 2); robust / plain max error
   // 0.285 on average, never worse. Issue 20 asks ECE <= 0.05, none wrong above 0.9. Bounds
@@ -270,8 +275,8 @@ TEST(SlipAttribution, EncoderOnlyReliabilityAndExclusionAgainstLeastSquares) {
   EXPECT_GE(right, 60u);
   EXPECT_LT(ece, 0.035);
   EXPECT_EQ(sure_wrong, 0u);
-  EXPECT_LT(sum_ratio / static_cast<double>(logs), 0.36);
-  EXPECT_EQ(worse, 0u);
+  EXPECT_LT(ratio.mean(), 0.36);
+  EXPECT_EQ(ratio.worse, 0u);
 }
 
 // exclude_min_confidence: above every confidence no wheel is excluded (the report-only poses,
@@ -319,11 +324,6 @@ TEST(SlipAttribution, ExclusionGateByConfidence) {
 TEST(SlipAttribution, RefitNamedWheelAgainstPosteriorMean) {
   const data::Platform p = test::simPlatform();
   using Refit = OdometryOptions::SlipRefit;
-  struct Score {
-    double sum = 0, worst = 0;
-    size_t worse = 0, logs = 0;
-    double mean() const { return sum / static_cast<double>(logs); }
-  };
   auto score = [&](unsigned from, unsigned to, Refit refit, SlipNoise noise) {
     Score sc;
     for (unsigned seed = from; seed < to; ++seed) {
@@ -337,7 +337,7 @@ TEST(SlipAttribution, RefitNamedWheelAgainstPosteriorMean) {
       plain.slip.enabled = false;
       const double ratio = maxPositionError(sim.truth, robustOdometry(p, sim.log, o).trajectory) /
                            maxPositionError(sim.truth, robustOdometry(p, sim.log, plain).trajectory);
-      sc.sum += ratio, sc.worse += ratio > 1, ++sc.logs, sc.worst = std::max(sc.worst, ratio);
+      sc.add(ratio);
     }
     return sc;
   };
@@ -378,12 +378,6 @@ TEST(SlipAttribution, RefitNamedWheelAgainstPosteriorMean) {
 // oracle's count (docs/slip-real.md).
 TEST(SlipAttribution, PerfectSlipHandlingLosesWhereRadiusDriftCancelsSlip) {
   const data::Platform p = test::simPlatform();
-  struct Score {
-    double sum = 0, worst = 0;
-    size_t worse = 0, logs = 0;
-    double mean() const { return sum / static_cast<double>(logs); }
-    void add(double ratio) { sum += ratio, worse += ratio > 1, ++logs, worst = std::max(worst, ratio); }
-  };
   Score handled[2], oracle[2];  // radii 1.5 % off, nominal
   for (int nominal = 0; nominal < 2; ++nominal)
     for (unsigned seed = 120; seed < 400; ++seed) {

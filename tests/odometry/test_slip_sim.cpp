@@ -9,8 +9,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
+#include <string>
+#include <utility>
+#include <vector>
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 namespace omniloc::odometry {
@@ -99,6 +102,40 @@ TEST(SlipSim, NoFalseIntervalInTenMinutesOfSlipFreeDriving) {
   EXPECT_EQ(detected, 0u);
 }
 
+// The calibration scenario with the plant's radii, toe and half base set to the nominal ones,
+// so that the dead-reckoning error is the slip's.
+sim::ScenarioConfig nominalGeometry(sim::ScenarioConfig c) {
+  for (sim::WheelParams& w : c.plant.wheels) {
+    w.radius_m = c.nominal.wheel_radius_m;
+    w.toe_rad = 0.0;
+  }
+  c.plant.half_base_m = c.nominal.half_base_m;
+  return c;
+}
+
+// Max position error of the encoder-only odometry of `opt` against r's ground truth (anchored at
+// its first pose); the number of slip intervals in `slips`.
+double maxSlipError(const sim::ScenarioConfig& c, const sim::SimResult& r, const OdometryOptions& opt,
+                    size_t* slips = nullptr) {
+  OdometryResult o;
+  fusedOdometry(c.nominal, r.encoders, opt, o);
+  const data::Trajectory odo = anchorAt(o.trajectory, o.trajectory.t_s.front(), r.groundtruth.T_world_body.front());
+  EXPECT_EQ(odo.size(), r.groundtruth.size());
+  double e = 0;
+  for (size_t k = 0; k < odo.size() && k < r.groundtruth.size(); ++k)
+    e = std::max(e, std::hypot(odo.T_world_body[k].x - r.groundtruth.T_world_body[k].x,
+                               odo.T_world_body[k].y - r.groundtruth.T_world_body[k].y));
+  if (slips) *slips = o.slips.size();
+  return e;
+}
+
+// The plant slip that interval iv overlaps (the first), or nullptr.
+const sim::Interval* overlappingSlip(const SlipInterval& iv, const sim::SimResult& r) {
+  for (const sim::Interval& sl : r.detectable_slips)
+    if (std::min(iv.t_end_s, sl.t_end_s) > std::max(iv.t_start_s, sl.t_start_s)) return &sl;
+  return nullptr;
+}
+
 // Slip handling on the simulator's physics: the calibration scenario's four slip events,
 // encoders only, nominal parameters, with the plant's geometry set to the nominal one so that
 // the dead-reckoning error is the slip's (a radius error is calibration's job, no slip rule can
@@ -106,31 +143,14 @@ TEST(SlipSim, NoFalseIntervalInTenMinutesOfSlipFreeDriving) {
 // of plain least squares on seed 1 (on other seeds it does not:
 // SlipSim.SlipHandlingOnThePhysicsSimulatorOverSixSeeds).
 TEST(SlipSim, ExcludingTheSlippingWheelHalvesTheDeadReckoningError) {
-  auto maxError = [](const sim::ScenarioConfig& c, const sim::SimResult& r, bool handle) {
-    OdometryOptions opt;
-    opt.slip.enabled = handle;
-    OdometryResult o;
-    fusedOdometry(c.nominal, r.encoders, opt, o);
-    const data::Trajectory odo = anchorAt(o.trajectory, o.trajectory.t_s.front(), r.groundtruth.T_world_body.front());
-    EXPECT_EQ(odo.size(), r.groundtruth.size());
-    double e = 0;
-    for (size_t k = 0; k < odo.size() && k < r.groundtruth.size(); ++k)
-      e = std::max(e, std::hypot(odo.T_world_body[k].x - r.groundtruth.T_world_body[k].x,
-                                 odo.T_world_body[k].y - r.groundtruth.T_world_body[k].y));
-    return std::make_pair(e, o.slips.size());
-  };
-  sim::ScenarioConfig c = sim::makeScenario("calibration", 1);
-  const sim::SimResult mismatched = sim::simulate(c);
-  for (sim::WheelParams& w : c.plant.wheels) {
-    w.radius_m = c.nominal.wheel_radius_m;
-    w.toe_rad = 0.0;
-  }
-  c.plant.half_base_m = c.nominal.half_base_m;
-  const sim::SimResult r = sim::simulate(c);
-  const auto [plain, none] = maxError(c, r, false);
-  const auto [handled, intervals] = maxError(c, r, true);
-  const auto [plain_m, none_m] = maxError(c, mismatched, false);
-  const auto [handled_m, intervals_m] = maxError(c, mismatched, true);
+  OdometryOptions plain_opt, handled_opt;
+  plain_opt.slip.enabled = false;
+  const sim::ScenarioConfig mismatched_c = sim::makeScenario("calibration", 1), c = nominalGeometry(mismatched_c);
+  const sim::SimResult mismatched = sim::simulate(mismatched_c), r = sim::simulate(c);
+  size_t none = 0, intervals = 0, none_m = 0, intervals_m = 0;
+  const double plain = maxSlipError(c, r, plain_opt, &none), handled = maxSlipError(c, r, handled_opt, &intervals);
+  const double plain_m = maxSlipError(c, mismatched, plain_opt, &none_m),
+               handled_m = maxSlipError(c, mismatched, handled_opt, &intervals_m);
   std::printf("nominal geometry: plain %.3f mm, slip handled %.3f mm (%zu intervals; %zu plant slips, %zu "
               "detectable); true radii off nominal: plain %.2f mm, handled %.2f mm (%zu intervals)\n",
               plain * 1e3, handled * 1e3, intervals, r.slips.size(), r.detectable_slips.size(), plain_m * 1e3,
@@ -152,63 +172,39 @@ TEST(SlipSim, ExcludingTheSlippingWheelHalvesTheDeadReckoningError) {
 // wheel sheds the fight), and no variant that changes anything is never worse here
 // (docs/slip-real.md).
 TEST(SlipSim, SlipHandlingOnThePhysicsSimulatorOverSixSeeds) {
-  OdometryOptions plain;
+  OdometryOptions plain, named, mean;
   plain.slip.enabled = false;
-  std::vector<std::pair<const char*, OdometryOptions>> variants(6);
-  std::vector<const char*> gate_labels;  // of variants 6 on
-  variants[0].first = "named (default)";
-  variants[1].first = "posterior mean";
-  variants[1].second.slip_refit = OdometryOptions::SlipRefit::kPosteriorMean;
-  variants[2].first = "gate 0.9";
+  mean.slip_refit = OdometryOptions::SlipRefit::kPosteriorMean;
+  std::vector<std::pair<std::string, OdometryOptions>> variants = {
+      {"named (default)", named}, {"posterior mean", mean}, {"gate 0.9", named},
+      {"learned, named", named},  {"learned, mean", mean},  {"slip models", named}};
   variants[2].second.exclude_min_confidence = 0.9;
-  variants[3].first = "learned, named";
-  variants[3].second.slip.noise = SlipNoise::learned;
-  variants[4].first = "learned, mean";
-  variants[4].second = variants[1].second;
-  variants[4].second.slip.noise = SlipNoise::learned;
-  for (const char* g : {"0.5", "0.6", "0.7", "0.8"})
-    for (int mean = 0; mean < 2; ++mean) {  // confidence gates below 0.9, on both re-fits
-      variants.emplace_back(mean ? "mean, gate" : "named, gate", variants[static_cast<size_t>(mean)].second);
-      variants.back().second.exclude_min_confidence = std::atof(g);
-      gate_labels.push_back(g);
-    }
-  variants[5].first = "slip models";
+  variants[3].second.slip.noise = variants[4].second.slip.noise = SlipNoise::learned;
   variants[5].second.slip = SlipOptions::withSlipModels();
+  for (double gate : {0.5, 0.6, 0.7, 0.8})  // confidence gates below 0.9, on both re-fits
+    for (const auto& [label, opt] : {std::pair{"named", named}, std::pair{"mean", mean}}) {
+      variants.emplace_back(fmt::format("{}, gate {:.1f}", label, gate), opt);
+      variants.back().second.exclude_min_confidence = gate;
+    }
   std::vector<double> sum(variants.size(), 0.0), worst(variants.size(), 0.0);
   std::vector<size_t> worse(variants.size(), 0);
   double oracle_sum = 0, oracle_worst = 0, confidence = 0;
-  size_t named = 0, named_right = 0;
+  size_t named_intervals = 0, named_right = 0;
   for (int seed = 1; seed <= 6; ++seed) {
-    sim::ScenarioConfig c = sim::makeScenario("calibration", seed);
-    for (sim::WheelParams& w : c.plant.wheels) {
-      w.radius_m = c.nominal.wheel_radius_m;
-      w.toe_rad = 0.0;
-    }
-    c.plant.half_base_m = c.nominal.half_base_m;
+    const sim::ScenarioConfig c = nominalGeometry(sim::makeScenario("calibration", seed));
     const sim::SimResult r = sim::simulate(c);
-    auto maxError = [&](const OdometryOptions& opt) {
-      OdometryResult o;
-      fusedOdometry(c.nominal, r.encoders, opt, o);
-      const data::Trajectory odo = anchorAt(o.trajectory, o.trajectory.t_s.front(), r.groundtruth.T_world_body.front());
-      double e = 0;
-      for (size_t k = 0; k < odo.size() && k < r.groundtruth.size(); ++k)
-        e = std::max(e, std::hypot(odo.T_world_body[k].x - r.groundtruth.T_world_body[k].x,
-                                   odo.T_world_body[k].y - r.groundtruth.T_world_body[k].y));
-      return e;
-    };
-    const double e_plain = maxError(plain);
+    const double e_plain = maxSlipError(c, r, plain);
     std::printf("seed %d (%zu detectable slips): plain %.3f mm; ratios", seed, r.detectable_slips.size(), e_plain * 1e3);
     for (size_t v = 0; v < variants.size(); ++v) {
-      const double ratio = maxError(variants[v].second) / e_plain;
+      const double ratio = maxSlipError(c, r, variants[v].second) / e_plain;
       std::printf(" %.2f", ratio);
       sum[v] += ratio / 6, worse[v] += ratio > 1, worst[v] = std::max(worst[v], ratio);
     }
     // The named wheel's fit with truth's wheel (the plant slip the interval overlaps).
-    OdometryOptions oracle = variants[0].second;
+    OdometryOptions oracle = named;
     oracle.identify_slip_wheels = [&r](const DecodedEncoders&, std::vector<SlipInterval>& slips) {
       for (SlipInterval& iv : slips) {
-        for (const sim::Interval& sl : r.detectable_slips)
-          if (std::min(iv.t_end_s, sl.t_end_s) > std::max(iv.t_start_s, sl.t_start_s)) iv.wheel = sl.index - 1;
+        if (const sim::Interval* sl = overlappingSlip(iv, r)) iv.wheel = sl->index - 1;
         iv.wheel_probability.assign(4, 0.0);
         iv.wheel_probability[static_cast<size_t>(iv.wheel)] = 1.0;
         iv.confidence = 1.0;
@@ -216,24 +212,21 @@ TEST(SlipSim, SlipHandlingOnThePhysicsSimulatorOverSixSeeds) {
     };
     {  // the encoder history's names against truth's
       OdometryResult o;
-      fusedOdometry(c.nominal, r.encoders, variants[0].second, o);
+      fusedOdometry(c.nominal, r.encoders, named, o);
       for (const SlipInterval& iv : o.slips)
-        for (const sim::Interval& sl : r.detectable_slips)
-          if (std::min(iv.t_end_s, sl.t_end_s) > std::max(iv.t_start_s, sl.t_start_s)) {
-            ++named, named_right += iv.wheel == sl.index - 1, confidence += iv.confidence;
-            break;
-          }
+        if (const sim::Interval* sl = overlappingSlip(iv, r))
+          ++named_intervals, named_right += iv.wheel == sl->index - 1, confidence += iv.confidence;
     }
-    const double ratio = maxError(oracle) / e_plain;
+    const double ratio = maxSlipError(c, r, oracle) / e_plain;
     std::printf("; true wheels %.2f\n", ratio);
     oracle_sum += ratio / 6, oracle_worst = std::max(oracle_worst, ratio);
   }
   std::printf("true wheels: mean ratio to plain %.2f, worst %.2f; the history named %zu of %zu right (mean confidence "
               "%.2f)\n",
-              oracle_sum, oracle_worst, named_right, named, confidence / static_cast<double>(named));
+              oracle_sum, oracle_worst, named_right, named_intervals, confidence / static_cast<double>(named_intervals));
   for (size_t v = 0; v < variants.size(); ++v)
-    std::printf("%-16s%-4s mean ratio to plain %.2f, worst %.2f, worse on %zu of 6\n", variants[v].first,
-                v >= 6 ? gate_labels[v - 6] : "", sum[v], worst[v], worse[v]);
+    std::printf("%-20s mean ratio to plain %.2f, worst %.2f, worse on %zu of 6\n", variants[v].first.c_str(), sum[v],
+                worst[v], worse[v]);
   // Measured 2026-12-22, ratios for seeds 1-6:
   //   named (default) 0.26 2.01 2.21 1.67 0.32 0.45 (mean 1.15, worse on 3)
   //   posterior mean  0.93 1.26 0.94 1.17 0.55 0.64 (0.91, 2)
@@ -254,7 +247,7 @@ TEST(SlipSim, SlipHandlingOnThePhysicsSimulatorOverSixSeeds) {
   EXPECT_EQ(worse[5], 6u);
   EXPECT_NEAR(sum[5], 1.50, 0.2);
   EXPECT_LT(oracle_worst, 0.85);
-  EXPECT_EQ(named, 16u);
+  EXPECT_EQ(named_intervals, 16u);
   EXPECT_LE(named_right, 9u);
   EXPECT_LT(oracle_sum, 0.45);
 }

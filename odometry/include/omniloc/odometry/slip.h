@@ -103,7 +103,7 @@ struct SlipOptions {
   double attribution_temperature = 0.39;  // tau
   double shape_temperature = 0.0;         // beta; 0: smoothness alone
   double loss_prior = 0.97;               // pi, in (0, 1)
-  // tau 0.62, beta 0.035, pi 0.97.
+  // The residual-shape models at the values their fit gives (SlipModelsFittedOnOtherSeedsAndHeldOut).
   static SlipOptions withSlipModels() {
     SlipOptions o;
     o.attribution_temperature = 0.62, o.shape_temperature = 0.035, o.loss_prior = 0.97;
