@@ -77,8 +77,9 @@ Command addReplayCommand(CLI::App& app) {
       "(--no-calibrate: nominal parameters). A --calib without camera_time_offset gets the offset\n"
       "estimated alone, so camera.tum is always on the encoder clock.\n"
       "Without --robust, odometry.tum is plain least squares and glitches and slips are only\n"
-      "reported; with --robust, jumps and stuck runs are excluded and inside slip intervals the\n"
-      "twist is re-fitted from the other three wheels, with the covariance inflated.\n"
+      "reported; with --robust, jumps and stuck runs are excluded and inside slip intervals whose\n"
+      "wheel confidence reaches --exclude-min-confidence the twist is re-fitted from the other three\n"
+      "wheels (elsewhere plain least squares), with the covariance inflated.\n"
       "Example: omniloc replay runs/run-01 --out out/run-01 --robust");
   auto dataset = std::make_shared<std::string>();
   auto out = std::make_shared<std::string>();
@@ -119,7 +120,8 @@ Command addReplayCommand(CLI::App& app) {
   addTrackerFlags(cmd, *tracker);
   cmd->add_option("--exclude-min-confidence", opt->exclude_min_confidence,
                   "With --robust: exclude a slipping wheel only when its confidence reaches this (else plain\n"
-                  "least squares inside the interval)")
+                  "least squares inside the interval; 0 = every interval). The default was chosen on two\n"
+                  "simulators: never worse than plain least squares on either (docs/slip-real.md)")
       ->capture_default_str()->check(CLI::Range(0.0, 1.0));
   static const std::map<std::string, odometry::OdometryOptions::SlipRefit> refits{
       {"named", odometry::OdometryOptions::SlipRefit::kNamedWheel},

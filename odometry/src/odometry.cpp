@@ -43,6 +43,7 @@ class Integration {
         var_w_(platform.radPerCount() * platform.radPerCount() / 6.0),
         sr2_(opt.slip.radius_tolerance * opt.slip.radius_tolerance),
         C_(Mat3X::Zero(3, n_)),
+        E_(Mat3X::Zero(3, n_)),
         d_(dec.dtheta.data()),
         excluded_(dec.excluded.data()) {
     const size_t K = dec.size();
@@ -60,10 +61,12 @@ class Integration {
         for (int i = 0; i < 4; ++i) F_[r * 4 + i] = (*P0)(r, i);
   }
 
-  // Samples [j0, j1), all inside `iv` (its wheel excluded) or outside any interval (nullptr).
-  void run(size_t j0, size_t j1, const SlipInterval* iv) {
+  // Samples [j0, j1), all inside `iv` or outside any interval (nullptr). Inside, the wheel is
+  // excluded (or the posterior mean taken) when `exclude`; else plain least squares, with the
+  // covariance still spread over the interval's hypotheses (Q_s).
+  void run(size_t j0, size_t j1, const SlipInterval* iv, bool exclude = true) {
     for (size_t k = j0; k < j1; ++k) {
-      if (fast_ && !iv) {  // tight loop while all four wheels are valid
+      if (fast_ && (!iv || !exclude)) {  // tight loop while all four wheels are valid (no covariance)
         Quiet q = quiet();
         size_t j = k;
         for (; j < j1 && excluded_[j] == 0; ++j) q.step(j);
@@ -73,8 +76,9 @@ class Integration {
           continue;
         }
       }
-      step(k, iv);
+      step(k, iv, exclude);
     }
+    if (iv && covariance_) foldHypotheses(*iv);
   }
   // The all-wheels step (fast() only) on a copy of the state that the compiler can keep in
   // registers (the members may alias the pose stores): quiet(), Quiet::step()..., resume().
@@ -138,13 +142,14 @@ class Integration {
   bool fast() const { return fast_; }
 
  private:
-  void step(size_t k, const SlipInterval* iv) {
+  void step(size_t k, const SlipInterval* iv, bool exclude) {
     const int n = n_;
     const double* dk = d_ + static_cast<size_t>(n) * k;
-    const uint32_t mask = excluded_[k] | (iv ? 1u << iv->wheel : 0u);
+    const bool refit = iv && exclude;
+    const uint32_t mask = excluded_[k] | (refit ? 1u << iv->wheel : 0u);
     double xi[3];
     // Column-major 3 x N (twist_solver.h).
-    const double* Fk = iv && posterior_mean_ ? posteriorMeanFit(*iv, excluded_[k]) : fit(mask);
+    const double* Fk = refit && posterior_mean_ ? posteriorMeanFit(*iv, excluded_[k]) : fit(mask);
     if (Fk) {
       for (int r = 0; r < 3; ++r) {
         double acc = 0;
@@ -174,25 +179,44 @@ class Integration {
           AC_BGt.noalias() += AC.col(i) * BG.col(i).transpose();
           BGBGt.noalias() += BG.col(i) * BG.col(i).transpose();
         }
-        if (iv) {
+        // Pose error under "wheel h slipped", one hypothesis for the whole interval (Q_s):
+        // e_h' = A e_h + B (xi^(-h) - xi).
+        if (iv)
           for (int h = 0; h < n; ++h) {
-            const double* Fh = fit(excluded_[k] | (1u << h));
-            if (!Fh) continue;
-            Eigen::Vector3d diff(-xi[0], -xi[1], -xi[2]);
-            for (int i = 0; i < n; ++i) diff += Eigen::Vector3d(Fh[3 * i], Fh[3 * i + 1], Fh[3 * i + 2]) * dk[i];
-            Qxi += iv->wheel_probability[static_cast<size_t>(h)] * diff * diff.transpose();
+            Eigen::Vector3d diff = Eigen::Vector3d::Zero();
+            if (const double* Fh = fit(excluded_[k] | (1u << h))) {
+              diff = Eigen::Vector3d(-xi[0], -xi[1], -xi[2]);
+              for (int i = 0; i < n; ++i) diff += Eigen::Vector3d(Fh[3 * i], Fh[3 * i + 1], Fh[3 * i + 2]) * dk[i];
+            }
+            E_.col(h) = A * E_.col(h) + B * diff;
           }
-        }
         P_ = A * P_ * A.transpose() + AC_BGt + AC_BGt.transpose() + sr2_ * BGBGt + B * Qxi * B.transpose();
         C_ = AC + sr2_ * BG;
       } else {
         P_ = A * P_ * A.transpose();  // held twist: no wheel information (uncertainty not modelled)
         C_ = A * C_;
+        if (iv) E_ = A * E_;
       }
-      res_.covariance[k] = P_;
+      res_.covariance[k] = iv ? P_ + hypothesisSpread(*iv) : P_;
     }
     arc_.step(xi[0], xi[1], xi[2]);
     poses_[k] = arc_.pose();
+  }
+
+  // Q_s of odometry.h: sum_h p_h e_h e_h^T over the interval so far.
+  Eigen::Matrix3d hypothesisSpread(const SlipInterval& iv) const {
+    Eigen::Matrix3d S = Eigen::Matrix3d::Zero();
+    for (int h = 0; h < n_; ++h)
+      if (const double ph = probability(iv, h); ph > 0) S.noalias() += ph * E_.col(h) * E_.col(h).transpose();
+    return S;
+  }
+  // At the interval's end its spread joins the state covariance (propagated from then on).
+  void foldHypotheses(const SlipInterval& iv) {
+    P_ += hypothesisSpread(iv);
+    E_.setZero();
+  }
+  static double probability(const SlipInterval& iv, int h) {
+    return iv.wheel_probability.empty() ? (h == iv.wheel) : iv.wheel_probability[static_cast<size_t>(h)];
   }
 
   // J_m^+ of twist_solver.h (column-major), nullptr when the wheels left do not determine the motion.
@@ -210,7 +234,7 @@ class Integration {
     mean_F_.assign(static_cast<size_t>(3 * n_), 0.0);
     double total = 0;
     for (int h = 0; h < n_; ++h) {
-      const double ph = iv.wheel_probability.empty() ? (h == iv.wheel) : iv.wheel_probability[static_cast<size_t>(h)];
+      const double ph = probability(iv, h);
       const double* Fh = ph > 0 ? fit(glitches | (1u << h)) : nullptr;
       if (!Fh) continue;
       for (size_t j = 0; j < mean_F_.size(); ++j) mean_F_[j] += ph * Fh[j];
@@ -234,6 +258,7 @@ class Integration {
   ArcIntegrator arc_{{0, 0, 0}};
   Eigen::Matrix3d P_ = Eigen::Matrix3d::Zero();
   Mat3X C_;
+  Mat3X E_;  // inside a slip interval: the pose error e_h under each hypothesis "wheel h slipped"
   double xi_last_[3] = {0, 0, 0};  // last fitted increment, at sample k_last_
   size_t k_last_ = 0;
   double F_[12] = {};  // J^+ of all four wheels, row-major
@@ -270,7 +295,7 @@ void robustOdometry(const data::Platform& platform, const data::EncoderLog& log,
   size_t next = 1;
   for (const SlipInterval& iv : res.slips) {
     integ.run(next, iv.first, nullptr);
-    integ.run(iv.first, iv.last + 1, excludes(opt, iv) ? &iv : nullptr);
+    integ.run(iv.first, iv.last + 1, opt.exclude_slipping_wheel ? &iv : nullptr, excludes(opt, iv));
     next = iv.last + 1;
   }
   if (dec.size() > 0) integ.run(next, dec.size(), nullptr);
@@ -343,7 +368,7 @@ OMNILOC_X86_64_V3_CLONE void fusedOdometry(const data::Platform& platform, const
     if (groups.push(k, flagged, k == Ki - 1)) {
       SlipInterval iv = detail::makeSlipInterval(dec, test, Ki, groups.first(), groups.last());
       integ.run(next, iv.first, nullptr);
-      integ.run(iv.first, iv.last + 1, excludes(opt, iv) ? &iv : nullptr);
+      integ.run(iv.first, iv.last + 1, opt.exclude_slipping_wheel ? &iv : nullptr, excludes(opt, iv));
       next = iv.last + 1;
       res.slips.push_back(std::move(iv));
     }

@@ -5,6 +5,8 @@
 #include <omniloc/odometry/integrator.h>
 #include <omniloc/odometry/kinematics.h>
 #include <omniloc/odometry/odometry.h>
+#include <omniloc/odometry/twist_solver.h>
+#include <omniloc/data/platform.h>
 
 #include <cstdio>
 #include <random>
@@ -134,6 +136,59 @@ TEST(Covariance, EqualsChainedCPosePDFGaussian) {
   for (int i = 0; i < 3; ++i)
     for (int j = 0; j < 3; ++j) EXPECT_NEAR(P(i, j), pdf.cov(i, j), 1e-9 * P.trace()) << i << "," << j;
   EXPECT_NEAR(pdf.mean.x(), r.trajectory.T_world_body.back().x, 1e-9);
+}
+
+// A slip interval's covariance is one hypothesis for the whole interval (odometry.h, Q_s): at
+// its end the covariance is the slip-free one plus sum_h p_h e_h e_h^T, e_h the pose that the
+// leave-one-out fit without wheel h integrates to over the interval minus the estimate's
+// (here plain least squares: the interval is below the exclusion gate). Computed apart with
+// composeArc; agreement to first order. Per-sample independent spreads would understate it by
+// about the interval's sample count.
+TEST(Covariance, SlipSpreadIsOneHypothesisPerInterval) {
+  const data::Platform p = test::simPlatform();
+  test::SimOptions o;
+  o.duration_s = 20;
+  o.seed = 41;
+  o.radius_sigma = 0;
+  o.slips = {{8.0, 9.5, 1, 0.7, 0.0}};  // a skid on wheel 2 (0-based 1)
+  const test::SimLog sim = test::simulate(p, o);
+  const std::vector<double> prob = {0.1, 0.5, 0.3, 0.1};
+  OdometryOptions opt, no_slip;
+  opt.exclude_min_confidence = 1.5;  // plain least squares inside, spread about it
+  opt.identify_slip_wheels = [&prob](const DecodedEncoders&, std::vector<SlipInterval>& slips) {
+    for (SlipInterval& iv : slips) iv.wheel_probability = prob;
+  };
+  no_slip.slip.enabled = false;
+  const OdometryResult r = robustOdometry(p, sim.log, opt), r0 = robustOdometry(p, sim.log, no_slip);
+  ASSERT_EQ(r.slips.size(), 1u);
+  const SlipInterval& iv = r.slips.front();
+  MaskedTwistSolver fits(data::wheelJacobian(p.layout()));
+  Eigen::Matrix3d Q = Eigen::Matrix3d::Zero();
+  for (int h = 0; h < 4; ++h) {
+    TPose2D pose = r.trajectory.T_world_body[iv.first - 1];
+    for (size_t k = iv.first; k <= iv.last; ++k) {
+      const Eigen::Matrix3Xd* F = fits.pinv(r.decoded.excluded[k] | (1u << h));
+      const auto& T = r.trajectory.T_world_body;  // no fit without h (a glitch too): the estimate's step
+      pose = composeArc(pose, F ? Eigen::Vector3d(*F * r.decoded.dtheta.col(static_cast<Eigen::Index>(k)))
+                                : logRelative(T[k - 1], T[k]));
+    }
+    Eigen::Vector3d e = vec(pose) - vec(r.trajectory.T_world_body[iv.last]);
+    e(2) = std::remainder(e(2), 2 * M_PI);
+    Q += prob[static_cast<size_t>(h)] * e * e.transpose();
+  }
+  const Eigen::Matrix3d expected = r0.covariance[iv.last] + Q, got = r.covariance[iv.last];
+  const double rel = (got - expected).norm() / expected.norm();
+  const double ratio = Q.trace() / r0.covariance[iv.last].trace();
+  std::printf("interval %.2f-%.2f s (%zu samples): |P - (P0 + Q)| / |P0 + Q| = %.2e; sd x %.4f m (slip-free %.5f m); "
+              "tr Q / tr P0 %.2f\n",
+              iv.t_start_s, iv.t_end_s, iv.last - iv.first + 1, rel, std::sqrt(got(0, 0)),
+              std::sqrt(r0.covariance[iv.last](0, 0)), ratio);
+  // Measured 2026-12-22: 1.03e-02 (the rest is the arcs' nonlinearity: 2.6e-02 for a skid of
+  // 0.3 instead of 0.7), tr Q / tr P0 = 4.91.
+  EXPECT_LT(rel, 0.015);
+  EXPECT_GT(ratio, 0.75 * 4.91);  // the slip's ambiguity is what the covariance adds
+  // Folded at the end: the spread stays with the pose afterwards.
+  EXPECT_GT(r.covariance.back().trace(), r0.covariance.back().trace() + 0.5 * Q.trace());
 }
 
 }  // namespace

@@ -62,9 +62,10 @@ TEST_F(RobustReal, SlipExclusionNeverWorseThanPlainLeastSquares) {
   std::printf("runs 1-4: %zu slip intervals; max position error LS %.6f m, slipping wheels excluded %.6f m\n", slips,
               worst_ls, worst_robust);
   EXPECT_NEAR(worst_ls, 0.238466, 0.0005);
-  // README: 121 intervals (17, 19, 43, 42), 0.233111 m with the slipping wheels excluded.
+  // README: 121 intervals (17, 19, 43, 42), 0.236624 m with the slipping wheels excluded at the
+  // default gate 0.75 (every interval excluded: 0.233111 m).
   EXPECT_EQ(slips, 121u);
-  EXPECT_NEAR(worst_robust, 0.233111, 1e-6);
+  EXPECT_NEAR(worst_robust, 0.236624, 1e-6);
 }
 
 // The default end (slip.h: change point in the last flagged window, not before the trimmed end)

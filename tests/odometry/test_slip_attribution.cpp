@@ -28,6 +28,7 @@ struct Outcome {
 };
 
 using test::maxPositionError;
+using test::Score;
 
 // Reliability of `confidence`: bins against the fraction named right (printed when asked), the
 // expected calibration error, the names right and the wrong ones above 0.9.
@@ -55,51 +56,13 @@ Reliability reliability(const std::vector<Outcome>& out, bool print) {
 }
 
 
-// Four events per 60 s log, 12 s apart: spin (extra rate 1-4 rad/s, either sign), skid (rate
-// scale 0-0.6) or creep (0.85-0.95), 0.3-1.5 s long, on a random wheel.
-std::vector<test::SlipEvent> drawEvents(std::mt19937& rng) {
-  std::uniform_real_distribution<double> U(0.0, 1.0);
-  std::vector<test::SlipEvent> ev;
-  for (int e = 0; e < 4; ++e) {
-    test::SlipEvent s;
-    s.t_start_s = 6.0 + 12.0 * e + 2.0 * U(rng);
-    s.t_end_s = s.t_start_s + 0.3 + 1.2 * U(rng);
-    s.wheel = static_cast<int>(4 * U(rng)) % 4;
-    const double kind = U(rng);
-    if (kind < 1.0 / 3) {
-      s.extra_rate_rad_s = (U(rng) < 0.5 ? -1 : 1) * (1.0 + 3.0 * U(rng));
-    } else if (kind < 2.0 / 3) {
-      s.rate_scale = 0.6 * U(rng);
-    } else {
-      s.rate_scale = 0.85 + 0.1 * U(rng);
-    }
-    ev.push_back(s);
-  }
-  return ev;
-}
-
-// A 60 s log at the generator's default speeds, radii 1.5 % off, the four events of drawEvents(seed).
+// A 60 s log at the generator's default speeds, radii 1.5 % off, the four events of test::drawEvents(seed).
 test::SimLog fourEventLog(const data::Platform& p, unsigned seed) {
   std::mt19937 rng(seed);
   test::SimOptions o;
   o.seed = seed;
   o.radius_sigma = 0.015;
-  o.slips = drawEvents(rng);
-  return test::simulate(p, o);
-}
-
-// Seed s of the benchmark: a 60 s log, radii 1.5 % off (radius_sigma), speeds drawn, four
-// events. Everything but the radii is the same whatever radius_sigma.
-test::SimLog benchmarkLog(const data::Platform& p, unsigned seed, std::vector<test::SlipEvent>& events,
-                          double radius_sigma = 0.015) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> U(0.0, 1.0);
-  test::SimOptions o;
-  o.seed = seed;
-  o.radius_sigma = radius_sigma;
-  o.speed_m_s = 0.1 + 0.4 * U(rng);
-  o.yaw_rate_rad_s = 0.1 + 0.5 * U(rng);
-  o.slips = events = drawEvents(rng);
+  o.slips = test::drawEvents(rng);
   return test::simulate(p, o);
 }
 
@@ -114,20 +77,13 @@ const SlipInterval* matchingInterval(const std::vector<SlipInterval>& slips, con
   return best;
 }
 
-// Ratios of robust to plain least squares' max position error over logs: mean, worst, logs worse.
-struct Score {
-  double sum = 0, worst = 0;
-  size_t worse = 0, logs = 0;
-  double mean() const { return sum / static_cast<double>(logs); }
-  void add(double ratio) { sum += ratio, worse += ratio > 1, ++logs, worst = std::max(worst, ratio); }
-};
 
 // The detected interval matching each event of the training seeds 120-399, with its true wheel.
 std::vector<std::pair<SlipInterval, int>> trainingEvents(const data::Platform& p) {
   std::vector<std::pair<SlipInterval, int>> events;
   for (unsigned seed = 120; seed < 400; ++seed) {
     std::vector<test::SlipEvent> truth;
-    const test::SimLog sim = benchmarkLog(p, seed, truth);
+    const test::SimLog sim = test::benchmarkLog(p, seed, truth);
     OdometryOptions o;
     o.covariance = false;
     const OdometryResult r = robustOdometry(p, sim.log, o);
@@ -199,7 +155,7 @@ TEST(SlipAttribution, SlipModelsFittedOnOtherSeedsAndHeldOut) {
   } held[2];
   for (unsigned seed = 100; seed < 120; ++seed) {
     std::vector<test::SlipEvent> truth;
-    const test::SimLog sim = benchmarkLog(p, seed, truth);
+    const test::SimLog sim = test::benchmarkLog(p, seed, truth);
     OdometryOptions plain;
     plain.covariance = false;
     plain.slip.enabled = false;
@@ -226,7 +182,8 @@ TEST(SlipAttribution, SlipModelsFittedOnOtherSeedsAndHeldOut) {
   reliability(held[1].out, true);  // the slip models' table
   // Measured 2026-12-22: fit tau 0.62, beta 0.035, pi 0.97, NLL 0.0567 (smoothness alone
   // 0.1787). Held out: right 68 of 72 (66), ECE 0.031 (0.026), none wrong above 0.9 (none),
-  // robust / plain 0.305 (0.285), never worse (never).
+  // robust / plain 0.291 (0.291) at the default gate 0.75, never worse (never); every interval
+  // excluded, 0.305 (0.285).
   EXPECT_LT(best_nll, 0.07);
   EXPECT_GT(nll_default, 2.5 * best_nll);
   EXPECT_GE(rel[1].right, rel[0].right + 1);
@@ -243,7 +200,7 @@ TEST(SlipAttribution, EncoderOnlyReliabilityAndExclusionAgainstLeastSquares) {
   Score ratio;
   for (unsigned seed = 100; seed < 120; ++seed) {
     std::vector<test::SlipEvent> truth;
-    const test::SimLog sim = benchmarkLog(p, seed, truth);
+    const test::SimLog sim = test::benchmarkLog(p, seed, truth);
     OdometryOptions robust;
     robust.covariance = false;
     const OdometryResult r = robustOdometry(p, sim.log, robust);
@@ -268,8 +225,9 @@ TEST(SlipAttribution, EncoderOnlyReliabilityAndExclusionAgainstLeastSquares) {
               events, ratio.logs, found, right, ece, sure_wrong, ratio.mean(), ratio.worse);
   // Measured 2026-12-18: 80 events in 20 logs, 72 detected, wheel right 66; ECE 0.026 (plain
   // likelihood, tau = 1: 0.059); none wrong above 0.9 (tau = 1: 2); robust / plain max error
-  // 0.285 on average, never worse. Issue 20 asks ECE <= 0.05, none wrong above 0.9. Bounds
-  // about 25-35 % off (upper bounds on the errors: an improvement does not fail).
+  // 0.291 on average at the default gate 0.75 (2026-12-22; every interval excluded: 0.285),
+  // never worse. Issue 20 asks ECE <= 0.05, none wrong above 0.9. Bounds about 25-35 % off
+  // (upper bounds on the errors: an improvement does not fail).
   EXPECT_EQ(events, 80u);
   EXPECT_GE(found, 66u);
   EXPECT_GE(right, 60u);
@@ -287,6 +245,7 @@ TEST(SlipAttribution, ExclusionGateByConfidence) {
   const test::SimLog sim = fourEventLog(p, 7);
   OdometryOptions all, none, gated;
   all.covariance = none.covariance = gated.covariance = false;
+  all.exclude_min_confidence = 0.0;  // every interval
   none.exclude_slipping_wheel = false;
   const OdometryResult ra = robustOdometry(p, sim.log, all), rn = robustOdometry(p, sim.log, none);
   ASSERT_GE(ra.slips.size(), 2u);
@@ -311,6 +270,17 @@ TEST(SlipAttribution, ExclusionGateByConfidence) {
     ASSERT_NEAR(fg.trajectory.T_world_body[k].x, rg.trajectory.T_world_body[k].x, 1e-12) << k;  // to rounding
     ASSERT_NEAR(fg.trajectory.T_world_body[k].y, rg.trajectory.T_world_body[k].y, 1e-12) << k;
   }
+  // Above every confidence the poses are plain least squares', but the covariance still spreads
+  // over each interval's hypotheses (odometry.h, Q_s); without exclusion it does not.
+  OdometryOptions off_cov = off, none_cov = none;
+  off_cov.covariance = none_cov.covariance = true;
+  const OdometryResult roc = robustOdometry(p, sim.log, off_cov), rnc = robustOdometry(p, sim.log, none_cov);
+  ASSERT_EQ(roc.trajectory.T_world_body.back().x, rnc.trajectory.T_world_body.back().x);
+  const double sd_off = std::sqrt(roc.covariance.back().trace()), sd_none = std::sqrt(rnc.covariance.back().trace());
+  std::printf("final position sd: gated off %.4f m, no exclusion %.4f m\n", sd_off, sd_none);
+  // Measured 2026-12-22: 0.6404 m against 0.0654 m (the plain poses end up to 0.604 m off).
+  EXPECT_GT(sd_off, 0.75 * 0.6404);
+  EXPECT_LT(sd_none, 0.1);
   const double e_all = maxPositionError(sim.truth, ra.trajectory), e_none = maxPositionError(sim.truth, rn.trajectory),
                e_gated = maxPositionError(sim.truth, rg.trajectory);
   std::printf("max error: every interval %.5f m, gated %.5f m, none %.5f m\n", e_all, e_gated, e_none);
@@ -328,7 +298,7 @@ TEST(SlipAttribution, RefitNamedWheelAgainstPosteriorMean) {
     Score sc;
     for (unsigned seed = from; seed < to; ++seed) {
       std::vector<test::SlipEvent> truth;
-      const test::SimLog sim = benchmarkLog(p, seed, truth);
+      const test::SimLog sim = test::benchmarkLog(p, seed, truth);
       OdometryOptions o;
       o.covariance = false;
       o.slip.noise = noise;
@@ -353,18 +323,20 @@ TEST(SlipAttribution, RefitNamedWheelAgainstPosteriorMean) {
                   noise ? "learned" : "nominal", refit ? "posterior mean" : "named wheel", t.mean(), t.worst, t.worse,
                   t.logs, h.mean(), h.worst, h.worse, h.logs);
     }
-  // Measured 2026-12-18 (nominal; learned): training named 0.287 / worst 3.377 / worse on 9
-  // (0.276 / 1.619 / 10), posterior mean 0.285 / 1.892 / 8 (0.278 / 1.600 / 8); held out named
-  // 0.285 / 0.986 / 0 (0.291 / 0.978 / 0), mean 0.301 / 1.014 / 1 (0.302 / 1.000 / 1). Averaging
-  // bounds the damage of a wrong name (worst 1.9 against 3.4) at equal mean: the default stays
-  // the named wheel. Bounds ~10 % above the measured figures.
+  // Measured 2026-12-22 at the default gate 0.75 (nominal; learned): training named 0.285 /
+  // worst 1.775 / worse on 9 (0.277 / 1.769 / 8), posterior mean 0.290 / 1.789 / 8 (0.282 /
+  // 1.782 / 8); held out named 0.291 / 0.986 / 0 (0.294 / 0.978 / 0), mean 0.303 / 1.014 / 1
+  // (0.304 / 1.000 / 1). Ungated (2026-12-18) the named wheel's worst was 3.377 and the mean's
+  // 1.892: the gate bounds a wrong name's damage for both, and the named wheel stays the
+  // default (lower mean, no held-out log worse). Bounds ~10 % above the measured figures.
   EXPECT_EQ(OdometryOptions{}.slip_refit, Refit::kNamedWheel);
   EXPECT_LT(train[0][0].mean(), 0.32);
   EXPECT_LT(train[0][1].mean(), 0.32);
   EXPECT_LT(std::abs(train[0][0].mean() - train[0][1].mean()), 0.02);
-  EXPECT_LT(train[0][1].worst, 2.1);
-  EXPECT_GT(train[0][0].worst, 1.5 * train[0][1].worst);
-  EXPECT_LE(train[0][1].worse, train[0][0].worse);
+  EXPECT_LT(train[0][0].worst, 2.0);
+  EXPECT_LT(train[0][1].worst, 2.0);
+  EXPECT_LE(train[0][0].worse, 10u);
+  EXPECT_EQ(held[0][0].worse, 0u);
   EXPECT_LE(held[0][1].worse, 1u);
   EXPECT_LT(held[0][1].worst, 1.03);
 }
@@ -382,7 +354,7 @@ TEST(SlipAttribution, PerfectSlipHandlingLosesWhereRadiusDriftCancelsSlip) {
   for (int nominal = 0; nominal < 2; ++nominal)
     for (unsigned seed = 120; seed < 400; ++seed) {
       std::vector<test::SlipEvent> truth;
-      const test::SimLog sim = benchmarkLog(p, seed, truth, nominal ? 0.0 : 0.015);
+      const test::SimLog sim = test::benchmarkLog(p, seed, truth, nominal ? 0.0 : 0.015);
       OdometryOptions o, plain, perfect;
       o.covariance = plain.covariance = perfect.covariance = false;
       plain.slip.enabled = false;
@@ -409,9 +381,10 @@ TEST(SlipAttribution, PerfectSlipHandlingLosesWhereRadiusDriftCancelsSlip) {
                 nominal ? "nominal" : "1.5 % off", handled[nominal].mean(), handled[nominal].worst,
                 handled[nominal].worse, handled[nominal].logs, oracle[nominal].mean(), oracle[nominal].worst,
                 oracle[nominal].worse);
-  // Measured 2026-12-22 (seeds 120-399): radii 1.5 % off, robust 0.287 (worst 3.38) worse on 9,
-  // perfect 0.249 (worst 1.57) worse on 7; nominal radii, robust 0.071 worse on 1, perfect
-  // 0.0014 worse on none.
+  // Measured 2026-12-22 (seeds 120-399): radii 1.5 % off, robust (default gate 0.75) 0.285
+  // (worst 1.78) worse on 9 (every interval excluded: 0.287, worst 3.38, 9), perfect 0.249
+  // (worst 1.57) worse on 7; nominal radii, robust 0.097 (worst 1.30) worse on 2 (every
+  // interval: 0.071, 1), perfect 0.0014 worse on none.
   EXPECT_GE(oracle[0].worse, 4u);
   EXPECT_LE(oracle[0].worse, 10u);
   EXPECT_GT(oracle[0].worst, 1.3);
@@ -419,8 +392,8 @@ TEST(SlipAttribution, PerfectSlipHandlingLosesWhereRadiusDriftCancelsSlip) {
   EXPECT_EQ(oracle[1].worse, 0u);
   EXPECT_LT(oracle[1].mean(), 0.002);
   EXPECT_LE(handled[0].worse, oracle[0].worse + 3);
-  EXPECT_LE(handled[1].worse, 2u);
-  EXPECT_LT(handled[1].mean(), 0.09);
+  EXPECT_LE(handled[1].worse, 3u);
+  EXPECT_LT(handled[1].mean(), 0.12);
 }
 
 // The posterior mean's two ends: a uniform posterior (the history cannot tell) gives plain least
@@ -432,6 +405,7 @@ TEST(SlipAttribution, PosteriorMeanSpansLeastSquaresAndTheNamedFit) {
   OdometryOptions mean, named, plain;
   mean.covariance = named.covariance = plain.covariance = false;
   mean.slip_refit = OdometryOptions::SlipRefit::kPosteriorMean;
+  mean.exclude_min_confidence = named.exclude_min_confidence = 0.0;  // every interval re-fitted
   plain.slip.enabled = false;
   auto posterior = [](std::vector<double> w) {
     return [w](const DecodedEncoders&, std::vector<SlipInterval>& slips) {

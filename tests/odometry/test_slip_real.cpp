@@ -5,6 +5,8 @@
 
 #include <omniloc/fusion/validation.h>
 #include <omniloc/odometry/encoder_decoder.h>
+#include <omniloc/odometry/integrator.h>
+#include <omniloc/odometry/odometry.h>
 #include <omniloc/odometry/slip.h>
 #include <omniloc/odometry/slip_reference.h>
 
@@ -16,6 +18,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "support/optiodom_runs.h"
 #include "support/temp_dir.h"
 
 namespace omniloc::odometry {
@@ -93,6 +96,40 @@ TEST(SlipReal, SlipcheckCommandMatchesTheLibraryAndRefusesThreeWheels) {
   out << std::ifstream(log).rdbuf();
   EXPECT_NE(out.str().find("platform.yaml"), std::string::npos) << out.str();
   EXPECT_NE(out.str().find("needs 4 wheels"), std::string::npos) << out.str();
+}
+
+// Slip handling on all 32 runs of the four sessions (uncalibrated, anchored, no alignment): max
+// position error of robustOdometry at the default gate (0.75, SlipSim.ExclusionGateChosenOnBothGenerators)
+// and with every interval excluded, against plain least squares. Neither is never worse, which
+// is why replay keeps plain least squares unless --robust (docs/slip-real.md).
+TEST(SlipReal, RobustOdometryOnAllOmni4RunsAgainstPlainLeastSquares) {
+  OdometryOptions every;
+  every.exclude_min_confidence = 0.0;
+  double sum[2] = {0, 0}, worst[2] = {0, 0};
+  size_t worse[2] = {0, 0}, runs = 0;
+  for (const SessionFigures& f : kSessions) {
+    const fusion::Session session = fusion::loadSession(std::string(OMNILOC_OPTIODOM_DIR) + "/" + f.name);
+    for (const data::Dataset& d : session.runs) {
+      const double e_ls = test::scoreDeadReckoning(d, deadReckon(d.platform, d.encoders)).ate_m.max;
+      for (int v = 0; v < 2; ++v) {
+        const double r =
+            test::scoreDeadReckoning(d, robustOdometry(d.platform, d.encoders, v ? every : OdometryOptions{}).trajectory)
+                .ate_m.max / e_ls;
+        sum[v] += r, worst[v] = std::max(worst[v], r), worse[v] += r > 1;
+      }
+      ++runs;
+    }
+  }
+  for (int v = 0; v < 2; ++v)
+    std::printf("%s: mean ratio to plain %.4f, worst %.4f, worse on %zu of %zu runs\n",
+                v ? "every interval excluded" : "default gate 0.75", sum[v] / runs, worst[v], worse[v], runs);
+  // Measured 2026-12-22: default gate 0.9933, worst 1.0527, worse on 6 of 32; every interval
+  // 0.9885, 1.0685, 8 of 32.
+  ASSERT_EQ(runs, 32u);
+  EXPECT_NEAR(sum[0] / runs, 0.9933, 0.005);
+  EXPECT_LT(worst[0], 1.065);
+  EXPECT_LE(worse[0], 8u);
+  EXPECT_GT(worst[1], worst[0]);
 }
 
 }  // namespace

@@ -16,6 +16,8 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include "support/slip_sim.h"
+
 namespace omniloc::odometry {
 namespace {
 
@@ -139,12 +141,14 @@ const sim::Interval* overlappingSlip(const SlipInterval& iv, const sim::SimResul
 // Slip handling on the simulator's physics: the calibration scenario's four slip events,
 // encoders only, nominal parameters, with the plant's geometry set to the nominal one so that
 // the dead-reckoning error is the slip's (a radius error is calibration's job, no slip rule can
-// remove it; printed too). Excluding the slipping wheel at least halves the max position error
-// of plain least squares on seed 1 (on other seeds it does not:
-// SlipSim.SlipHandlingOnThePhysicsSimulatorOverSixSeeds).
+// remove it; printed too). Excluding the named wheel of every interval (no confidence gate) at
+// least halves the max position error of plain least squares on seed 1 (on other seeds it does
+// not: SlipSim.SlipHandlingOnThePhysicsSimulatorOverSixSeeds; the default gate 0.75 leaves seed
+// 1's interval, confidence below it, to plain least squares).
 TEST(SlipSim, ExcludingTheSlippingWheelHalvesTheDeadReckoningError) {
   OdometryOptions plain_opt, handled_opt;
   plain_opt.slip.enabled = false;
+  handled_opt.exclude_min_confidence = 0.0;
   const sim::ScenarioConfig mismatched_c = sim::makeScenario("calibration", 1), c = nominalGeometry(mismatched_c);
   const sim::SimResult mismatched = sim::simulate(mismatched_c), r = sim::simulate(c);
   size_t none = 0, intervals = 0, none_m = 0, intervals_m = 0;
@@ -164,23 +168,25 @@ TEST(SlipSim, ExcludingTheSlippingWheelHalvesTheDeadReckoningError) {
 }
 
 // The same over seeds 1-6 of the calibration scenario (nominal geometry, so the error is the
-// slip's): max position error of slip handling against plain least squares, for the default
-// (named wheel, smoothness alone), the posterior-mean re-fit, a confidence gate of 0.9, the
-// learned noise model (named and mean), and the residual-shape slip models
-// (SlipOptions::withSlipModels, fitted on the kinematic generator of tests/support/slip_sim.h).
-// The physics plant's slips are not one wheel's loss or burst alone (the servos fight; one
-// wheel sheds the fight), and no variant that changes anything is never worse here
-// (docs/slip-real.md).
+// slip's): max position error of slip handling against plain least squares with every interval
+// re-fitted (no confidence gate), for the named wheel (smoothness alone), the posterior-mean
+// re-fit, the learned noise model (named and mean), and the residual-shape slip models
+// (SlipOptions::withSlipModels, fitted on the kinematic generator of tests/support/slip_sim.h),
+// and for confidence gates 0.5-0.9. The physics plant's slips are not one wheel's loss or burst
+// alone (the servos fight; one wheel sheds the fight), and no ungated variant is never worse here
+// (docs/slip-real.md); the default gate is chosen in SlipSim.ExclusionGateChosenOnBothGenerators.
 TEST(SlipSim, SlipHandlingOnThePhysicsSimulatorOverSixSeeds) {
   OdometryOptions plain, named, mean;
   plain.slip.enabled = false;
+  named.exclude_min_confidence = mean.exclude_min_confidence = 0.0;
   mean.slip_refit = OdometryOptions::SlipRefit::kPosteriorMean;
   std::vector<std::pair<std::string, OdometryOptions>> variants = {
-      {"named (default)", named}, {"posterior mean", mean}, {"gate 0.9", named},
-      {"learned, named", named},  {"learned, mean", mean},  {"slip models", named}};
+      {"named, every interval", named}, {"posterior mean", mean}, {"gate 0.9", named},
+      {"learned, named", named},        {"learned, mean", mean},  {"slip models", named}};
   variants[2].second.exclude_min_confidence = 0.9;
   variants[3].second.slip.noise = variants[4].second.slip.noise = SlipNoise::learned;
   variants[5].second.slip = SlipOptions::withSlipModels();
+  variants.emplace_back("default (gate 0.75)", OdometryOptions{});
   for (double gate : {0.5, 0.6, 0.7, 0.8})  // confidence gates below 0.9, on both re-fits
     for (const auto& [label, opt] : {std::pair{"named", named}, std::pair{"mean", mean}}) {
       variants.emplace_back(fmt::format("{}, gate {:.1f}", label, gate), opt);
@@ -228,7 +234,8 @@ TEST(SlipSim, SlipHandlingOnThePhysicsSimulatorOverSixSeeds) {
     std::printf("%-20s mean ratio to plain %.2f, worst %.2f, worse on %zu of 6\n", variants[v].first.c_str(), sum[v],
                 worst[v], worse[v]);
   // Measured 2026-12-22, ratios for seeds 1-6:
-  //   named (default) 0.26 2.01 2.21 1.67 0.32 0.45 (mean 1.15, worse on 3)
+  //   default (gate 0.75) 1.00 on every seed (no interval reaches 0.75)
+  //   named, every interval 0.26 2.01 2.21 1.67 0.32 0.45 (mean 1.15, worse on 3)
   //   posterior mean  0.93 1.26 0.94 1.17 0.55 0.64 (0.91, 2)
   //   gate 0.9        1.00 on every seed (never worse, no gain)
   //   learned, named  2.03 1.18 1.41 1.36 0.30 0.13 (1.07, 4)
@@ -250,6 +257,69 @@ TEST(SlipSim, SlipHandlingOnThePhysicsSimulatorOverSixSeeds) {
   EXPECT_EQ(named_intervals, 16u);
   EXPECT_LE(named_right, 9u);
   EXPECT_LT(oracle_sum, 0.45);
+  EXPECT_LE(worst[6], 1.0 + 1e-9);
+}
+
+// The default confidence gate (OdometryOptions::exclude_min_confidence), chosen on two
+// generators: of the gates 0-0.9, those never worse than plain least squares (to rounding) on
+// the physics simulator's seeds 1-6 (nominal geometry), and of them the lowest mean ratio on the
+// kinematic generator's training seeds 120-399 (tests/support/slip_sim.h, radii 1.5 % off; the
+// attribution benchmark's). Held out: physics seeds 7-12 and the benchmark's seeds 100-119.
+TEST(SlipSim, ExclusionGateChosenOnBothGenerators) {
+  const std::vector<double> gates = {0.0, 0.5, 0.6, 0.7, 0.75, 0.8, 0.85, 0.9};
+  const size_t G = gates.size();
+  std::vector<test::Score> phys_train(G), phys_held(G), kin_train(G), kin_held(G);
+  for (auto* v : {&phys_train, &phys_held})
+    for (test::Score& s : *v) s.tolerance = 1e-9;
+  auto gated = [&](size_t g) {
+    OdometryOptions o;
+    o.exclude_min_confidence = gates[g];
+    return o;
+  };
+  for (int seed = 1; seed <= 12; ++seed) {
+    const sim::ScenarioConfig c = nominalGeometry(sim::makeScenario("calibration", seed));
+    const sim::SimResult r = sim::simulate(c);
+    OdometryOptions plain;
+    plain.slip.enabled = false;
+    const double e_plain = maxSlipError(c, r, plain);
+    for (size_t g = 0; g < G; ++g) (seed <= 6 ? phys_train : phys_held)[g].add(maxSlipError(c, r, gated(g)) / e_plain);
+  }
+  const data::Platform p = test::simPlatform();
+  for (unsigned seed = 100; seed < 400; ++seed) {
+    std::vector<test::SlipEvent> truth;
+    const test::SimLog sim = test::benchmarkLog(p, seed, truth);
+    OdometryOptions plain;
+    plain.covariance = false;
+    plain.slip.enabled = false;
+    const double e_plain = test::maxPositionError(sim.truth, robustOdometry(p, sim.log, plain).trajectory);
+    for (size_t g = 0; g < G; ++g) {
+      OdometryOptions o = gated(g);
+      o.covariance = false;
+      (seed < 120 ? kin_held : kin_train)[g].add(test::maxPositionError(sim.truth, robustOdometry(p, sim.log, o).trajectory) / e_plain);
+    }
+  }
+  size_t chosen = G;
+  std::printf("gate | physics 1-6: mean worst worse | kinematic 120-399 | held out: physics 7-12 | kinematic 100-119\n");
+  for (size_t g = 0; g < G; ++g) {
+    auto f = [](const test::Score& s) { return fmt::format("{:.3f} {:.3f} {:3d}", s.mean(), s.worst, s.worse); };
+    std::printf("%.2f | %s | %s | %s | %s\n", gates[g], f(phys_train[g]).c_str(), f(kin_train[g]).c_str(),
+                f(phys_held[g]).c_str(), f(kin_held[g]).c_str());
+    if (phys_train[g].worse == 0 && (chosen == G || kin_train[g].mean() < kin_train[chosen].mean())) chosen = g;
+  }
+  ASSERT_LT(chosen, G);
+  std::printf("chosen gate %.2f\n", gates[chosen]);
+  // Measured 2026-12-22 (physics 1-6 | kinematic 120-399 | physics 7-12 | kinematic 100-119):
+  //   0     1.153 2.206 3 | 0.287 3.377 9 | 1.134 2.059 4 | 0.285 0.986 0
+  //   0.7   1.006 1.034 1 | 0.281 2.710 8 | 0.896 1.000 0 | 0.292 0.986 0
+  //   0.75  1.000 1.000 0 | 0.285 1.775 9 | 0.896 1.000 0 | 0.291 0.986 0   (chosen)
+  //   0.8   1.000 1.000 0 | 0.292 1.775 10 | 0.948 1.000 0 | 0.291 0.986 0
+  //   0.9   1.000 1.000 0 | 0.299 1.775 10 | 0.939 1.000 0 | 0.295 0.986 0
+  EXPECT_EQ(gates[chosen], OdometryOptions{}.exclude_min_confidence);
+  EXPECT_EQ(phys_held[chosen].worse, 0u);
+  EXPECT_NEAR(phys_held[chosen].mean(), 0.896, 0.06);
+  EXPECT_EQ(kin_held[chosen].worse, 0u);
+  EXPECT_LT(kin_held[chosen].mean(), 0.33);
+  EXPECT_GT(phys_train[0].worst, 2.0);  // ungated, a wrong name doubles the error
 }
 
 }  // namespace

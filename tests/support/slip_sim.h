@@ -138,6 +138,54 @@ inline std::vector<SlipEvent> fourSlips() {
   return {{8.0, 9.5, 0, 1.0, 4.0}, {20.0, 21.0, 1, 0.4, 0.0}, {33.0, 35.0, 2, 1.0, -3.0}, {47.0, 47.8, 3, 0.2, 0.0}};
 }
 
+// The attribution benchmark (tests/odometry/test_slip_attribution.cpp, docs/slip-real.md).
+// Four events per 60 s log, 12 s apart: spin (extra rate 1-4 rad/s, either sign), skid (rate
+// scale 0-0.6) or creep (0.85-0.95), 0.3-1.5 s long, on a random wheel.
+inline std::vector<SlipEvent> drawEvents(std::mt19937& rng) {
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  std::vector<SlipEvent> ev;
+  for (int e = 0; e < 4; ++e) {
+    SlipEvent s;
+    s.t_start_s = 6.0 + 12.0 * e + 2.0 * U(rng);
+    s.t_end_s = s.t_start_s + 0.3 + 1.2 * U(rng);
+    s.wheel = static_cast<int>(4 * U(rng)) % 4;
+    const double kind = U(rng);
+    if (kind < 1.0 / 3) {
+      s.extra_rate_rad_s = (U(rng) < 0.5 ? -1 : 1) * (1.0 + 3.0 * U(rng));
+    } else if (kind < 2.0 / 3) {
+      s.rate_scale = 0.6 * U(rng);
+    } else {
+      s.rate_scale = 0.85 + 0.1 * U(rng);
+    }
+    ev.push_back(s);
+  }
+  return ev;
+}
+
+// Seed s of the benchmark: a 60 s log, radii 1.5 % off (radius_sigma), speeds drawn, four
+// events. Everything but the radii is the same whatever radius_sigma.
+inline SimLog benchmarkLog(const data::Platform& p, unsigned seed, std::vector<SlipEvent>& events,
+                          double radius_sigma = 0.015) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  SimOptions o;
+  o.seed = seed;
+  o.radius_sigma = radius_sigma;
+  o.speed_m_s = 0.1 + 0.4 * U(rng);
+  o.yaw_rate_rad_s = 0.1 + 0.5 * U(rng);
+  o.slips = events = drawEvents(rng);
+  return simulate(p, o);
+}
+
+// Ratios of robust to plain least squares' max position error over logs: mean, worst, logs worse
+// (by more than `tolerance`: rounding).
+struct Score {
+  double sum = 0, worst = 0, tolerance = 0;
+  size_t worse = 0, logs = 0;
+  double mean() const { return sum / static_cast<double>(logs); }
+  void add(double ratio) { sum += ratio, worse += ratio > 1 + tolerance, ++logs, worst = std::max(worst, ratio); }
+};
+
 // Max position error of est against truth, pose by pose (same stamps).
 inline double maxPositionError(const data::Trajectory& truth, const data::Trajectory& est) {
   double m = 0;

@@ -16,8 +16,11 @@
 //   P' = A P A^T + A C (B G)^T + B G C^T A^T + sigma_r^2 B G (B G)^T + B (J_m^+ Q_w J_m^+T + Q_s) B^T,
 //   C' = A C + sigma_r^2 B G,
 // with A, B the composeArc Jacobians, C = cov(dp, eps). Inside a slip interval the wheel is
-// uncertain: Q_s = sum_h p_h (xi^(-h) - xi)(xi^(-h) - xi)^T, the spread of the leave-one-out
-// fits weighted by the interval's wheel probabilities (law of total variance).
+// uncertain, one hypothesis "wheel h slipped" for the whole interval: the pose error under it,
+// e_h' = A e_h + B (xi^(-h) - xi) from e_h = 0 at the interval's start, and the reported
+// covariance P + Q_s, Q_s = sum_h p_h e_h e_h^T (law of total variance over the interval's
+// wheel probabilities), folded into P at the interval's end. Also about the plain fit of an
+// interval below exclude_min_confidence (not with exclude_slipping_wheel off).
 
 #include <omniloc/data/encoders.h>
 #include <omniloc/data/platform.h>
@@ -37,8 +40,11 @@ struct OdometryOptions {
   DecodeOptions decode;
   SlipOptions slip;                   // slip.enabled = false: plain least squares
   bool exclude_slipping_wheel = true; // re-fit from the other wheels inside slip intervals
-  // ... only for intervals whose wheel confidence reaches this (others: plain least squares).
-  double exclude_min_confidence = 0.0;
+  // ... only for intervals whose wheel confidence reaches this (others: plain least squares,
+  // the covariance still spread over the hypotheses). 0.75: the gate with the lowest mean error
+  // on the kinematic generator's training seeds among those never worse than plain least
+  // squares on the physics simulator's seeds 1-6 (docs/slip-real.md).
+  double exclude_min_confidence = 0.75;
   // Which re-fit (slip_handling): the named wheel's leave-one-out fit, or the posterior mean
   // over the hypotheses "wheel h slipped", xi = sum_h p_h J_(-h)^+ dtheta. With one redundant
   // wheel plain least squares is the same mean with weights n_h^2 (the prior: 1/4 each on the
