@@ -24,6 +24,24 @@ void addSlipFlags(CLI::App* cmd, odometry::SlipOptions& slip) {
   cmd->add_option("--false-alarms-per-hour", slip.false_alarms_per_hour,
                   "Slip-free false alarm rate that sets the test threshold")
       ->capture_default_str()->check(CLI::PositiveNumber);
+  static const std::map<std::string, odometry::SlipOptions> evidence{
+      {"smoothness", odometry::SlipOptions{}},
+      {"models", odometry::SlipOptions::withSlipModels()},
+      {"inertia", odometry::SlipOptions::withInertia()}};
+  cmd->add_option_function<std::string>(
+         "--slip-attribution",
+         [&slip](const std::string& name) {
+           const odometry::SlipOptions& e = evidence.at(name);
+           slip.attribution_temperature = e.attribution_temperature, slip.shape_temperature = e.shape_temperature;
+           slip.loss_prior = e.loss_prior, slip.inertia_weight = e.inertia_weight, slip.inertia_prior = e.inertia_prior;
+         },
+         "Evidence that names the slipping wheel (odometry/slip.h, docs/slip-real.md): smoothness = the\n"
+         "wheel rates' leave-one-out roughness (calibrated on spins, skids and creeps of any timing); models =\n"
+         "plus explicit loss and burst models; inertia = a wheel that lost traction does not follow the body's\n"
+         "acceleration (fitted on the physics simulator's traction losses; at chance on slips that ignore it)")
+      ->check(CLI::IsMember({"smoothness", "models", "inertia"}).description(""))
+      ->type_name("smoothness|models|inertia")
+      ->default_str("smoothness");
 }
 
 }  // namespace omniloc::apps

@@ -68,6 +68,18 @@ void wheelPosterior(const SlipOptions& o, SlipInterval& iv) {
     }
     best = std::max(best, l[i]);
   }
+  if (o.inertia_weight != 0 && iv.inertia_corr.size() == 4) {
+    // log(rho 4 softmax(-gamma sqrt(M) c)_i + 1 - rho): a traction loss (rho) or a slip the
+    // body's acceleration does not explain.
+    double a[4], top = -std::numeric_limits<double>::infinity(), z = 0;
+    for (int i = 0; i < 4; ++i) top = std::max(top, a[i] = -o.inertia_weight * std::sqrt(iv.residual_samples) * iv.inertia_corr[static_cast<size_t>(i)]);
+    for (int i = 0; i < 4; ++i) z += std::exp(a[i] - top);
+    best = -std::numeric_limits<double>::infinity();
+    for (int i = 0; i < 4; ++i) {
+      l[i] += std::log(o.inertia_prior * 4 * std::exp(a[i] - top) / z + 1 - o.inertia_prior);
+      best = std::max(best, l[i]);
+    }
+  }
   double sum = 0;
   iv.wheel_probability.assign(4, 0.0);
   for (int i = 0; i < 4; ++i) sum += (iv.wheel_probability[static_cast<size_t>(i)] = std::exp(l[i] - best));

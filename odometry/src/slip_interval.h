@@ -183,6 +183,31 @@ inline void residualShape(const DecodedEncoders& dec, const WindowTest& test, Ei
   }
 }
 
+// Inertia evidence of slip.h over the interval's increments [a, b]: per wheel i the
+// correlation of its slip increments s_j / n_i with the change of its rigid turn R_j =
+// d_j,i - s_j / n_i (decoding-excluded samples too, as residualShape). Fills iv.inertia_corr.
+inline void inertia(const DecodedEncoders& dec, const WindowTest& test, Eigen::Index a, Eigen::Index b,
+                    SlipInterval& iv) {
+  const double* n = test.model().n;
+  const double* d = dec.dtheta.data();
+  double sx[4] = {0, 0, 0, 0}, xx[4] = {0, 0, 0, 0}, ss[4] = {0, 0, 0, 0}, R_prev[4] = {0, 0, 0, 0};
+  for (Eigen::Index j = a; j <= b; ++j) {
+    const double r = test.model().residual(d + 4 * j);
+    for (int i = 0; i < 4; ++i) {
+      if (std::abs(n[i]) < 1e-9) continue;
+      const double si = r / n[i], R = d[4 * j + i] - si;
+      if (j > a) {
+        const double x = R - R_prev[i];
+        sx[i] += si * x, xx[i] += x * x, ss[i] += si * si;
+      }
+      R_prev[i] = R;
+    }
+  }
+  iv.inertia_corr.assign(4, 0.0);
+  for (int i = 0; i < 4; ++i)
+    if (xx[i] > 0 && ss[i] > 0) iv.inertia_corr[static_cast<size_t>(i)] = sx[i] / std::sqrt(xx[i] * ss[i]);
+}
+
 // Leave-one-out roughness of the wheel rates over increments [lo, hi] (slip.h): fills
 // iv.wheel_log_likelihood, -(m/2) log R_i.
 inline void roughness(const DecodedEncoders& dec, const WindowTest& test, Eigen::Index lo, Eigen::Index hi,
@@ -237,6 +262,7 @@ inline SlipInterval makeSlipInterval(const DecodedEncoders& dec, const WindowTes
   for (Eigen::Index j = a; j <= b; ++j) iv.peak_rad = std::max(iv.peak_rad, std::abs(test.residual(j)));
   roughness(dec, test, std::max<Eigen::Index>(1, a - W), std::min<Eigen::Index>(K - 1, b + W), iv);
   residualShape(dec, test, a, b, iv);
+  inertia(dec, test, a, b, iv);
   wheelPosterior(test.options, iv);  // slip.h
   return iv;
 }

@@ -141,6 +141,22 @@ TEST_F(RobustReal, ReplayWritesSlipCovarianceAndGlitches) {
   EXPECT_EQ(cov[0], "t,xx,xy,xphi,yy,yphi,phiphi");
   EXPECT_EQ(lines(out / "glitches.csv").size(), r.decoded.glitches.size() + 1);
 
+  // --slip-attribution inertia is SlipOptions::withInertia: the same intervals, its confidences.
+  const auto out_i = dir_->path() / "replay-inertia";
+  ASSERT_EQ(std::system((bin + " replay " + folders_[0].string() + " --out " + out_i.string() +
+                         " --robust --slip-attribution inertia > /dev/null 2>&1").c_str()), 0);
+  OdometryOptions inertia;
+  inertia.slip = odometry::SlipOptions::withInertia();
+  const OdometryResult ri = robustOdometry(d.platform, d.encoders, inertia);
+  const auto slip_i = lines(out_i / "slip.csv");
+  ASSERT_EQ(slip_i.size(), ri.slips.size() + 1);
+  size_t renamed = 0;
+  for (size_t k = 0; k < ri.slips.size(); ++k) {
+    EXPECT_EQ(slip_i[k + 1].substr(slip_i[k + 1].rfind(',') + 1), fmt::format("{:.4f}", ri.slips[k].confidence));
+    renamed += ri.slips[k].wheel != r.slips[k].wheel;
+  }
+  EXPECT_GT(renamed, 0u);
+
   // A repeated time stamp.
   const auto bad = dir_->path() / "bad";
   std::filesystem::copy(folders_[0], bad);

@@ -66,32 +66,8 @@ test::SimLog fourEventLog(const data::Platform& p, unsigned seed) {
   return test::simulate(p, o);
 }
 
-// The detected interval that overlaps event e most, or nullptr.
-const SlipInterval* matchingInterval(const std::vector<SlipInterval>& slips, const test::SlipEvent& e) {
-  const SlipInterval* best = nullptr;
-  double overlap = 0;
-  for (const SlipInterval& iv : slips) {
-    const double ov = std::min(iv.t_end_s, e.t_end_s) - std::max(iv.t_start_s, e.t_start_s);
-    if (ov > overlap) overlap = ov, best = &iv;
-  }
-  return best;
-}
-
-
 // The detected interval matching each event of the training seeds 120-399, with its true wheel.
-std::vector<std::pair<SlipInterval, int>> trainingEvents(const data::Platform& p) {
-  std::vector<std::pair<SlipInterval, int>> events;
-  for (unsigned seed = 120; seed < 400; ++seed) {
-    std::vector<test::SlipEvent> truth;
-    const test::SimLog sim = test::benchmarkLog(p, seed, truth);
-    OdometryOptions o;
-    o.covariance = false;
-    const OdometryResult r = robustOdometry(p, sim.log, o);
-    for (const test::SlipEvent& e : truth)
-      if (const SlipInterval* iv = matchingInterval(r.slips, e)) events.emplace_back(*iv, e.wheel);
-  }
-  return events;
-}
+std::vector<std::pair<SlipInterval, int>> trainingEvents(const data::Platform& p) { return test::benchmarkEvents(p, 120, 400); }
 
 // Mean negative log-likelihood of the true wheel under the posterior of `so` (slip.h); the
 // evidence in each SlipInterval does not depend on so.
@@ -156,10 +132,7 @@ TEST(SlipAttribution, SlipModelsFittedOnOtherSeedsAndHeldOut) {
   for (unsigned seed = 100; seed < 120; ++seed) {
     std::vector<test::SlipEvent> truth;
     const test::SimLog sim = test::benchmarkLog(p, seed, truth);
-    OdometryOptions plain;
-    plain.covariance = false;
-    plain.slip.enabled = false;
-    const double e_plain = maxPositionError(sim.truth, robustOdometry(p, sim.log, plain).trajectory);
+    const double e_plain = test::plainMaxError(p, sim);
     for (int m = 0; m < 2; ++m) {
       OdometryOptions o;
       o.covariance = false;
@@ -168,7 +141,7 @@ TEST(SlipAttribution, SlipModelsFittedOnOtherSeedsAndHeldOut) {
       const double ratio = maxPositionError(sim.truth, r.trajectory) / e_plain;
       held[m].ratio.add(ratio);
       for (const test::SlipEvent& e : truth)
-        if (const SlipInterval* iv = matchingInterval(r.slips, e)) held[m].out.push_back({iv->confidence, iv->wheel == e.wheel});
+        if (const SlipInterval* iv = test::matchingInterval(r.slips, e)) held[m].out.push_back({iv->confidence, iv->wheel == e.wheel});
     }
   }
   Reliability rel[2];
@@ -211,7 +184,7 @@ TEST(SlipAttribution, EncoderOnlyReliabilityAndExclusionAgainstLeastSquares) {
     ratio.add(e_robust / e_plain);
     for (const test::SlipEvent& e : truth) {
       ++events;
-      const SlipInterval* best = matchingInterval(r.slips, e);
+      const SlipInterval* best = test::matchingInterval(r.slips, e);
       if (!best) continue;
       ++found;
       out.push_back({best->confidence, best->wheel == e.wheel});

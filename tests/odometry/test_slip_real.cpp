@@ -103,33 +103,40 @@ TEST(SlipReal, SlipcheckCommandMatchesTheLibraryAndRefusesThreeWheels) {
 // and with every interval excluded, against plain least squares. Neither is never worse, which
 // is why replay keeps plain least squares unless --robust (docs/slip-real.md).
 TEST(SlipReal, RobustOdometryOnAllOmni4RunsAgainstPlainLeastSquares) {
-  OdometryOptions every;
+  OdometryOptions every, inertia, inertia_mean;
   every.exclude_min_confidence = 0.0;
-  double sum[2] = {0, 0}, worst[2] = {0, 0};
-  size_t worse[2] = {0, 0}, runs = 0;
+  inertia.slip = inertia_mean.slip = SlipOptions::withInertia();
+  inertia_mean.slip_refit = OdometryOptions::SlipRefit::kPosteriorMean;
+  const OdometryOptions variants[4] = {OdometryOptions{}, every, inertia, inertia_mean};
+  const char* labels[4] = {"default gate 0.75", "every interval excluded", "inertia, gate 0.75", "inertia, posterior mean"};
+  double sum[4] = {0, 0, 0, 0}, worst[4] = {0, 0, 0, 0};
+  size_t worse[4] = {0, 0, 0, 0}, runs = 0;
   for (const SessionFigures& f : kSessions) {
     const fusion::Session session = fusion::loadSession(std::string(OMNILOC_OPTIODOM_DIR) + "/" + f.name);
     for (const data::Dataset& d : session.runs) {
       const double e_ls = test::scoreDeadReckoning(d, deadReckon(d.platform, d.encoders)).ate_m.max;
-      for (int v = 0; v < 2; ++v) {
+      for (int v = 0; v < 4; ++v) {
         const double r =
-            test::scoreDeadReckoning(d, robustOdometry(d.platform, d.encoders, v ? every : OdometryOptions{}).trajectory)
-                .ate_m.max / e_ls;
+            test::scoreDeadReckoning(d, robustOdometry(d.platform, d.encoders, variants[v]).trajectory).ate_m.max / e_ls;
         sum[v] += r, worst[v] = std::max(worst[v], r), worse[v] += r > 1;
       }
       ++runs;
     }
   }
-  for (int v = 0; v < 2; ++v)
-    std::printf("%s: mean ratio to plain %.4f, worst %.4f, worse on %zu of %zu runs\n",
-                v ? "every interval excluded" : "default gate 0.75", sum[v] / runs, worst[v], worse[v], runs);
+  for (int v = 0; v < 4; ++v)
+    std::printf("%s: mean ratio to plain %.4f, worst %.4f, worse on %zu of %zu runs\n", labels[v], sum[v] / runs,
+                worst[v], worse[v], runs);
   // Measured 2026-12-22: default gate 0.9933, worst 1.0527, worse on 6 of 32; every interval
-  // 0.9885, 1.0685, 8 of 32.
+  // 0.9885, 1.0685, 8 of 32; the inertia evidence (SlipOptions::withInertia) 0.9949, 1.0310, 9
+  // at the gate, 0.9949, 1.0278, 10 with the posterior mean: on this robot every variant moves
+  // the error by a few per cent of errors that calibration explains.
   ASSERT_EQ(runs, 32u);
   EXPECT_NEAR(sum[0] / runs, 0.9933, 0.005);
   EXPECT_LT(worst[0], 1.065);
   EXPECT_LE(worse[0], 8u);
   EXPECT_GT(worst[1], worst[0]);
+  EXPECT_NEAR(sum[2] / runs, 0.9949, 0.005);
+  EXPECT_LT(worst[2], 1.045);
 }
 
 }  // namespace

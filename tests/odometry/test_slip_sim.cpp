@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <string>
 #include <utility>
 #include <vector>
@@ -187,6 +188,12 @@ TEST(SlipSim, SlipHandlingOnThePhysicsSimulatorOverSixSeeds) {
   variants[3].second.slip.noise = variants[4].second.slip.noise = SlipNoise::learned;
   variants[5].second.slip = SlipOptions::withSlipModels();
   variants.emplace_back("default (gate 0.75)", OdometryOptions{});
+  variants.emplace_back("inertia, every interval", named);
+  variants.back().second.slip = SlipOptions::withInertia();
+  variants.emplace_back("inertia, gate 0.75", OdometryOptions{});
+  variants.back().second.slip = SlipOptions::withInertia();
+  variants.emplace_back("inertia, mean", mean);
+  variants.back().second.slip = SlipOptions::withInertia();
   for (double gate : {0.5, 0.6, 0.7, 0.8})  // confidence gates below 0.9, on both re-fits
     for (const auto& [label, opt] : {std::pair{"named", named}, std::pair{"mean", mean}}) {
       variants.emplace_back(fmt::format("{}, gate {:.1f}", label, gate), opt);
@@ -235,6 +242,7 @@ TEST(SlipSim, SlipHandlingOnThePhysicsSimulatorOverSixSeeds) {
                 worst[v], worse[v]);
   // Measured 2026-12-22, ratios for seeds 1-6:
   //   default (gate 0.75) 1.00 on every seed (no interval reaches 0.75)
+  //   inertia variants: below
   //   named, every interval 0.26 2.01 2.21 1.67 0.32 0.45 (mean 1.15, worse on 3)
   //   posterior mean  0.93 1.26 0.94 1.17 0.55 0.64 (0.91, 2)
   //   gate 0.9        1.00 on every seed (never worse, no gain)
@@ -258,6 +266,14 @@ TEST(SlipSim, SlipHandlingOnThePhysicsSimulatorOverSixSeeds) {
   EXPECT_LE(named_right, 9u);
   EXPECT_LT(oracle_sum, 0.45);
   EXPECT_LE(worst[6], 1.0 + 1e-9);
+  // The inertia evidence (fitted on seeds 101-120, SlipSim.InertiaEvidenceFittedOnOtherPhysicsSeeds):
+  // every interval 0.26 0.14 1.68 0.40 0.19 0.45 (0.52, worse on 1); gate 0.75 0.26 0.30 0.99
+  // 0.40 0.23 0.45 (0.44, never worse); posterior mean 0.24 0.11 0.87 0.34 0.20 0.45 (0.37,
+  // never worse; truth's wheels 0.36).
+  EXPECT_EQ(worse[8], 0u);
+  EXPECT_LT(sum[8], 0.55);
+  EXPECT_EQ(worse[9], 0u);
+  EXPECT_LT(sum[9], 0.45);
 }
 
 // The default confidence gate (OdometryOptions::exclude_min_confidence), chosen on two
@@ -288,10 +304,7 @@ TEST(SlipSim, ExclusionGateChosenOnBothGenerators) {
   for (unsigned seed = 100; seed < 400; ++seed) {
     std::vector<test::SlipEvent> truth;
     const test::SimLog sim = test::benchmarkLog(p, seed, truth);
-    OdometryOptions plain;
-    plain.covariance = false;
-    plain.slip.enabled = false;
-    const double e_plain = test::maxPositionError(sim.truth, robustOdometry(p, sim.log, plain).trajectory);
+    const double e_plain = test::plainMaxError(p, sim);
     for (size_t g = 0; g < G; ++g) {
       OdometryOptions o = gated(g);
       o.covariance = false;
@@ -320,6 +333,89 @@ TEST(SlipSim, ExclusionGateChosenOnBothGenerators) {
   EXPECT_EQ(kin_held[chosen].worse, 0u);
   EXPECT_LT(kin_held[chosen].mean(), 0.33);
   EXPECT_GT(phys_train[0].worst, 2.0);  // ungated, a wrong name doubles the error
+}
+
+// Physics events: the detected intervals of the calibration scenario on seeds [from, to), with
+// the plant's geometry and with nominal geometry, each with the wheel of the plant slip it
+// overlaps (intervals overlapping none are left out).
+std::vector<std::pair<SlipInterval, int>> physicsEvents(int from, int to) {
+  std::vector<std::pair<SlipInterval, int>> events;
+  for (int seed = from; seed < to; ++seed)
+    for (bool nominal : {false, true}) {
+      const sim::ScenarioConfig c0 = sim::makeScenario("calibration", seed), c = nominal ? nominalGeometry(c0) : c0;
+      const sim::SimResult r = sim::simulate(c);
+      OdometryResult o;
+      fusedOdometry(c.nominal, r.encoders, OdometryOptions{}, o);
+      for (const SlipInterval& iv : o.slips)
+        if (const sim::Interval* sl = overlappingSlip(iv, r)) events.emplace_back(iv, sl->index - 1);
+    }
+  return events;
+}
+
+// Names right, wrong above 0.9, mean NLL of the true wheel and expected calibration error of
+// the posterior `so` over events.
+struct Attribution {
+  size_t events = 0, right = 0, sure_wrong = 0;
+  double nll = 0, ece = 0;
+};
+Attribution attribution(std::vector<std::pair<SlipInterval, int>>& events, const SlipOptions& so) {
+  const double edges[] = {0.25, 0.4, 0.6, 0.8, 0.9, 1.0001};
+  double conf[5] = {}, right[5] = {}, n[5] = {};
+  Attribution a;
+  a.events = events.size();
+  for (auto& [iv, truth] : events) {
+    wheelPosterior(so, iv);
+    a.nll -= std::log(std::max(iv.wheel_probability[static_cast<size_t>(truth)], 1e-300)) / static_cast<double>(a.events);
+    a.right += iv.wheel == truth, a.sure_wrong += iv.wheel != truth && iv.confidence > 0.9;
+    for (int b = 0; b < 5; ++b)
+      if (iv.confidence >= edges[b] && iv.confidence < edges[b + 1]) conf[b] += iv.confidence, right[b] += iv.wheel == truth, ++n[b];
+  }
+  for (int b = 0; b < 5; ++b)
+    if (n[b] > 0) a.ece += std::abs(conf[b] - right[b]) / static_cast<double>(a.events);
+  return a;
+}
+
+// The inertia evidence (slip.h): a wheel that lost traction does not follow the body's
+// acceleration. SlipOptions::withInertia is the fit (tau, gamma, rho by the mean NLL of the true
+// wheel) on physics seeds 101-120, with and without the plant's radius errors; held out are
+// seeds 1-12 of the same plant, and the kinematic benchmark's seeds 100-119, whose spins and
+// skids do not follow the body's acceleration: there it names the wheel at chance, confidently.
+TEST(SlipSim, InertiaEvidenceFittedOnOtherPhysicsSeeds) {
+  auto train = physicsEvents(101, 121), held = physicsEvents(1, 13);
+  auto kinematic = test::benchmarkEvents(test::simPlatform(), 100, 120);
+  SlipOptions fit;
+  double best_nll = std::numeric_limits<double>::infinity();
+  for (double rho : {0.8, 0.9, 1.0})
+    for (double tau : {0.02, 0.05, 0.1, 0.2, 0.39})
+      for (double gamma : {1.0, 2.0, 3.0, 4.0, 6.0, 8.0}) {
+        SlipOptions so;
+        so.attribution_temperature = tau, so.inertia_weight = gamma, so.inertia_prior = rho;
+        if (const double nll = attribution(train, so).nll; nll < best_nll) best_nll = nll, fit = so;
+      }
+  std::printf("fit on %zu physics events: tau %.2f, gamma %.1f, rho %.2f, NLL %.4f\n", train.size(),
+              fit.attribution_temperature, fit.inertia_weight, fit.inertia_prior, best_nll);
+  Attribution a[2][3];  // default, inertia x physics held out, kinematic held out, physics training
+  for (int v = 0; v < 2; ++v) {
+    const SlipOptions so = v ? SlipOptions::withInertia() : SlipOptions{};
+    a[v][0] = attribution(held, so), a[v][1] = attribution(kinematic, so), a[v][2] = attribution(train, so);
+    for (int s = 0; s < 3; ++s)
+      std::printf("%s, %s: %zu events, right %zu, NLL %.4f, ECE %.3f, wrong above 0.9: %zu\n",
+                  v ? "inertia" : "default", s == 0 ? "physics 1-12" : s == 1 ? "kinematic 100-119" : "physics 101-120",
+                  a[v][s].events, a[v][s].right, a[v][s].nll, a[v][s].ece, a[v][s].sure_wrong);
+  }
+  // Measured 2026-12-22: fit tau 0.02, gamma 4, rho 1 (NLL 0.1987; default 0.9169). Held out,
+  // physics 1-12: right 76 of 83 (default 57), NLL 0.2612 (0.9206), ECE 0.032 (0.053), none
+  // wrong above 0.9 (1); kinematic 100-119: right 27 of 72 (66), 31 wrong above 0.9 (0).
+  EXPECT_GE(a[1][0].right, 70u);
+  EXPECT_LE(a[0][0].right, 62u);
+  EXPECT_LT(a[1][0].nll, 0.33);
+  EXPECT_LT(a[1][0].ece, 0.045);
+  EXPECT_EQ(a[1][0].sure_wrong, 0u);
+  EXPECT_LE(a[1][1].right, 35u);  // out of its model: not the default
+  EXPECT_GE(a[1][1].sure_wrong, 20u);
+  EXPECT_EQ(fit.attribution_temperature, SlipOptions::withInertia().attribution_temperature);
+  EXPECT_EQ(fit.inertia_weight, SlipOptions::withInertia().inertia_weight);
+  EXPECT_EQ(fit.inertia_prior, SlipOptions::withInertia().inertia_prior);
 }
 
 }  // namespace

@@ -11,10 +11,13 @@
 #include <omniloc/data/platform.h>
 #include <omniloc/data/trajectory.h>
 #include <omniloc/odometry/integrator.h>
+#include <omniloc/odometry/odometry.h>
+#include <omniloc/odometry/slip.h>
 
 #include <algorithm>
 #include <cmath>
 #include <random>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -177,6 +180,35 @@ inline SimLog benchmarkLog(const data::Platform& p, unsigned seed, std::vector<S
   return simulate(p, o);
 }
 
+// The detected interval that overlaps event e most, or nullptr.
+inline const odometry::SlipInterval* matchingInterval(const std::vector<odometry::SlipInterval>& slips,
+                                                      const SlipEvent& e) {
+  const odometry::SlipInterval* best = nullptr;
+  double overlap = 0;
+  for (const odometry::SlipInterval& iv : slips) {
+    const double ov = std::min(iv.t_end_s, e.t_end_s) - std::max(iv.t_start_s, e.t_start_s);
+    if (ov > overlap) overlap = ov, best = &iv;
+  }
+  return best;
+}
+
+// The detected interval (default options) matching each event of benchmark seeds [from, to),
+// with its true wheel.
+inline std::vector<std::pair<odometry::SlipInterval, int>> benchmarkEvents(const data::Platform& p, unsigned from,
+                                                                           unsigned to) {
+  std::vector<std::pair<odometry::SlipInterval, int>> events;
+  for (unsigned seed = from; seed < to; ++seed) {
+    std::vector<SlipEvent> truth;
+    const SimLog sim = benchmarkLog(p, seed, truth);
+    odometry::OdometryOptions o;
+    o.covariance = false;
+    const odometry::OdometryResult r = odometry::robustOdometry(p, sim.log, o);
+    for (const SlipEvent& e : truth)
+      if (const odometry::SlipInterval* iv = matchingInterval(r.slips, e)) events.emplace_back(*iv, e.wheel);
+  }
+  return events;
+}
+
 // Ratios of robust to plain least squares' max position error over logs: mean, worst, logs worse
 // (by more than `tolerance`: rounding).
 struct Score {
@@ -193,6 +225,14 @@ inline double maxPositionError(const data::Trajectory& truth, const data::Trajec
     m = std::max(m, std::hypot(truth.T_world_body[k].x - est.T_world_body[k].x,
                                truth.T_world_body[k].y - est.T_world_body[k].y));
   return m;
+}
+
+// Plain least squares' max position error on a simulated log (slip test off).
+inline double plainMaxError(const data::Platform& p, const SimLog& sim) {
+  odometry::OdometryOptions plain;
+  plain.covariance = false;
+  plain.slip.enabled = false;
+  return maxPositionError(sim.truth, odometry::robustOdometry(p, sim.log, plain).trajectory);
 }
 
 }  // namespace omniloc::test

@@ -42,6 +42,13 @@
 // names the wheel. The named wheel has the largest p_i; 1/N means the history cannot tell.
 // On a straight run at constant speed every wheel's R_i grows linearly, like t: no model can tell
 // the wheels apart by shape there, and none does.
+// - Inertia (opt-in, SlipOptions::withInertia): a wheel that lost traction is not carried by
+//   the floor, so it does not follow the body's acceleration and its slip opposes the change of
+//   its rigid turn. c_i = corr(s_j / n_i, Delta R_j) over the interval's increments (R_j = d_j,i
+//   - s_j / n_i), and p_i is multiplied by rho 4 softmax(-gamma sqrt(M) c)_i + 1 - rho. On the
+//   physics simulator's traction losses it names 76 of 83 held-out intervals right (smoothness
+//   alone: 57); on slips whose timing ignores the body's motion (the kinematic benchmark) it
+//   names them at chance, confidently, so it is not the default (docs/slip-real.md).
 
 // Learned noise (SlipNoise::learned, slipNoiseModel): a real robot's residual is not the
 // quantisation-plus-tolerance model above (eccentric and worn wheels, roller ripple, backlash:
@@ -103,10 +110,19 @@ struct SlipOptions {
   double attribution_temperature = 0.39;  // tau
   double shape_temperature = 0.0;         // beta; 0: smoothness alone
   double loss_prior = 0.97;               // pi, in (0, 1)
+  double inertia_weight = 0.0;            // gamma (inertia, above); 0: off
+  double inertia_prior = 1.0;             // rho, in (0, 1]
   // The residual-shape models at the values their fit gives (SlipModelsFittedOnOtherSeedsAndHeldOut).
   static SlipOptions withSlipModels() {
     SlipOptions o;
     o.attribution_temperature = 0.62, o.shape_temperature = 0.035, o.loss_prior = 0.97;
+    return o;
+  }
+  // The inertia evidence at the values its fit on the physics simulator gives
+  // (SlipSim.InertiaEvidenceFittedOnOtherPhysicsSeeds): traction losses under servo control.
+  static SlipOptions withInertia() {
+    SlipOptions o;
+    o.attribution_temperature = 0.02, o.inertia_weight = 4.0, o.inertia_prior = 1.0;
     return o;
   }
 };
@@ -122,6 +138,7 @@ struct SlipInterval {
   // and log RSS of the loss model (inf: not in n); log RSS of the burst model; M.
   std::vector<double> wheel_log_likelihood, loss_log_rss;
   double burst_log_rss = 0, residual_samples = 0;
+  std::vector<double> inertia_corr;  // per wheel, corr(slip, change of its rigid turn) in [-1, 1]
 };
 
 // The noise model the test used: nominal (b = 0, s0 = 0, s1 = radius_tolerance) or learned.
