@@ -30,11 +30,7 @@ void addSlipFlags(CLI::App* cmd, odometry::SlipOptions& slip) {
       {"inertia", odometry::SlipOptions::withInertia()}};
   cmd->add_option_function<std::string>(
          "--slip-attribution",
-         [&slip](const std::string& name) {
-           const odometry::SlipOptions& e = evidence.at(name);
-           slip.attribution_temperature = e.attribution_temperature, slip.shape_temperature = e.shape_temperature;
-           slip.loss_prior = e.loss_prior, slip.inertia_weight = e.inertia_weight, slip.inertia_prior = e.inertia_prior;
-         },
+         [&slip](const std::string& name) { slip = slip.withAttributionOf(evidence.at(name)); },
          "Evidence that names the slipping wheel (odometry/slip.h, docs/slip-real.md): smoothness = the\n"
          "wheel rates' leave-one-out roughness (calibrated on spins, skids and creeps of any timing); models =\n"
          "plus explicit loss and burst models; inertia = a wheel that lost traction does not follow the body's\n"

@@ -58,6 +58,15 @@ void wheelPosterior(const SlipOptions& o, SlipInterval& iv) {
   const bool shape = o.shape_temperature > 0;
   const double half_m = 0.5 * o.shape_temperature * iv.residual_samples;
   const double burst = shape ? std::log1p(-o.loss_prior) - half_m * iv.burst_log_rss : 0.0;
+  // log(rho 4 softmax(-gamma sqrt(M) c)_i + 1 - rho): a traction loss (rho) or a slip the
+  // body's acceleration does not explain; 0 without the inertia evidence.
+  double in[4] = {0, 0, 0, 0};
+  if (o.inertia_weight != 0 && iv.inertia_corr.size() == 4) {
+    double a[4], top = -std::numeric_limits<double>::infinity(), z = 0;
+    for (int i = 0; i < 4; ++i) top = std::max(top, a[i] = -o.inertia_weight * std::sqrt(iv.residual_samples) * iv.inertia_corr[static_cast<size_t>(i)]);
+    for (int i = 0; i < 4; ++i) z += std::exp(a[i] - top);
+    for (int i = 0; i < 4; ++i) in[i] = std::log(o.inertia_prior * 4 * std::exp(a[i] - top) / z + 1 - o.inertia_prior);
+  }
   double l[4], best = -std::numeric_limits<double>::infinity();
   for (int i = 0; i < 4; ++i) {
     const auto u = static_cast<size_t>(i);
@@ -66,19 +75,8 @@ void wheelPosterior(const SlipOptions& o, SlipInterval& iv) {
       const double loss = std::log(o.loss_prior) - half_m * iv.loss_log_rss[u], top = std::max(loss, burst);
       l[i] += top + std::log(std::exp(loss - top) + std::exp(burst - top));
     }
+    l[i] += in[i];
     best = std::max(best, l[i]);
-  }
-  if (o.inertia_weight != 0 && iv.inertia_corr.size() == 4) {
-    // log(rho 4 softmax(-gamma sqrt(M) c)_i + 1 - rho): a traction loss (rho) or a slip the
-    // body's acceleration does not explain.
-    double a[4], top = -std::numeric_limits<double>::infinity(), z = 0;
-    for (int i = 0; i < 4; ++i) top = std::max(top, a[i] = -o.inertia_weight * std::sqrt(iv.residual_samples) * iv.inertia_corr[static_cast<size_t>(i)]);
-    for (int i = 0; i < 4; ++i) z += std::exp(a[i] - top);
-    best = -std::numeric_limits<double>::infinity();
-    for (int i = 0; i < 4; ++i) {
-      l[i] += std::log(o.inertia_prior * 4 * std::exp(a[i] - top) / z + 1 - o.inertia_prior);
-      best = std::max(best, l[i]);
-    }
   }
   double sum = 0;
   iv.wheel_probability.assign(4, 0.0);

@@ -150,18 +150,23 @@ inline Eigen::Index changePointEnd(const WindowTest& test, Eigen::Index k2, Eige
   return b;
 }
 
-// Residual-shape evidence of slip.h's two slip models over the interval's increments [a, b]:
-// the cumulative residual C_j = sum s over a..j against the loss model C = -k n_i R_i (R_i wheel
-// i's rigid turn, T_i - C / n_i, since a; 0 <= k <= 1) and the burst model C = c (t_j - t_(a-1)).
-// Fills iv.loss_log_rss, iv.burst_log_rss and iv.residual_samples.
-inline void residualShape(const DecodedEncoders& dec, const WindowTest& test, Eigen::Index a, Eigen::Index b,
-                          SlipInterval& iv) {
+// Residual-shape and inertia evidence of slip.h over the interval's increments [a, b]
+// (decoding-excluded samples too: a stuck counter is a skid's clearest sign).
+// Shape: the cumulative residual C_j = sum s over a..j against the loss model C = -k n_i R_i
+// (R_i wheel i's rigid turn, T_i - C / n_i, since a; 0 <= k <= 1) and the burst model
+// C = c (t_j - t_(a-1)). Inertia: per wheel i the correlation of its slip increments s_j / n_i
+// with the change of its rigid turn d_j,i - s_j / n_i. Fills iv.loss_log_rss, iv.burst_log_rss,
+// iv.residual_samples and iv.inertia_corr.
+inline void residualEvidence(const DecodedEncoders& dec, const WindowTest& test, Eigen::Index a, Eigen::Index b,
+                             SlipInterval& iv) {
   const double* n = test.model().n;
   const double* d = dec.dtheta.data();
   double C = 0, T[4] = {0, 0, 0, 0}, sCt = 0, stt = 0, sCC = 0, sCR[4] = {0, 0, 0, 0}, sRR[4] = {0, 0, 0, 0};
+  double sx[4] = {0, 0, 0, 0}, xx[4] = {0, 0, 0, 0}, ss[4] = {0, 0, 0, 0}, R_prev[4] = {0, 0, 0, 0};
   const double t0 = dec.t_s[static_cast<size_t>(a - 1)];
   for (Eigen::Index j = a; j <= b; ++j) {
-    C += test.model().residual(d + 4 * j);  // decoding-excluded samples too: a stuck counter is a skid's clearest sign
+    const double r = test.model().residual(d + 4 * j);
+    C += r;
     for (int i = 0; i < 4; ++i) T[i] += d[4 * j + i];
     const double t = dec.t_s[static_cast<size_t>(j)] - t0;
     sCt += C * t, stt += t * t, sCC += C * C;
@@ -169,6 +174,12 @@ inline void residualShape(const DecodedEncoders& dec, const WindowTest& test, Ei
       if (std::abs(n[i]) < 1e-9) continue;
       const double R = T[i] - C / n[i];
       sCR[i] += C * R, sRR[i] += R * R;
+      const double si = r / n[i], Rj = d[4 * j + i] - si;
+      if (j > a) {
+        const double x = Rj - R_prev[i];
+        sx[i] += si * x, xx[i] += x * x, ss[i] += si * si;
+      }
+      R_prev[i] = Rj;
     }
   }
   iv.residual_samples = static_cast<double>(b - a + 1);
@@ -176,36 +187,13 @@ inline void residualShape(const DecodedEncoders& dec, const WindowTest& test, Ei
   const double kFloor = iv.residual_samples * test.model().noiseVariance(0.0);
   iv.burst_log_rss = std::log(std::max(sCC - (stt > 0 ? sCt * sCt / stt : 0.0), kFloor));
   iv.loss_log_rss.assign(4, std::numeric_limits<double>::infinity());
+  iv.inertia_corr.assign(4, 0.0);
   for (int i = 0; i < 4; ++i) {
     if (std::abs(n[i]) < 1e-9) continue;
     const double k = sRR[i] > 0 ? std::clamp(-sCR[i] / (sRR[i] * n[i]), 0.0, 1.0) : 0.0, c = -k * n[i];
     iv.loss_log_rss[static_cast<size_t>(i)] = std::log(std::max(sCC - 2 * c * sCR[i] + c * c * sRR[i], kFloor));
-  }
-}
-
-// Inertia evidence of slip.h over the interval's increments [a, b]: per wheel i the
-// correlation of its slip increments s_j / n_i with the change of its rigid turn R_j =
-// d_j,i - s_j / n_i (decoding-excluded samples too, as residualShape). Fills iv.inertia_corr.
-inline void inertia(const DecodedEncoders& dec, const WindowTest& test, Eigen::Index a, Eigen::Index b,
-                    SlipInterval& iv) {
-  const double* n = test.model().n;
-  const double* d = dec.dtheta.data();
-  double sx[4] = {0, 0, 0, 0}, xx[4] = {0, 0, 0, 0}, ss[4] = {0, 0, 0, 0}, R_prev[4] = {0, 0, 0, 0};
-  for (Eigen::Index j = a; j <= b; ++j) {
-    const double r = test.model().residual(d + 4 * j);
-    for (int i = 0; i < 4; ++i) {
-      if (std::abs(n[i]) < 1e-9) continue;
-      const double si = r / n[i], R = d[4 * j + i] - si;
-      if (j > a) {
-        const double x = R - R_prev[i];
-        sx[i] += si * x, xx[i] += x * x, ss[i] += si * si;
-      }
-      R_prev[i] = R;
-    }
-  }
-  iv.inertia_corr.assign(4, 0.0);
-  for (int i = 0; i < 4; ++i)
     if (xx[i] > 0 && ss[i] > 0) iv.inertia_corr[static_cast<size_t>(i)] = sx[i] / std::sqrt(xx[i] * ss[i]);
+  }
 }
 
 // Leave-one-out roughness of the wheel rates over increments [lo, hi] (slip.h): fills
@@ -261,8 +249,7 @@ inline SlipInterval makeSlipInterval(const DecodedEncoders& dec, const WindowTes
   iv.t_end_s = dec.t_s[iv.last];
   for (Eigen::Index j = a; j <= b; ++j) iv.peak_rad = std::max(iv.peak_rad, std::abs(test.residual(j)));
   roughness(dec, test, std::max<Eigen::Index>(1, a - W), std::min<Eigen::Index>(K - 1, b + W), iv);
-  residualShape(dec, test, a, b, iv);
-  inertia(dec, test, a, b, iv);
+  residualEvidence(dec, test, a, b, iv);
   wheelPosterior(test.options, iv);  // slip.h
   return iv;
 }

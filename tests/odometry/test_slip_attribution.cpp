@@ -22,39 +22,11 @@
 namespace omniloc::odometry {
 namespace {
 
-struct Outcome {
-  double confidence = 0;
-  bool right = false;
-};
-
 using test::maxPositionError;
+using test::Outcome;
+using test::reliability;
+using test::Reliability;
 using test::Score;
-
-// Reliability of `confidence`: bins against the fraction named right (printed when asked), the
-// expected calibration error, the names right and the wrong ones above 0.9.
-struct Reliability {
-  double ece = 0;
-  size_t right = 0, sure_wrong = 0;
-};
-Reliability reliability(const std::vector<Outcome>& out, bool print) {
-  const double edges[] = {0.25, 0.4, 0.6, 0.8, 0.9, 1.0001};
-  Reliability r;
-  if (print) std::printf("confidence bin   n  mean conf  fraction right\n");
-  for (int b = 0; b < 5; ++b) {
-    double c = 0;
-    size_t n = 0, k = 0;
-    for (const Outcome& x : out)
-      if (x.confidence >= edges[b] && x.confidence < edges[b + 1]) c += x.confidence, ++n, k += x.right;
-    if (n == 0) continue;
-    if (print)
-      std::printf("[%.2f, %.2f)  %3zu  %9.3f  %14.3f\n", edges[b], std::min(edges[b + 1], 1.0), n, c / n,
-                  static_cast<double>(k) / n);
-    r.ece += std::abs(c / n - static_cast<double>(k) / n) * static_cast<double>(n) / static_cast<double>(out.size());
-  }
-  for (const Outcome& x : out) r.right += x.right, r.sure_wrong += !x.right && x.confidence > 0.9;
-  return r;
-}
-
 
 // A 60 s log at the generator's default speeds, radii 1.5 % off, the four events of test::drawEvents(seed).
 test::SimLog fourEventLog(const data::Platform& p, unsigned seed) {

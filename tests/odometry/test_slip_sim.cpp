@@ -359,19 +359,16 @@ struct Attribution {
   double nll = 0, ece = 0;
 };
 Attribution attribution(std::vector<std::pair<SlipInterval, int>>& events, const SlipOptions& so) {
-  const double edges[] = {0.25, 0.4, 0.6, 0.8, 0.9, 1.0001};
-  double conf[5] = {}, right[5] = {}, n[5] = {};
   Attribution a;
   a.events = events.size();
+  std::vector<test::Outcome> out;
   for (auto& [iv, truth] : events) {
     wheelPosterior(so, iv);
     a.nll -= std::log(std::max(iv.wheel_probability[static_cast<size_t>(truth)], 1e-300)) / static_cast<double>(a.events);
-    a.right += iv.wheel == truth, a.sure_wrong += iv.wheel != truth && iv.confidence > 0.9;
-    for (int b = 0; b < 5; ++b)
-      if (iv.confidence >= edges[b] && iv.confidence < edges[b + 1]) conf[b] += iv.confidence, right[b] += iv.wheel == truth, ++n[b];
+    out.push_back({iv.confidence, iv.wheel == truth});
   }
-  for (int b = 0; b < 5; ++b)
-    if (n[b] > 0) a.ece += std::abs(conf[b] - right[b]) / static_cast<double>(a.events);
+  const test::Reliability r = test::reliability(out, false);
+  a.right = r.right, a.sure_wrong = r.sure_wrong, a.ece = r.ece;
   return a;
 }
 

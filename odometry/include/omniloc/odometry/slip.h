@@ -125,6 +125,13 @@ struct SlipOptions {
     o.attribution_temperature = 0.02, o.inertia_weight = 4.0, o.inertia_prior = 1.0;
     return o;
   }
+  // This option set with the attribution (tau, beta, pi, gamma, rho) of `e`, e.g. a preset above.
+  SlipOptions withAttributionOf(const SlipOptions& e) const {
+    SlipOptions o = *this;
+    o.attribution_temperature = e.attribution_temperature, o.shape_temperature = e.shape_temperature;
+    o.loss_prior = e.loss_prior, o.inertia_weight = e.inertia_weight, o.inertia_prior = e.inertia_prior;
+    return o;
+  }
 };
 
 struct SlipInterval {
