@@ -8,14 +8,17 @@ namespace omniloc::apps {
 
 void addSlipFlags(CLI::App* cmd, odometry::SlipOptions& slip) {
   static const std::map<std::string, odometry::SlipNoise> kinds{{"learned", odometry::SlipNoise::learned},
-                                                                {"nominal", odometry::SlipNoise::nominal}};
+                                                                {"nominal", odometry::SlipNoise::nominal},
+                                                                {"auto", odometry::SlipNoise::automatic}};
   cmd->add_option("--slip-noise", slip.noise,
                   "Residual noise model of the slip test (odometry/slip.h): learned = fitted on the recording\n"
                   "(a bias per wheel and direction, the noise as a function of speed; robust to its slips);\n"
-                  "nominal = encoder quantisation plus --radius-tolerance (docs/slip-real.md: what each flags on real robots)")
+                  "nominal = encoder quantisation plus --radius-tolerance; auto = nominal while it holds on the\n"
+                  "recording, learned where the nominal test would false-alarm at more than ten times\n"
+                  "--false-alarms-per-hour (real robots; the log says which; docs/slip-real.md)")
       ->transform(CLI::CheckedTransformer(kinds).description(""))
-      ->type_name("learned|nominal")
-      ->default_str("nominal");
+      ->type_name("auto|learned|nominal")
+      ->default_str("auto");
   cmd->add_option("--radius-tolerance", slip.radius_tolerance,
                   "1-sigma relative wheel radius uncertainty (nominal noise model)")
       ->capture_default_str()->check(CLI::NonNegativeNumber);

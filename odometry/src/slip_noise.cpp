@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <vector>
 
 #include <fmt/format.h>
 
@@ -18,12 +19,14 @@ namespace {
 constexpr double kClip = 3.5;       // windows beyond kClip sigma are left out of the fit
 constexpr size_t kMinWindows = 40;  // fewer clean windows: the nominal model
 constexpr double kBiasSd = 0.05;    // prior on b: nominal radii off by up to ~10 % (OptiOdom's: 12 %)
+constexpr double kAutoRateFactor = 10;  // auto: the nominal model's real false-alarm rate may exceed the stated one this much
 
 }  // namespace
 
 SlipNoiseModel slipNoiseModel(const DecodedEncoders& dec, const data::Platform& platform, const SlipOptions& opt) {
   SlipNoiseModel m = nominalSlipNoise(platform, opt.radius_tolerance);
   if (opt.noise == SlipNoise::nominal) return m;
+  const bool automatic = opt.noise == SlipNoise::automatic;
   if (dec.dtheta.rows() != 4) throw std::invalid_argument("slip noise model: decoded increments are not for 4 wheels");
   const auto K = static_cast<Eigen::Index>(dec.size());
   if (K < 3) {
@@ -34,7 +37,7 @@ SlipNoiseModel slipNoiseModel(const DecodedEncoders& dec, const data::Platform& 
   double dt_med = 0;
   const Eigen::Index W = detail::WindowTest::windowSamples(dec, opt.window_s, dt_med);
 
-  std::vector<double> S, Q;
+  std::vector<double> S, Q, Th_max;  // Th_max: the largest wheel turn
   std::vector<Eigen::Matrix<double, 1, 8>> X;  // Theta+_i, Theta-_i
   for (Eigen::Index k0 = 1; k0 + W - 1 < K; k0 += W) {
     double Th[4] = {0, 0, 0, 0};
@@ -58,6 +61,7 @@ SlipNoiseModel slipNoiseModel(const DecodedEncoders& dec, const data::Platform& 
     }
     S.push_back(s);
     Q.push_back(qq);
+    Th_max.push_back(std::max({std::abs(Th[0]), std::abs(Th[1]), std::abs(Th[2]), std::abs(Th[3])}));
     X.push_back(x);
   }
   const auto nw = static_cast<Eigen::Index>(S.size());
@@ -70,6 +74,34 @@ SlipNoiseModel slipNoiseModel(const DecodedEncoders& dec, const data::Platform& 
     m.note = fmt::format("{} clean windows ({} within {} sigma), fewer than {}: nominal model", nw,
                          nw - static_cast<Eigen::Index>(f.outliers), kClip, kMinWindows);
     return m;
+  }
+  if (automatic) {
+    // Does the nominal model hold? Its test's false-alarm rate over the driving windows (a
+    // wheel turned by at least 5 counts) as the learned model predicts it: per window
+    // P(|mu + N(0, v)| > z* sd_nominal), mu the learned bias, v the learned variance; the
+    // nominal model is kept unless that is more than kAutoRateFactor times the stated rate.
+    const double q = std::sqrt(6.0 * m.quantisation_var), window = static_cast<double>(W) * dt_med;
+    const double z = slipThreshold(opt.false_alarms_per_hour, window);
+    double rate = 0;
+    size_t driving = 0;
+    for (size_t j = 0; j < Q.size(); ++j) {
+      if (Th_max[j] < 5 * q) continue;
+      const double mu = X[j].dot(f.beta), thr = z * std::sqrt(m.quantisation_var + m.speed_var * Q[j]);
+      const double sd = std::sqrt(2.0 * (m.quantisation_var + detail::excessVariance(f.knot_q, f.knot_var, Q[j], true)));
+      rate += 0.5 * (std::erfc((thr + mu) / sd) + std::erfc((thr - mu) / sd));
+      ++driving;
+    }
+    const double stated = std::min(1.0, opt.false_alarms_per_hour * window / 3600.0);
+    m.nominal_alarm_ratio = driving ? rate / static_cast<double>(driving) / stated : 0.0;
+    const std::string what = fmt::format(
+        "auto: the nominal test would false-alarm at {:.3g} times the stated rate on the {} driving windows "
+        "(as the learned model predicts; learned above {:g} times)",
+        m.nominal_alarm_ratio, driving, kAutoRateFactor);
+    if (!(m.nominal_alarm_ratio > kAutoRateFactor)) {
+      m.note = what + ": nominal";
+      return m;
+    }
+    m.note = what + ": learned";
   }
   m.kind = SlipNoise::learned;
   m.speed_var = 0;
@@ -94,9 +126,10 @@ std::string describe(const SlipNoiseModel& m) {
                       std::sqrt(m.knot_q[j]));
   return fmt::format(
       "learned on {} windows ({} beyond {} sigma): sd [rad] {} (rad of turn, sqrt sum n_i^2 Theta_i^2); "
-      "bias forward [{:.2g} {:.2g} {:.2g} {:.2g}] backward [{:.2g} {:.2g} {:.2g} {:.2g}] rad/rad; quantisation {:.2g} rad",
+      "bias forward [{:.2g} {:.2g} {:.2g} {:.2g}] backward [{:.2g} {:.2g} {:.2g} {:.2g}] rad/rad; quantisation {:.2g} rad{}",
       m.windows, m.outliers, kClip, sd, m.bias_forward[0], m.bias_forward[1], m.bias_forward[2], m.bias_forward[3],
-      m.bias_backward[0], m.bias_backward[1], m.bias_backward[2], m.bias_backward[3], std::sqrt(m.quantisation_var));
+      m.bias_backward[0], m.bias_backward[1], m.bias_backward[2], m.bias_backward[3], std::sqrt(m.quantisation_var),
+      m.note.empty() ? "" : "; " + m.note);
 }
 
 }  // namespace omniloc::odometry

@@ -65,8 +65,11 @@ TEST(SlipAttribution, TemperatureFittedOnOtherSeedsIsTheDefault) {
     if (nll < best_nll) best_nll = nll, best_tau = so.attribution_temperature;
   }
   std::printf("%zu events in 280 logs: tau %.2f, mean NLL %.4f\n", events.size(), best_tau, best_nll);
-  // Measured 2026-12-18: 987 events, tau 0.39, mean NLL 0.1787 (5-fold choices 0.37-0.41).
-  EXPECT_EQ(events.size(), 987u);
+  // Measured 2026-12-18 with the nominal noise model: 987 events, tau 0.39, mean NLL 0.1787
+  // (5-fold choices 0.37-0.41). 2026-12-22, with the automatic model (the default; learned on 25
+  // of the 280 logs, where the nominal test raised 7 false intervals each): 997 events, tau
+  // 0.38, NLL 0.1875; the default stays 0.39, one grid step off.
+  EXPECT_EQ(events.size(), 997u);
   EXPECT_NEAR(best_tau, SlipOptions{}.attribution_temperature, 0.015);
 }
 
@@ -83,7 +86,7 @@ TEST(SlipAttribution, SlipModelsFittedOnOtherSeedsAndHeldOut) {
   double best_nll = std::numeric_limits<double>::infinity();
   for (int k = 20; k <= 80; k += 2)
     for (double beta : {0.01, 0.015, 0.02, 0.025, 0.03, 0.035, 0.04, 0.05, 0.06, 0.08})
-      for (double pi : {0.5, 0.7, 0.8, 0.9, 0.95, 0.97, 0.99}) {
+      for (double pi : {0.5, 0.7, 0.8, 0.9, 0.95, 0.97, 0.99, 0.995, 0.999}) {
         so.attribution_temperature = k / 100.0, so.shape_temperature = beta, so.loss_prior = pi;
         const double v = nll(so);
         if (v < best_nll) best_nll = v, best = so;
@@ -125,14 +128,14 @@ TEST(SlipAttribution, SlipModelsFittedOnOtherSeedsAndHeldOut) {
                 held[m].ratio.mean(), held[m].ratio.worse);
   }
   reliability(held[1].out, true);  // the slip models' table
-  // Measured 2026-12-22: fit tau 0.62, beta 0.035, pi 0.97, NLL 0.0567 (smoothness alone
-  // 0.1787). Held out: right 68 of 72 (66), ECE 0.031 (0.026), none wrong above 0.9 (none),
-  // robust / plain 0.291 (0.291) at the default gate 0.75, never worse (never); every interval
-  // excluded, 0.305 (0.285).
-  EXPECT_LT(best_nll, 0.07);
-  EXPECT_GT(nll_default, 2.5 * best_nll);
-  EXPECT_GE(rel[1].right, rel[0].right + 1);
-  EXPECT_LT(rel[1].ece, 0.042);
+  // Measured 2026-12-22 with the automatic noise model: fit tau 0.72, beta 0.05, pi 0.99, NLL
+  // 0.0494 (smoothness alone 0.1875; with the nominal model the fit was 0.62, 0.035, 0.97).
+  // Held out: right 69 of 72 (66), ECE 0.042 (0.026), none wrong above 0.9 (none), robust /
+  // plain 0.299 (0.291) at the default gate 0.75, never worse (never).
+  EXPECT_LT(best_nll, 0.062);
+  EXPECT_GT(nll_default, 3.0 * best_nll);
+  EXPECT_GE(rel[1].right, rel[0].right + 2);
+  EXPECT_LT(rel[1].ece, 0.053);
   EXPECT_EQ(rel[1].sure_wrong, 0u);
   EXPECT_LT(held[1].ratio.mean(), 0.36);
   EXPECT_EQ(held[1].ratio.worse, 0u);

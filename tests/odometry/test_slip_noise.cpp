@@ -122,6 +122,62 @@ TEST(SlipNoise, ShortLogsFallBackToNominalAndSayWhy) {
   EXPECT_NE(describe(m).find("nominal"), std::string::npos);
 }
 
+// The default, automatic: the nominal model where it holds, the learned one where the nominal
+// test would false-alarm at more than ten times the stated rate (as the learned model predicts).
+// Roller ripple at a real robot's speed and at the default speeds: learned. Ideal wheels and the
+// physics simulator's calibration recording (SlipSim.AutomaticNoiseIsNominalOnThePhysicsSimulator): nominal. On the kinematic benchmark's training
+// seeds (radii 1.5 % off) the logs it sends to the learned model are those where the nominal
+// test raises false intervals.
+TEST(SlipNoise, AutomaticKeepsTheNominalModelWhereItHolds) {
+  const data::Platform p = test::simPlatform();
+  const SlipOptions automatic = withNoise(SlipNoise::automatic);
+  auto model = [&](const data::Platform& pl, const data::EncoderLog& log) {
+    const SlipNoiseModel m = slipNoiseModel(decodeEncoders(log, pl), pl, automatic);
+    std::printf("%s\n", m.note.c_str());
+    return m;
+  };
+  for (unsigned seed : {21u, 22u, 23u, 1u, 2u, 3u}) {
+    SCOPED_TRACE("ripple, seed " + std::to_string(seed));
+    test::SimOptions o;
+    o.seed = seed;
+    if (seed > 20) o.duration_s = 600, o.speed_m_s = 0.1, o.yaw_rate_rad_s = 0.2;
+    else o.slips = fourSlips();
+    o.ripple_rad = 0.004;
+    o.ripple_harmonic = 10;
+    const SlipNoiseModel m = model(p, test::simulate(p, o).log);
+    // Measured 2026-12-22: 2675-5463 times at 0.1 m/s, 75-289 at the default speeds.
+    EXPECT_EQ(m.kind, SlipNoise::learned);
+    EXPECT_GT(m.nominal_alarm_ratio, seed > 20 ? 2000.0 : 55.0);
+  }
+  test::SimOptions ideal;
+  ideal.seed = 5;
+  ideal.radius_sigma = 0;
+  ideal.slips = fourSlips();
+  EXPECT_EQ(model(p, test::simulate(p, ideal).log).kind, SlipNoise::nominal);
+  size_t logs[2] = {0, 0}, false_intervals[2] = {0, 0};
+  for (unsigned seed = 120; seed < 400; ++seed) {
+    std::vector<test::SlipEvent> events;
+    const test::SimLog sim = test::benchmarkLog(p, seed, events);
+    const DecodedEncoders dec = decodeEncoders(sim.log, p);
+    const bool learned = slipNoiseModel(dec, p, automatic).kind == SlipNoise::learned;
+    const std::vector<SlipInterval> slips = detectSlip(dec, p, withNoise(SlipNoise::nominal));
+    size_t matched = 0;
+    for (const test::SlipEvent& e : events) matched += test::matchingInterval(slips, e) != nullptr;
+    ++logs[learned];
+    false_intervals[learned] += slips.size() - matched;
+  }
+  std::printf("benchmark seeds 120-399: learned on %zu logs, nominal's false intervals %.2f per log there, %.2f on "
+              "the other %zu\n",
+              logs[1], static_cast<double>(false_intervals[1]) / logs[1], static_cast<double>(false_intervals[0]) / logs[0],
+              logs[0]);
+  // Measured 2026-12-22: learned on 25 logs, 7.00 false intervals per log there, 0.16 elsewhere.
+  EXPECT_EQ(logs[0] + logs[1], 280u);
+  EXPECT_GE(logs[1], 19u);
+  EXPECT_LE(logs[1], 31u);
+  EXPECT_GT(static_cast<double>(false_intervals[1]) / logs[1], 5.0);
+  EXPECT_LT(static_cast<double>(false_intervals[0]) / logs[0], 0.21);
+}
+
 // The reference: truth on a clock 0.13 s late with 0.3 mm noise; the offset is found and the
 // four injected slips are the reference's events, with their wheels; nothing else is.
 TEST(SlipReference, FindsInjectedSlipsAndTheClockOffset) {

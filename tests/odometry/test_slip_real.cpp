@@ -44,13 +44,19 @@ SlipDetectionScore check(const fusion::Session& session, SlipNoise noise, size_t
     const DecodedEncoders dec = decodeEncoders(d.encoders, d.platform);
     SlipNoiseModel model;
     const std::vector<SlipInterval> slips = detectSlip(dec, d.platform, opt, &model);
-    EXPECT_EQ(model.kind, noise) << d.folder << ": " << model.note;
+    // automatic (the default) learns on every omni4 run: the nominal test would false-alarm at
+    // 106-3606 times the stated rate (measured 2026-12-22).
+    EXPECT_EQ(model.kind, noise == SlipNoise::automatic ? SlipNoise::learned : noise) << d.folder << ": " << model.note;
+    if (noise == SlipNoise::automatic) {
+      EXPECT_GT(model.nominal_alarm_ratio, 80.0) << d.folder;
+    }
     sum += scoreSlipDetection(referenceSlip(dec, *d.groundtruth, d.platform), slips);
   }
   if (wheel_events) *wheel_events = sum.wheel_events;
   return sum;
 }
 
+// The default (automatic) is the learned model on every run, so it flags what learned flags.
 TEST(SlipReal, LearnedNoiseFlagsUnderFivePercentOfDrivingOnEverySession) {
   for (const SessionFigures& f : kSessions) {
     SCOPED_TRACE(f.name);
@@ -58,6 +64,8 @@ TEST(SlipReal, LearnedNoiseFlagsUnderFivePercentOfDrivingOnEverySession) {
     size_t wheel_events = 0;
     const SlipDetectionScore nominal = check(session, SlipNoise::nominal);
     const SlipDetectionScore learned = check(session, SlipNoise::learned, &wheel_events);
+    const SlipDetectionScore automatic = check(session, SlipNoise::automatic);
+    EXPECT_EQ(automatic.flagged_s, learned.flagged_s);  // the default
     const double pn = 100 * nominal.flagged_s / nominal.driving_s, pl = 100 * learned.flagged_s / learned.driving_s;
     std::printf("%s: %.0f s driving, flagged nominal %.2f %%, learned %.2f %%; reference: %zu body, %zu wheel events\n",
                 f.name, learned.driving_s, pn, pl, learned.body_events, wheel_events);
@@ -126,17 +134,19 @@ TEST(SlipReal, RobustOdometryOnAllOmni4RunsAgainstPlainLeastSquares) {
   for (int v = 0; v < 4; ++v)
     std::printf("%s: mean ratio to plain %.4f, worst %.4f, worse on %zu of %zu runs\n", labels[v], sum[v] / runs,
                 worst[v], worse[v], runs);
-  // Measured 2026-12-22: default gate 0.9933, worst 1.0527, worse on 6 of 32; every interval
-  // 0.9885, 1.0685, 8 of 32; the inertia evidence (SlipOptions::withInertia) 0.9949, 1.0310, 9
-  // at the gate, 0.9949, 1.0278, 10 with the posterior mean: on this robot every variant moves
-  // the error by a few per cent of errors that calibration explains.
+  // Measured 2026-12-22 with the automatic noise model (learned on every run): default gate
+  // 0.9910, worst 1.0132, worse on 7 of 32; every interval 0.9909, 1.0210, 7; the inertia
+  // evidence (SlipOptions::withInertia) 0.9917, 1.0223, 9 at the gate, 0.9922, 1.0199, 10 with
+  // the posterior mean. With the nominal model: 0.9933, 1.0527, 6; 0.9885, 1.0685, 8; 0.9949,
+  // 1.0310, 9; 0.9949, 1.0278, 10. On this robot every variant moves the error by a few per
+  // cent of errors that calibration explains.
   ASSERT_EQ(runs, 32u);
-  EXPECT_NEAR(sum[0] / runs, 0.9933, 0.005);
-  EXPECT_LT(worst[0], 1.065);
-  EXPECT_LE(worse[0], 8u);
+  EXPECT_NEAR(sum[0] / runs, 0.9910, 0.004);
+  EXPECT_LT(worst[0], 1.017);
+  EXPECT_LE(worse[0], 9u);
   EXPECT_GT(worst[1], worst[0]);
-  EXPECT_NEAR(sum[2] / runs, 0.9949, 0.005);
-  EXPECT_LT(worst[2], 1.045);
+  EXPECT_NEAR(sum[2] / runs, 0.9917, 0.004);
+  EXPECT_LT(worst[2], 1.028);
 }
 
 }  // namespace

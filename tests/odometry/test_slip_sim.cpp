@@ -139,6 +139,20 @@ const sim::Interval* overlappingSlip(const SlipInterval& iv, const sim::SimResul
   return nullptr;
 }
 
+// The default noise model (automatic) keeps the nominal one on the physics simulator: its
+// encoders are quantisation and radius errors within the tolerance, which the nominal model
+// describes (SlipNoise.AutomaticKeepsTheNominalModelWhereItHolds: where it does not).
+TEST(SlipSim, AutomaticNoiseIsNominalOnThePhysicsSimulator) {
+  for (int seed = 1; seed <= 3; ++seed) {
+    const sim::ScenarioConfig c = sim::makeScenario("calibration", static_cast<uint64_t>(seed));
+    const SlipNoiseModel m = slipNoiseModel(decodeEncoders(sim::simulate(c).encoders, c.nominal), c.nominal);
+    std::printf("seed %d: %s\n", seed, m.note.c_str());
+    EXPECT_EQ(m.kind, SlipNoise::nominal);
+    EXPECT_LT(m.nominal_alarm_ratio, 1.0);  // measured 0.06-0.55 on seeds 1-12 (2026-12-22)
+    EXPECT_GT(m.nominal_alarm_ratio, 0.0);
+  }
+}
+
 // Slip handling on the simulator's physics: the calibration scenario's four slip events,
 // encoders only, nominal parameters, with the plant's geometry set to the nominal one so that
 // the dead-reckoning error is the slip's (a radius error is calibration's job, no slip rule can
@@ -248,7 +262,8 @@ TEST(SlipSim, SlipHandlingOnThePhysicsSimulatorOverSixSeeds) {
   //   gate 0.9        1.00 on every seed (never worse, no gain)
   //   learned, named  2.03 1.18 1.41 1.36 0.30 0.13 (1.07, 4)
   //   learned, mean   1.24 0.71 0.78 1.19 0.76 0.46 (0.85, 2)
-  //   slip models     1.42 1.63 1.62 1.47 1.43 1.43 (1.50, 6)
+  //   slip models     1.42 1.63 1.20 1.47 1.43 1.43 (1.43, 6; with the preset fitted on nominal-model
+  //                   intervals, tau 0.62, beta 0.035, pi 0.97: 1.42 1.63 1.62 1.47 1.43 1.43, 1.50)
   //   gates 0.5 / 0.6 / 0.7 / 0.8, named: mean 1.06 / 1.09 / 1.01 / 1.00, worse on 3 / 3 / 1 / 0;
   //   with the mean: 0.99 / 1.02 / 0.99 / 1.00, worse on 2 / 2 / 0 / 0 (no gate gains)
   //   true wheels     0.26 0.14 0.70 0.40 0.19 0.45 (0.36, never worse): the exclusion is right,
@@ -260,7 +275,7 @@ TEST(SlipSim, SlipHandlingOnThePhysicsSimulatorOverSixSeeds) {
   EXPECT_NEAR(sum[1], 0.91, 0.12);
   EXPECT_LT(worst[1], worst[0]);
   EXPECT_EQ(worse[5], 6u);
-  EXPECT_NEAR(sum[5], 1.50, 0.2);
+  EXPECT_NEAR(sum[5], 1.43, 0.2);
   EXPECT_LT(oracle_worst, 0.85);
   EXPECT_EQ(named_intervals, 16u);
   EXPECT_LE(named_right, 9u);

@@ -81,16 +81,18 @@
 
 namespace omniloc::odometry {
 
-enum class SlipNoise { nominal, learned };
+enum class SlipNoise { nominal, learned, automatic };
 
 struct SlipOptions {
   bool enabled = true;
   // nominal: quantisation + radius_tolerance. learned: slipNoiseModel (the model holds on real
   // robots: on the OptiOdom omni4 sessions it flags 1.2 % of driving time where nominal flags
-  // 9.1 %; not the default while the slipping wheel is excluded on the history's guess: more
-  // sensitive, it finds slips whose wheel the history names no better than chance, and the
-  // exclusion then costs more than it saves; docs/slip-real.md).
-  SlipNoise noise = SlipNoise::nominal;
+  // 9.1 %). automatic (default): the nominal model while it holds on the recording, else the
+  // learned one (slipNoiseModel: the nominal test's false-alarm rate that the learned model
+  // predicts, against ten times the stated one). Learned everywhere is not the default: on the
+  // simulator, where the nominal model holds, it is more sensitive and finds slips whose wheel
+  // the history names no better than chance (docs/slip-real.md).
+  SlipNoise noise = SlipNoise::automatic;
   double radius_tolerance = 0.01;     // sigma_r, 1-sigma relative radius uncertainty
   double window_s = 0.1;              // W dt
   double false_alarms_per_hour = 1.0; // sets z*
@@ -115,7 +117,7 @@ struct SlipOptions {
   // The residual-shape models at the values their fit gives (SlipModelsFittedOnOtherSeedsAndHeldOut).
   static SlipOptions withSlipModels() {
     SlipOptions o;
-    o.attribution_temperature = 0.62, o.shape_temperature = 0.035, o.loss_prior = 0.97;
+    o.attribution_temperature = 0.72, o.shape_temperature = 0.05, o.loss_prior = 0.99;
     return o;
   }
   // The inertia evidence at the values its fit on the physics simulator gives
@@ -159,7 +161,10 @@ struct SlipNoiseModel {
   // piecewise linear between the knots (at most 8), flat beyond them.
   std::vector<double> knot_q, knot_var;
   size_t windows = 0, outliers = 0;        // windows fitted, of them beyond 3.5 sigma
-  std::string note;                        // why a learned model fell back to nominal
+  // automatic: the nominal test's false-alarm rate over the driving windows, as the learned model
+  // predicts it, over the stated rate (0: not asked).
+  double nominal_alarm_ratio = 0;
+  std::string note;                        // why a learned model fell back to nominal; auto's choice
 };
 
 // Unit null vector of J^T (N = 4), sign fixed so that its largest component is positive.
@@ -174,7 +179,11 @@ std::vector<SlipInterval> detectSlip(const DecodedEncoders& decoded, const data:
                                      const SlipOptions& options = {}, SlipNoiseModel* model = nullptr);
 
 // The model of options.noise for `decoded` (learned: the fit above; nominal, or learned on
-// fewer than 40 clean windows: the nominal model, with `note` saying why).
+// fewer than 40 clean windows: the nominal model, with `note` saying why). automatic: the fit
+// above, kept only where the nominal model does not hold: over the driving windows (a wheel
+// turned by at least 5 counts) the nominal test's false-alarm probability under the learned
+// model, P(|mu + N(0, v)| > z* sd_nominal) with mu its bias and v its variance, averaged, is more
+// than ten times the stated rate (nominal_alarm_ratio > 10; `note` gives the figure).
 SlipNoiseModel slipNoiseModel(const DecodedEncoders& decoded, const data::Platform& platform,
                               const SlipOptions& options = {});
 
