@@ -74,7 +74,7 @@ add_test(NAME optiodom.import
   COMMAND ${PROJECT_SOURCE_DIR}/scripts/import-optiodom.sh $<TARGET_FILE:omniloc> ${OMNILOC_OPTIODOM_DIR})
 set_tests_properties(optiodom.import PROPERTIES FIXTURES_SETUP optiodom_sessions)
 add_executable(test_real_cv fusion/test_real_cv.cpp odometry/test_slip_real.cpp)
-target_link_libraries(test_real_cv PRIVATE omniloc::fusion nlohmann_json::nlohmann_json omniloc_test_support GTest::gtest_main)
+target_link_libraries(test_real_cv PRIVATE omniloc::fusion omniloc::live nlohmann_json::nlohmann_json omniloc_test_support GTest::gtest_main)
 target_compile_definitions(test_real_cv PRIVATE OMNILOC_OPTIODOM_DIR="${OMNILOC_OPTIODOM_DIR}")
 omniloc_warnings(test_real_cv)
 add_dependencies(test_real_cv omniloc)

@@ -43,9 +43,10 @@ LiveTracker::LiveTracker(const data::Platform& platform, const LiveOptions& opti
   slip_.residual_rad.assign(static_cast<size_t>(platform.wheelCount()), 0.0);
   slip_.level.assign(static_cast<size_t>(platform.wheelCount()), 0.0);
   slip_.z_threshold = odometry::slipThreshold(options.false_alarms_per_hour, options.slip_window_s);
+  slip_noise_ = options.fixed_slip_noise ? *options.fixed_slip_noise
+                                         : odometry::nominalSlipNoise(platform, options.slip_radius_tolerance);
   if (platform.wheelCount() == 4)
-    slip_window_.emplace(odometry::SlipWindowModel(odometry::nullVector(kinematics_.J_wheels_twist()),
-                                                   odometry::nominalSlipNoise(platform, options.slip_radius_tolerance),
+    slip_window_.emplace(odometry::SlipWindowModel(odometry::nullVector(kinematics_.J_wheels_twist()), slip_noise_,
                                                    slip_.z_threshold),
                          options.slip_window_s);
 }
@@ -64,7 +65,8 @@ void LiveTracker::addEncoder(const EncoderSample& s) {
   for (int i = 0; i < n; ++i)
     dtheta(i) = static_cast<double>(odometry::countDelta(last_->ticks[static_cast<size_t>(i)],
                                                          s.ticks[static_cast<size_t>(i)], platform_.encoder_bits)) * q;
-  travel_.apply(s.t_encoder_s - last_->t_encoder_s, dtheta.data());
+  const double dt = s.t_encoder_s - last_->t_encoder_s;
+  travel_.apply(dt, dtheta.data());
   last_ = s;
   const Eigen::Matrix3Xd& Jp = kinematics_.J_twist_wheels();
   const Eigen::Vector3d xi = kinematics_.bodyIncrement(dtheta);
@@ -72,6 +74,7 @@ void LiveTracker::addEncoder(const EncoderSample& s) {
   if (slip_window_) {
     // slip.h's window test over the last slip_window_s (slip_window.h). The residual is
     // e = s n, so wheel i's windowed sum is n_i S and its level |n_i S| / (z* sigma |n_i|).
+    learnSlipNoise(s.t_encoder_s, dt, dtheta.data());
     slip_window_->push(s.t_encoder_s, dtheta.data());
     const double S = slip_window_->sum(), sigma = std::sqrt(slip_window_->variance());
     slip_.z = std::abs(S) / sigma;
@@ -83,6 +86,38 @@ void LiveTracker::addEncoder(const EncoderSample& s) {
     if (slip_.slipping()) Q *= options_.slip_inflation;
   }
   estimator_.addOdometry(s.t_encoder_s, xi, Q);
+}
+
+// The slip noise model learned on the stream (LiveOptions::slip_noise): the window length in
+// samples from the median of the first 100 sample periods, as slipNoiseModel takes it from the
+// recording's; a refit every slip_refit_s.
+void LiveTracker::learnSlipNoise(double t_s, double dt_s, const double* dtheta) {
+  if (options_.slip_noise == odometry::SlipNoise::nominal || options_.fixed_slip_noise) return;
+  if (!learner_) {
+    first_dt_.push_back(dt_s);
+    if (first_dt_.size() < 100) return;
+    std::nth_element(first_dt_.begin(), first_dt_.begin() + 50, first_dt_.end());
+    const double dt_med = first_dt_[50];
+    if (!(dt_med > 0)) return;  // a stream without time: stay nominal
+    const long W = std::max(1L, std::lround(options_.slip_window_s / dt_med));
+    odometry::SlipOptions so;
+    so.noise = options_.slip_noise;
+    so.radius_tolerance = options_.slip_radius_tolerance;
+    so.window_s = options_.slip_window_s;
+    so.false_alarms_per_hour = options_.false_alarms_per_hour;
+    learner_.emplace(platform_, so, W, static_cast<double>(W) * dt_med);
+    next_refit_s_ = t_s + std::max(options_.slip_refit_s, options_.slip_learn_after_s);
+  }
+  learner_->add(dtheta);
+  if (t_s < next_refit_s_) return;
+  next_refit_s_ = t_s + options_.slip_refit_s;
+  odometry::SlipNoiseModel m = learner_->fit();
+  if (m.kind != slip_noise_.kind)
+    spdlog::info("slip test noise model at t = {:.1f} s: {}", t_s, odometry::describe(m));
+  if (m.kind == odometry::SlipNoise::learned || slip_noise_.kind == odometry::SlipNoise::learned)
+    slip_window_->setModel(odometry::SlipWindowModel(odometry::nullVector(kinematics_.J_wheels_twist()), m,
+                                                     slip_.z_threshold));
+  slip_noise_ = std::move(m);
 }
 
 void LiveTracker::setPrior(const Eigen::Vector3d& x_world, const Eigen::Matrix3d& covariance) {

@@ -24,51 +24,68 @@ constexpr double kAutoRateFactor = 10;  // auto: the nominal model's real false-
 }  // namespace
 
 SlipNoiseModel slipNoiseModel(const DecodedEncoders& dec, const data::Platform& platform, const SlipOptions& opt) {
-  SlipNoiseModel m = nominalSlipNoise(platform, opt.radius_tolerance);
-  if (opt.noise == SlipNoise::nominal) return m;
-  const bool automatic = opt.noise == SlipNoise::automatic;
+  if (opt.noise == SlipNoise::nominal) return nominalSlipNoise(platform, opt.radius_tolerance);
   if (dec.dtheta.rows() != 4) throw std::invalid_argument("slip noise model: decoded increments are not for 4 wheels");
   const auto K = static_cast<Eigen::Index>(dec.size());
   if (K < 3) {
+    SlipNoiseModel m = nominalSlipNoise(platform, opt.radius_tolerance);
     m.note = "too short to learn";
     return m;
   }
-  const Eigen::VectorXd nv = nullVector(data::wheelJacobian(platform.layout()));
   double dt_med = 0;
   const Eigen::Index W = detail::WindowTest::windowSamples(dec, opt.window_s, dt_med);
+  SlipNoiseLearner learner(platform, opt, static_cast<long>(W), static_cast<double>(W) * dt_med);
+  for (Eigen::Index k = 1; k < K; ++k) learner.add(&dec.dtheta(0, k), dec.excluded[static_cast<size_t>(k)] != 0);
+  return learner.fit();
+}
 
-  std::vector<double> S, Q, Th_max;  // Th_max: the largest wheel turn
-  std::vector<Eigen::Matrix<double, 1, 8>> X;  // Theta+_i, Theta-_i
-  for (Eigen::Index k0 = 1; k0 + W - 1 < K; k0 += W) {
-    double Th[4] = {0, 0, 0, 0};
-    Eigen::Matrix<double, 1, 8> x = Eigen::Matrix<double, 1, 8>::Zero();
-    bool clean = true;
-    for (Eigen::Index j = k0; j < k0 + W && clean; ++j) {
-      clean = dec.excluded[static_cast<size_t>(j)] == 0;
-      double sj = 0;
-      for (int i = 0; i < 4; ++i) sj += nv(i) * dec.dtheta(i, j);
-      for (int i = 0; i < 4; ++i) {
-        Th[i] += dec.dtheta(i, j);
-        const double r = dec.dtheta(i, j) - nv(i) * sj;  // rigid part (I - n n^T) dtheta
-        x(r > 0 ? i : 4 + i) += r;
-      }
+SlipNoiseLearner::SlipNoiseLearner(const data::Platform& platform, const SlipOptions& options, long window_samples,
+                                   double window_s)
+    : nominal_(nominalSlipNoise(platform, options.radius_tolerance)),
+      options_(options),
+      W_(std::max(1L, window_samples)),
+      window_s_(window_s) {
+  const Eigen::VectorXd nv = nullVector(data::wheelJacobian(platform.layout()));
+  for (int i = 0; i < 4; ++i) n_[i] = nv(i);
+}
+
+void SlipNoiseLearner::add(const double* d, bool excluded) {
+  clean_ = clean_ && !excluded;
+  if (clean_) {
+    double sj = 0;
+    for (int i = 0; i < 4; ++i) sj += n_[i] * d[i];
+    for (int i = 0; i < 4; ++i) {
+      Th_[i] += d[i];
+      const double r = d[i] - n_[i] * sj;  // rigid part (I - n n^T) dtheta
+      x_[r > 0 ? i : 4 + i] += r;
     }
-    if (!clean) continue;
+  }
+  if (++in_window_ < W_) return;
+  if (clean_) {
     double s = 0, qq = 0;
     for (int i = 0; i < 4; ++i) {
-      s += nv(i) * Th[i];
-      qq += nv(i) * nv(i) * Th[i] * Th[i];
+      s += n_[i] * Th_[i];
+      qq += n_[i] * n_[i] * Th_[i] * Th_[i];
     }
-    S.push_back(s);
-    Q.push_back(qq);
-    Th_max.push_back(std::max({std::abs(Th[0]), std::abs(Th[1]), std::abs(Th[2]), std::abs(Th[3])}));
-    X.push_back(x);
+    S_.push_back(s);
+    Q_.push_back(qq);
+    Th_max_.push_back(std::max({std::abs(Th_[0]), std::abs(Th_[1]), std::abs(Th_[2]), std::abs(Th_[3])}));
+    X_.insert(X_.end(), x_, x_ + 8);
   }
-  const auto nw = static_cast<Eigen::Index>(S.size());
-  Eigen::MatrixXd Xm(nw, 8);
-  for (Eigen::Index j = 0; j < nw; ++j) Xm.row(j) = X[static_cast<size_t>(j)];
-  const detail::RobustFit f = detail::robustFit(Xm, Eigen::Map<const Eigen::VectorXd>(S.data(), nw),
-                                                Eigen::Map<const Eigen::VectorXd>(Q.data(), nw), m.quantisation_var,
+  in_window_ = 0;
+  clean_ = true;
+  std::fill(Th_, Th_ + 4, 0.0);
+  std::fill(x_, x_ + 8, 0.0);
+}
+
+SlipNoiseModel SlipNoiseLearner::fit() const {
+  SlipNoiseModel m = nominal_;
+  if (options_.noise == SlipNoise::nominal) return m;
+  const bool automatic = options_.noise == SlipNoise::automatic;
+  const auto nw = static_cast<Eigen::Index>(S_.size());
+  const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 8, Eigen::RowMajor>> Xm(X_.data(), nw, 8);
+  const detail::RobustFit f = detail::robustFit(Xm, Eigen::Map<const Eigen::VectorXd>(S_.data(), nw),
+                                                Eigen::Map<const Eigen::VectorXd>(Q_.data(), nw), m.quantisation_var,
                                                 true, kBiasSd, kClip, kMinWindows);
   if (!f.ok) {
     m.note = fmt::format("{} clean windows ({} within {} sigma), fewer than {}: nominal model", nw,
@@ -80,18 +97,19 @@ SlipNoiseModel slipNoiseModel(const DecodedEncoders& dec, const data::Platform& 
     // wheel turned by at least 5 counts) as the learned model predicts it: per window
     // P(|mu + N(0, v)| > z* sd_nominal), mu the learned bias, v the learned variance; the
     // nominal model is kept unless that is more than kAutoRateFactor times the stated rate.
-    const double q = std::sqrt(6.0 * m.quantisation_var), window = static_cast<double>(W) * dt_med;
-    const double z = slipThreshold(opt.false_alarms_per_hour, window);
+    const double q = std::sqrt(6.0 * m.quantisation_var);
+    const double z = slipThreshold(options_.false_alarms_per_hour, window_s_);
     double rate = 0;
     size_t driving = 0;
-    for (size_t j = 0; j < Q.size(); ++j) {
-      if (Th_max[j] < 5 * q) continue;
-      const double mu = X[j].dot(f.beta), thr = z * std::sqrt(m.quantisation_var + m.speed_var * Q[j]);
-      const double sd = std::sqrt(2.0 * (m.quantisation_var + detail::excessVariance(f.knot_q, f.knot_var, Q[j], true)));
+    for (Eigen::Index j = 0; j < nw; ++j) {
+      const auto u = static_cast<size_t>(j);
+      if (Th_max_[u] < 5 * q) continue;
+      const double mu = Xm.row(j).dot(f.beta), thr = z * std::sqrt(m.quantisation_var + m.speed_var * Q_[u]);
+      const double sd = std::sqrt(2.0 * (m.quantisation_var + detail::excessVariance(f.knot_q, f.knot_var, Q_[u], true)));
       rate += 0.5 * (std::erfc((thr + mu) / sd) + std::erfc((thr - mu) / sd));
       ++driving;
     }
-    const double stated = std::min(1.0, opt.false_alarms_per_hour * window / 3600.0);
+    const double stated = std::min(1.0, options_.false_alarms_per_hour * window_s_ / 3600.0);
     m.nominal_alarm_ratio = driving ? rate / static_cast<double>(driving) / stated : 0.0;
     const std::string what = fmt::format(
         "auto: the nominal test would false-alarm at {:.3g} times the stated rate on the {} driving windows "

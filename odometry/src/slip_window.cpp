@@ -35,6 +35,11 @@ SlipWindow::SlipWindow(const SlipWindowModel& model, double window_s) : model_(m
   if (!(window_s > 0)) throw std::invalid_argument("slip window test: window_s must be > 0");
 }
 
+void SlipWindow::setModel(const SlipWindowModel& model) {
+  model_ = model;
+  for (Step& w : steps_) w.s = model_.residual(w.dtheta);
+}
+
 bool SlipWindow::push(double t_s, const double* dtheta) {
   steps_.push_back({t_s, model_.residual(dtheta), {dtheta[0], dtheta[1], dtheta[2], dtheta[3]}});
   while (steps_.front().t_s <= t_s - window_s_) steps_.pop_front();

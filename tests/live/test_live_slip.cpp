@@ -29,6 +29,7 @@ TEST(LiveSlipWindow, SameAsBeforeOnSimulatedStream) {
   so.slips = {{8.0, 9.5, 0, 1.0, 4.0}, {20.0, 21.0, 1, 0.4, 0.0}, {30.0, 30.6, 3, 1.0, -3.0}};
   const test::SimLog sim = test::simulate(platform, so);
   LiveOptions options;
+  options.slip_noise = odometry::SlipNoise::nominal;  // the window live had before
   LiveTracker tracker(platform, camera, options);
   test::legacy::LiveSlipWindow old(platform, options.slip_window_s, options.slip_radius_tolerance,
                                    tracker.slip().z_threshold);
@@ -65,6 +66,56 @@ TEST(LiveSlipWindow, SameAsBeforeOnSimulatedStream) {
   EXPECT_LE(worst_z, 1e-12);
   EXPECT_LE(worst_residual, 1e-12);
   EXPECT_LE(worst_level, 1e-12);
+}
+
+// The noise model learned on the stream (LiveOptions::slip_noise, default automatic): with
+// roller ripple at a real robot's speed the nominal window false-alarms and the stream switches
+// to the learned model; without ripple (radii 1 % off) it keeps the nominal one and flags what
+// the nominal window flags, sample for sample. Each with the three slips of the test above.
+TEST(LiveSlipWindow, LearnsOnTheStreamWhereTheNominalModelFails) {
+  const data::Platform platform = data::readPlatform(test::sourceDir() / "tests/live/platform.yaml");
+  for (bool ripple : {true, false}) {
+    SCOPED_TRACE(ripple ? "ripple" : "no ripple");
+    test::SimOptions so;
+    so.seed = 11;
+    so.duration_s = 120;
+    so.rate_hz = 500;
+    so.speed_m_s = 0.1;
+    so.yaw_rate_rad_s = 0.2;
+    if (ripple) so.ripple_rad = 0.004, so.ripple_harmonic = 10;
+    so.slips = {{48.0, 49.5, 0, 1.0, 4.0}, {70.0, 71.0, 1, 0.4, 0.0}, {90.0, 90.6, 3, 1.0, -3.0}};
+    const test::SimLog sim = test::simulate(platform, so);
+    LiveOptions nominal;
+    nominal.slip_noise = odometry::SlipNoise::nominal;
+    LiveTracker fixed(platform, nominal), stream(platform, LiveOptions{});
+    const data::EncoderLog& log = sim.log;
+    const auto n = static_cast<size_t>(log.wheel_count);
+    double flagged[2] = {0, 0}, in_slip[2] = {0, 0};
+    size_t differ = 0;
+    for (size_t k = 0; k < log.size(); ++k) {
+      EncoderSample s;
+      s.t_encoder_s = log.t_encoder_s[k];
+      s.ticks.assign(log.ticks.begin() + static_cast<long>(k * n), log.ticks.begin() + static_cast<long>((k + 1) * n));
+      fixed.addEncoder(s);
+      stream.addEncoder(s);
+      bool slip = false;
+      for (const test::SlipEvent& e : so.slips) slip = slip || (s.t_encoder_s >= e.t_start_s && s.t_encoder_s <= e.t_end_s);
+      const bool f[2] = {fixed.slip().slipping(), stream.slip().slipping()};
+      for (int m = 0; m < 2; ++m) (slip ? in_slip : flagged)[m] += f[m] ? 1.0 / so.rate_hz : 0.0;
+      differ += f[0] != f[1];
+    }
+    std::printf("%s: outside the slips nominal flags %.2f s, the stream %.2f s; inside (3.1 s) %.2f / %.2f s; %s\n",
+                ripple ? "ripple" : "no ripple", flagged[0], flagged[1], in_slip[0], in_slip[1],
+                odometry::describe(stream.slipNoise()).c_str());
+    if (ripple) {
+      EXPECT_EQ(stream.slipNoise().kind, odometry::SlipNoise::learned);
+      EXPECT_LT(flagged[1], 0.3 * flagged[0]);  // measured 3.51 s against 15.00 s, most of it before 30 s
+    } else {
+      EXPECT_EQ(stream.slipNoise().kind, odometry::SlipNoise::nominal);
+      EXPECT_EQ(differ, 0u);
+    }
+    EXPECT_GT(in_slip[1], 1.0);  // the slips are still seen
+  }
 }
 
 // The streaming window flags what slip.h's test flags: a clear spin on one wheel, nothing at rest.

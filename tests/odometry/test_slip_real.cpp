@@ -4,6 +4,7 @@
 // the reference sees. Figures measured on 2026-12-18 (docs/slip-real.md); bounds about 25 % off.
 
 #include <omniloc/fusion/validation.h>
+#include <omniloc/live/live.h>
 #include <omniloc/odometry/encoder_decoder.h>
 #include <omniloc/odometry/integrator.h>
 #include <omniloc/odometry/odometry.h>
@@ -147,6 +148,73 @@ TEST(SlipReal, RobustOdometryOnAllOmni4RunsAgainstPlainLeastSquares) {
   EXPECT_GT(worst[1], worst[0]);
   EXPECT_NEAR(sum[2] / runs, 0.9917, 0.004);
   EXPECT_LT(worst[2], 1.028);
+}
+
+}  // namespace
+}  // namespace omniloc::odometry
+
+namespace omniloc::odometry {
+namespace {
+
+// Share of time [%] that live's slip window is above z* over a run fed as a stream.
+// The tracker: `tracker` if given (made with `options`), else a new one.
+double liveFlagged(const data::Dataset& d, const live::LiveOptions& options, live::LiveTracker* given = nullptr) {
+  std::optional<live::LiveTracker> own;
+  if (!given) own.emplace(d.platform, options);
+  live::LiveTracker& tracker = given ? *given : *own;
+  const data::EncoderLog& log = d.encoders;
+  const auto n = static_cast<size_t>(log.wheel_count);
+  double flagged = 0;
+  bool slipping = false;
+  for (size_t k = 0; k < log.size(); ++k) {
+    live::EncoderSample s;
+    s.t_encoder_s = log.t_encoder_s[k];
+    s.ticks.assign(log.ticks.begin() + static_cast<long>(k * n), log.ticks.begin() + static_cast<long>((k + 1) * n));
+    tracker.addEncoder(s);
+    if (k > 0 && slipping) flagged += log.t_encoder_s[k] - log.t_encoder_s[k - 1];
+    slipping = tracker.slip().slipping();
+  }
+  return 100 * flagged / (log.t_encoder_s.back() - log.t_encoder_s.front());
+}
+
+// Live (LiveOptions::slip_noise, default automatic): the noise model learned on the stream so
+// far, refitted every 10 s, against the nominal model and against the model learned offline on
+// the whole run, on the 32 runs of the four sessions. A model learned on one run does not serve
+// another (printed: run 1's model on the others); the learned bias is the run's.
+TEST(SlipReal, LiveSlipNoiseLearnedOnTheStream) {
+  const std::string dir = std::string(OMNILOC_OPTIODOM_DIR) + "/";
+  live::LiveOptions nominal, offline, from_run1;
+  nominal.slip_noise = offline.slip_noise = from_run1.slip_noise = SlipNoise::nominal;
+  double worst_stream = 0;
+  std::optional<SlipNoiseModel> run1;
+  for (const SessionFigures& f : kSessions) {
+    const fusion::Session session = fusion::loadSession(dir + f.name);
+    double sum[4] = {0, 0, 0, 0};
+    for (const data::Dataset& d : session.runs) {
+      SlipOptions so;
+      so.noise = SlipNoise::automatic;
+      offline.fixed_slip_noise = slipNoiseModel(decodeEncoders(d.encoders, d.platform), d.platform, so);
+      if (!run1) run1 = offline.fixed_slip_noise;
+      from_run1.fixed_slip_noise = run1;
+      live::LiveTracker stream(d.platform, live::LiveOptions{});
+      sum[0] += liveFlagged(d, nominal);
+      sum[1] += liveFlagged(d, live::LiveOptions{}, &stream);
+      sum[2] += liveFlagged(d, offline);
+      sum[3] += liveFlagged(d, from_run1);
+      EXPECT_EQ(stream.slipNoise().kind, SlipNoise::learned) << d.folder;
+    }
+    const double runs = static_cast<double>(session.runs.size());
+    std::printf("%s (%zu runs): live flags %.2f %% of the time with the nominal model, %.2f %% learned on the stream, "
+                "%.2f %% learned offline on the run, %.2f %% with square 1205 run 1's model\n",
+                f.name, session.runs.size(), sum[0] / runs, sum[1] / runs, sum[2] / runs, sum[3] / runs);
+    worst_stream = std::max(worst_stream, sum[1] / runs);
+    EXPECT_LT(sum[1], 0.9 * sum[0]);
+  }
+  // Measured 2026-12-22 (per session: nominal / stream / offline / run 1's): square 1205 9.70 /
+  // 8.11 / 6.39 / 13.47 %, square 1715 9.59 / 8.00 / 5.92 / 13.27, circular 1015 8.18 / 3.45 /
+  // 0.60 / 9.32, circular 1547 2.20 / 0.95 / 0.47 / 8.50. The stream learns from 30 s on, so
+  // half of these 58 s runs is nominal.
+  EXPECT_LE(worst_stream, 9.0);
 }
 
 }  // namespace

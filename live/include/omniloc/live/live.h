@@ -43,6 +43,13 @@ struct LiveOptions {
   double slip_window_s = 0.1;
   double slip_radius_tolerance = 0.01;  // slip.h sigma_r
   double false_alarms_per_hour = 1.0;
+  // The slip window's residual noise model (slip.h): nominal; or automatic / learned, fitted on
+  // the stream so far (odometry::SlipNoiseLearner) every slip_refit_s of encoder time from
+  // slip_learn_after_s on, the nominal model until then. A slip early in a short stream would
+  // otherwise be learned as bias (a 1.5 s spin in the first 10 s: a bias of 0.48 rad/rad).
+  odometry::SlipNoise slip_noise = odometry::SlipNoise::automatic;
+  double slip_refit_s = 10.0, slip_learn_after_s = 30.0;
+  std::optional<odometry::SlipNoiseModel> fixed_slip_noise;  // a given model instead (no learning)
   double trail_s = 20.0;                // overlay trail length
   vision::TrackerOptions tracker;
   fusion::OnlineOptions online;
@@ -77,12 +84,14 @@ class LiveTracker {
   FrameResult addFrame(const cv::Mat& frame, double t_camera_s);
 
   const SlipState& slip() const { return slip_; }
+  const odometry::SlipNoiseModel& slipNoise() const { return slip_noise_; }  // the model in use
   const fusion::OnlineEstimator& estimator() const { return estimator_; }
   const LiveOptions& options() const { return options_; }
 
  private:
   // Both public constructors: a tracker (camera) or none (encoders only, prior at the origin).
   LiveTracker(const data::Platform& platform, const LiveOptions& options, std::unique_ptr<vision::PoseTracker> tracker);
+  void learnSlipNoise(double t_s, double dt_s, const double* dtheta);
 
   data::Platform platform_;
   LiveOptions options_;
@@ -93,6 +102,10 @@ class LiveTracker {
   odometry::TravelModel travel_;  // calib.yaml's wheel-travel terms, as decodeEncoders applies them
   std::optional<EncoderSample> last_;
   std::optional<odometry::SlipWindow> slip_window_;  // slip.h's test (4 wheels)
+  odometry::SlipNoiseModel slip_noise_;
+  std::optional<odometry::SlipNoiseLearner> learner_;  // options.slip_noise != nominal
+  std::vector<double> first_dt_;                        // sample periods before the learner starts
+  double next_refit_s_ = 0;
   SlipState slip_;
   size_t rejected_ = 0;
 };

@@ -187,6 +187,29 @@ std::vector<SlipInterval> detectSlip(const DecodedEncoders& decoded, const data:
 SlipNoiseModel slipNoiseModel(const DecodedEncoders& decoded, const data::Platform& platform,
                               const SlipOptions& options = {});
 
+// slipNoiseModel as a stream: disjoint windows of window_samples increments, fed one increment
+// at a time (live sources); fit() gives slipNoiseModel's model for the increments added so far
+// (options.noise learned or automatic; window_s: the windows' duration, for the threshold).
+class SlipNoiseLearner {
+ public:
+  SlipNoiseLearner(const data::Platform& platform, const SlipOptions& options, long window_samples, double window_s);
+  // One 4-wheel increment dtheta[0..3] [rad]; excluded: a decoding glitch (its window is left out).
+  void add(const double* dtheta, bool excluded = false);
+  SlipNoiseModel fit() const;
+  size_t windows() const { return S_.size(); }  // complete clean windows so far
+
+ private:
+  SlipNoiseModel nominal_;
+  SlipOptions options_;
+  double n_[4] = {0, 0, 0, 0};
+  long W_ = 1;
+  double window_s_ = 0;
+  long in_window_ = 0;  // increments of the window being filled
+  bool clean_ = true;
+  double Th_[4] = {0, 0, 0, 0}, x_[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+  std::vector<double> S_, Q_, Th_max_, X_;  // per window; X_: 8 per window (Theta+_i, Theta-_i)
+};
+
 // One line for logs and reports: the kind, the sd at the knots, the bias.
 std::string describe(const SlipNoiseModel& model);
 

@@ -86,6 +86,9 @@ class SlipWindow {
   double variance() const { return var_; }  // var(S) [rad^2]
   bool flagged() const { return model_.exceeds(S_, var_); }
   const SlipWindowModel& model() const { return model_; }
+  // A new model (a re-learned noise model, same null vector): the window's residuals are
+  // re-read with it from the next push on.
+  void setModel(const SlipWindowModel& model);
   size_t size() const { return steps_.size(); }  // increments in the window
 
  private:
