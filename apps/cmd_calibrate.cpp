@@ -119,9 +119,10 @@ Command addCalibrateCommand(CLI::App& app) {
                                  fmt::format("--slip exclude: slip detection needs 4 wheels, the platform has {}",
                                              d.platform.wheelCount()));
         const odometry::DecodedEncoders decoded = odometry::decodeEncoders(d.encoders, d.platform, {});
-        r.excluded = fusion::slipExclusions(odometry::detectSlip(decoded, d.platform), *slip_margin);
-        spdlog::info("{}: {} slip intervals detected", d.folder.string(),
-                     r.excluded.size());
+        odometry::SlipNoiseModel noise;
+        r.excluded = fusion::slipExclusions(odometry::detectSlip(decoded, d.platform, {}, &noise), *slip_margin);
+        spdlog::info("{}: {} slip intervals detected; noise model {}", d.folder.string(), r.excluded.size(),
+                     odometry::describe(noise));
       }
       recs.push_back(std::move(r));
     }
