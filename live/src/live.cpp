@@ -105,7 +105,9 @@ void LiveTracker::learnSlipNoise(double t_s, double dt_s, const double* dtheta) 
     so.radius_tolerance = options_.slip_radius_tolerance;
     so.window_s = options_.slip_window_s;
     so.false_alarms_per_hour = options_.false_alarms_per_hour;
-    learner_.emplace(platform_, so, W, static_cast<double>(W) * dt_med);
+    const double window = static_cast<double>(W) * dt_med;
+    learner_.emplace(platform_, so, W, window,
+                     static_cast<size_t>(std::max(1.0, std::ceil(options_.slip_learn_history_s / window))));
     next_refit_s_ = t_s + std::max(options_.slip_refit_s, options_.slip_learn_after_s);
   }
   learner_->add(dtheta);

@@ -40,11 +40,12 @@ SlipNoiseModel slipNoiseModel(const DecodedEncoders& dec, const data::Platform& 
 }
 
 SlipNoiseLearner::SlipNoiseLearner(const data::Platform& platform, const SlipOptions& options, long window_samples,
-                                   double window_s)
+                                   double window_s, size_t max_windows)
     : nominal_(nominalSlipNoise(platform, options.radius_tolerance)),
       options_(options),
       W_(std::max(1L, window_samples)),
-      window_s_(window_s) {
+      window_s_(window_s),
+      max_windows_(max_windows) {
   const Eigen::VectorXd nv = nullVector(data::wheelJacobian(platform.layout()));
   for (int i = 0; i < 4; ++i) n_[i] = nv(i);
 }
@@ -71,6 +72,13 @@ void SlipNoiseLearner::add(const double* d, bool excluded) {
     Q_.push_back(qq);
     Th_max_.push_back(std::max({std::abs(Th_[0]), std::abs(Th_[1]), std::abs(Th_[2]), std::abs(Th_[3])}));
     X_.insert(X_.end(), x_, x_ + 8);
+    if (max_windows_ > 0 && S_.size() > max_windows_ + max_windows_ / 10) {
+      const auto drop = static_cast<long>(S_.size() - max_windows_);
+      S_.erase(S_.begin(), S_.begin() + drop);
+      Q_.erase(Q_.begin(), Q_.begin() + drop);
+      Th_max_.erase(Th_max_.begin(), Th_max_.begin() + drop);
+      X_.erase(X_.begin(), X_.begin() + 8 * drop);
+    }
   }
   in_window_ = 0;
   clean_ = true;

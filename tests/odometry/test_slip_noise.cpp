@@ -110,6 +110,49 @@ TEST(SlipNoise, IdealWheelsLearnTheQuantisationFloor) {
   for (size_t e = 0; e < 4; ++e) EXPECT_NEAR(learned[e].t_start_s, nominal[e].t_start_s, 0.02);
 }
 
+// The streaming learner equals slipNoiseModel on the same increments; with max_windows it keeps
+// only the latest windows (within 10 % above the bound), and its fit is that of a fresh learner
+// fed just those windows' increments.
+TEST(SlipNoise, LearnerMatchesTheBatchFitAndBoundsItsHistory) {
+  const data::Platform p = test::simPlatform();
+  test::SimOptions o;
+  o.seed = 21;
+  o.duration_s = 600;
+  o.speed_m_s = 0.1;
+  o.yaw_rate_rad_s = 0.2;
+  o.ripple_rad = 0.004;
+  o.ripple_harmonic = 10;
+  const DecodedEncoders dec = decodeEncoders(test::simulate(p, o).log, p);
+  const SlipOptions so = withNoise(SlipNoise::learned);
+  const SlipNoiseModel batch = slipNoiseModel(dec, p, so);
+  const long W = 10;  // 0.1 s at the generator's 100 Hz
+  const auto K = static_cast<Eigen::Index>(dec.size());
+  SlipNoiseLearner all(p, so, W, 0.1), bounded(p, so, W, 0.1, 1000);
+  auto excluded = [&](Eigen::Index k) { return dec.excluded[static_cast<size_t>(k)] != 0; };
+  for (Eigen::Index k = 1; k < K; ++k) all.add(&dec.dtheta(0, k), excluded(k)), bounded.add(&dec.dtheta(0, k), excluded(k));
+  const SlipNoiseModel m = all.fit();
+  ASSERT_EQ(batch.kind, SlipNoise::learned);
+  EXPECT_EQ(m.windows, batch.windows);
+  EXPECT_EQ(m.knot_var, batch.knot_var);
+  for (int i = 0; i < 4; ++i) EXPECT_EQ(m.bias_forward[i], batch.bias_forward[i]);
+  const size_t kept = bounded.windows();
+  EXPECT_GE(kept, 1000u);
+  EXPECT_LE(kept, 1100u);
+  std::vector<Eigen::Index> clean;  // first increment of each complete window without a glitch
+  for (Eigen::Index a = 1; a + W - 1 < K; a += W) {
+    bool ok = true;
+    for (Eigen::Index k = a; k < a + W; ++k) ok = ok && !excluded(k);
+    if (ok) clean.push_back(a);
+  }
+  ASSERT_EQ(all.windows(), clean.size());
+  SlipNoiseLearner fresh(p, so, W, 0.1);
+  for (Eigen::Index k = clean[clean.size() - kept]; k < K; ++k) fresh.add(&dec.dtheta(0, k), excluded(k));
+  const SlipNoiseModel b = bounded.fit(), f = fresh.fit();
+  EXPECT_EQ(b.windows, kept);
+  EXPECT_EQ(b.knot_var, f.knot_var);
+  for (int i = 0; i < 4; ++i) EXPECT_EQ(b.bias_backward[i], f.bias_backward[i]);
+}
+
 TEST(SlipNoise, ShortLogsFallBackToNominalAndSayWhy) {
   const data::Platform p = test::simPlatform();
   test::SimOptions o;

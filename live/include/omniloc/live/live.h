@@ -49,6 +49,7 @@ struct LiveOptions {
   // otherwise be learned as bias (a 1.5 s spin in the first 10 s: a bias of 0.48 rad/rad).
   odometry::SlipNoise slip_noise = odometry::SlipNoise::automatic;
   double slip_refit_s = 10.0, slip_learn_after_s = 30.0;
+  double slip_learn_history_s = 3600.0;  // the learner keeps this much of the latest windows
   std::optional<odometry::SlipNoiseModel> fixed_slip_noise;  // a given model instead (no learning)
   double trail_s = 20.0;                // overlay trail length
   vision::TrackerOptions tracker;

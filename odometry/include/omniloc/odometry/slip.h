@@ -190,9 +190,13 @@ SlipNoiseModel slipNoiseModel(const DecodedEncoders& decoded, const data::Platfo
 // slipNoiseModel as a stream: disjoint windows of window_samples increments, fed one increment
 // at a time (live sources); fit() gives slipNoiseModel's model for the increments added so far
 // (options.noise learned or automatic; window_s: the windows' duration, for the threshold).
+// max_windows > 0 keeps only the latest windows (between max_windows and 1.1 max_windows of
+// them; the oldest are dropped in chunks): a refit reads every kept window, so a long stream
+// needs a bound.
 class SlipNoiseLearner {
  public:
-  SlipNoiseLearner(const data::Platform& platform, const SlipOptions& options, long window_samples, double window_s);
+  SlipNoiseLearner(const data::Platform& platform, const SlipOptions& options, long window_samples, double window_s,
+                   size_t max_windows = 0);
   // One 4-wheel increment dtheta[0..3] [rad]; excluded: a decoding glitch (its window is left out).
   void add(const double* dtheta, bool excluded = false);
   SlipNoiseModel fit() const;
@@ -204,6 +208,7 @@ class SlipNoiseLearner {
   double n_[4] = {0, 0, 0, 0};
   long W_ = 1;
   double window_s_ = 0;
+  size_t max_windows_ = 0;
   long in_window_ = 0;  // increments of the window being filled
   bool clean_ = true;
   double Th_[4] = {0, 0, 0, 0}, x_[8] = {0, 0, 0, 0, 0, 0, 0, 0};
