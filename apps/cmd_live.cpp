@@ -85,6 +85,7 @@ Command addLiveCommand(CLI::App& app) {
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   addTrackerFlags(cmd, cfg->options.tracker);
+  addSlipTestFlags(cmd, cfg->options.slip);
   cmd->add_option("--max-bad-lines", cfg->max_consecutive_bad,
                   "Malformed encoder lines in a row that abort the run (single ones are reported and skipped)")
       ->capture_default_str()

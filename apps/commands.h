@@ -33,7 +33,9 @@ Command addCrossvalCommand(CLI::App& app);
 Command addSlipcheckCommand(CLI::App& app);
 Command addBatchCommand(CLI::App& app);
 
-// --slip-noise, --radius-tolerance, --slip-window, --false-alarms-per-hour (replay, slipcheck).
+// --slip-noise, --radius-tolerance, --slip-window, --false-alarms-per-hour: the slip test (live).
+void addSlipTestFlags(CLI::App* cmd, odometry::SlipOptions& slip);
+// The test's flags and --slip-attribution (replay, slipcheck).
 void addSlipFlags(CLI::App* cmd, odometry::SlipOptions& slip);
 // --mjpg-colour (vision::VideoReaderOptions::mjpg_luma = !colour; replay, track).
 void addMjpgColourFlag(CLI::App* cmd, bool& colour);

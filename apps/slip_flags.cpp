@@ -6,7 +6,7 @@
 
 namespace omniloc::apps {
 
-void addSlipFlags(CLI::App* cmd, odometry::SlipOptions& slip) {
+void addSlipTestFlags(CLI::App* cmd, odometry::SlipOptions& slip) {
   static const std::map<std::string, odometry::SlipNoise> kinds{{"learned", odometry::SlipNoise::learned},
                                                                 {"nominal", odometry::SlipNoise::nominal},
                                                                 {"auto", odometry::SlipNoise::automatic}};
@@ -27,6 +27,10 @@ void addSlipFlags(CLI::App* cmd, odometry::SlipOptions& slip) {
   cmd->add_option("--false-alarms-per-hour", slip.false_alarms_per_hour,
                   "Slip-free false alarm rate that sets the test threshold")
       ->capture_default_str()->check(CLI::PositiveNumber);
+}
+
+void addSlipFlags(CLI::App* cmd, odometry::SlipOptions& slip) {
+  addSlipTestFlags(cmd, slip);
   static const std::map<std::string, odometry::SlipOptions> evidence{
       {"smoothness", odometry::SlipOptions{}},
       {"models", odometry::SlipOptions::withSlipModels()},

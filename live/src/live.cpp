@@ -42,13 +42,13 @@ LiveTracker::LiveTracker(const data::Platform& platform, const LiveOptions& opti
   if (!tracker_) prior_.emplace(Eigen::Vector3d::Zero(), Eigen::Matrix3d::Zero());
   slip_.residual_rad.assign(static_cast<size_t>(platform.wheelCount()), 0.0);
   slip_.level.assign(static_cast<size_t>(platform.wheelCount()), 0.0);
-  slip_.z_threshold = odometry::slipThreshold(options.false_alarms_per_hour, options.slip_window_s);
+  slip_.z_threshold = odometry::slipThreshold(options.slip.false_alarms_per_hour, options.slip.window_s);
   slip_noise_ = options.fixed_slip_noise ? *options.fixed_slip_noise
-                                         : odometry::nominalSlipNoise(platform, options.slip_radius_tolerance);
+                                         : odometry::nominalSlipNoise(platform, options.slip.radius_tolerance);
   if (platform.wheelCount() == 4)
     slip_window_.emplace(odometry::SlipWindowModel(odometry::nullVector(kinematics_.J_wheels_twist()), slip_noise_,
                                                    slip_.z_threshold),
-                         options.slip_window_s);
+                         options.slip.window_s);
 }
 
 void LiveTracker::addEncoder(const EncoderSample& s) {
@@ -72,7 +72,7 @@ void LiveTracker::addEncoder(const EncoderSample& s) {
   const Eigen::Vector3d xi = kinematics_.bodyIncrement(dtheta);
   Eigen::Matrix3d Q = odometry::incrementCovariance(Jp, dtheta, q, options_.radius_sigma);
   if (slip_window_) {
-    // slip.h's window test over the last slip_window_s (slip_window.h). The residual is
+    // slip.h's window test over the last slip.window_s (slip_window.h). The residual is
     // e = s n, so wheel i's windowed sum is n_i S and its level |n_i S| / (z* sigma |n_i|).
     learnSlipNoise(s.t_encoder_s, dt, dtheta.data());
     slip_window_->push(s.t_encoder_s, dtheta.data());
@@ -88,26 +88,22 @@ void LiveTracker::addEncoder(const EncoderSample& s) {
   estimator_.addOdometry(s.t_encoder_s, xi, Q);
 }
 
-// The slip noise model learned on the stream (LiveOptions::slip_noise): the window length in
+// The slip noise model learned on the stream (LiveOptions::slip.noise): the window length in
 // samples from the median of the first 100 sample periods, as slipNoiseModel takes it from the
 // recording's; a refit every slip_refit_s.
 void LiveTracker::learnSlipNoise(double t_s, double dt_s, const double* dtheta) {
-  if (options_.slip_noise == odometry::SlipNoise::nominal || options_.fixed_slip_noise) return;
+  if (options_.slip.noise == odometry::SlipNoise::nominal || options_.fixed_slip_noise) return;
   if (!learner_) {
     first_dt_.push_back(dt_s);
     if (first_dt_.size() < 100) return;
     std::nth_element(first_dt_.begin(), first_dt_.begin() + 50, first_dt_.end());
     const double dt_med = first_dt_[50];
     if (!(dt_med > 0)) return;  // a stream without time: stay nominal
-    const long W = std::max(1L, std::lround(options_.slip_window_s / dt_med));
-    odometry::SlipOptions so;
-    so.noise = options_.slip_noise;
-    so.radius_tolerance = options_.slip_radius_tolerance;
-    so.window_s = options_.slip_window_s;
-    so.false_alarms_per_hour = options_.false_alarms_per_hour;
+    const long W = std::max(1L, std::lround(options_.slip.window_s / dt_med));
     const double window = static_cast<double>(W) * dt_med;
-    learner_.emplace(platform_, so, W, window,
+    learner_.emplace(platform_, options_.slip, W, window,
                      static_cast<size_t>(std::max(1.0, std::ceil(options_.slip_learn_history_s / window))));
+    std::vector<double>().swap(first_dt_);
     next_refit_s_ = t_s + std::max(options_.slip_refit_s, options_.slip_learn_after_s);
   }
   learner_->add(dtheta);
@@ -308,10 +304,10 @@ LiveModels loadLiveModels(const LiveConfig& cfg, const SimRun* sim, bool with_ca
   }
   m.recorded_platform = m.platform;
   // Calibrated radii: fusion::IncrementOptions. Uncalibrated: a radius error of
-  // slip_radius_tolerance (1 %) is systematic; the ~7 samples between frames add up coherently,
+  // slip.radius_tolerance (1 %) is systematic; the ~7 samples between frames add up coherently,
   // so the white per-sample sigma is ~3x that (sqrt(7) ~ 2.6). At 0.01 the square scenario
   // gates 65 of 300 frames (13 resets), at 0.03 none.
-  m.options.radius_sigma = cfg.radius_sigma.value_or(3 * m.options.slip_radius_tolerance);
+  m.options.radius_sigma = cfg.radius_sigma.value_or(3 * m.options.slip.radius_tolerance);
   if (!cfg.calib_file.empty()) {
     const data::Calibration calib = data::readCalibration(cfg.calib_file);
     m.platform = data::applyCalibration(m.platform, calib, cfg.calib_file);

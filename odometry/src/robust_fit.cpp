@@ -67,7 +67,8 @@ double excessVariance(const std::vector<double>& kq, const std::vector<double>& 
   return kv[j - 1] + u * (kv[j] - kv[j - 1]);
 }
 
-RobustFit robustFit(const Eigen::MatrixXd& X, const Eigen::VectorXd& y, const Eigen::VectorXd& Q, double v0,
+RobustFit robustFit(const Eigen::Ref<const RowMatrixXd>& X, const Eigen::Ref<const Eigen::VectorXd>& y,
+                    const Eigen::Ref<const Eigen::VectorXd>& Q, double v0,
                     bool zero_at_rest, double beta_sd, double clip, size_t min_inliers) {
   const auto n = y.size();
   const auto p = X.cols();
@@ -89,7 +90,10 @@ RobustFit robustFit(const Eigen::MatrixXd& X, const Eigen::VectorXd& y, const Ei
     A.diagonal().array() += 1.0 / (beta_sd * beta_sd);
     f.beta = A.ldlt().solve(rhs);
   };
-  auto residuals = [&] { r = p == 0 ? y : Eigen::VectorXd(y - X * f.beta); };
+  auto residuals = [&] {
+    r = y;
+    if (p) r.noalias() -= X * f.beta;
+  };
   // One variance from the median absolute residual.
   auto madVariance = [&] {
     std::vector<double> m(r.data(), r.data() + n);

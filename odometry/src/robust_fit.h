@@ -20,6 +20,9 @@ namespace omniloc::odometry::detail {
 double excessVariance(const std::vector<double>& knot_q, const std::vector<double>& knot_var, double Q,
                       bool zero_at_rest);
 
+// Row-major: one row per sample, appended as they come (SlipNoiseLearner).
+using RowMatrixXd = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
 struct RobustFit {
   Eigen::VectorXd beta;
   std::vector<double> knot_q, knot_var;  // g
@@ -30,7 +33,8 @@ struct RobustFit {
 
 // X: n x p (p may be 0), y, Q: n; prior beta ~ N(0, beta_sd^2 I) (directions of X that the
 // data do not determine stay near 0).
-RobustFit robustFit(const Eigen::MatrixXd& X, const Eigen::VectorXd& y, const Eigen::VectorXd& Q, double v0,
+RobustFit robustFit(const Eigen::Ref<const RowMatrixXd>& X, const Eigen::Ref<const Eigen::VectorXd>& y,
+                    const Eigen::Ref<const Eigen::VectorXd>& Q, double v0,
                     bool zero_at_rest, double beta_sd, double clip = 3.5, size_t min_inliers = 40);
 
 }  // namespace omniloc::odometry::detail

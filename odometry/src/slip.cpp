@@ -22,10 +22,14 @@ Eigen::VectorXd nullVector(const Eigen::MatrixX3d& J) {
   return n(imax) < 0 ? Eigen::VectorXd(-n) : n;
 }
 
-double slipThreshold(double false_alarms_per_hour, double window_duration_s) {
+double falseAlarmProbability(double false_alarms_per_hour, double window_duration_s) {
   if (!(false_alarms_per_hour > 0) || !(window_duration_s > 0))
     throw std::invalid_argument("slip threshold: false-alarm rate and window must be positive");
-  const double alpha = std::min(1.0, false_alarms_per_hour * window_duration_s / 3600.0);
+  return std::min(1.0, false_alarms_per_hour * window_duration_s / 3600.0);
+}
+
+double slipThreshold(double false_alarms_per_hour, double window_duration_s) {
+  const double alpha = falseAlarmProbability(false_alarms_per_hour, window_duration_s);
   double lo = 0.0, hi = 40.0;  // erfc(z / sqrt 2) = alpha, decreasing in z
   for (int it = 0; it < 100; ++it) {
     const double mid = 0.5 * (lo + hi);

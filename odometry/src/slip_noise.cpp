@@ -117,7 +117,7 @@ SlipNoiseModel SlipNoiseLearner::fit() const {
       rate += 0.5 * (std::erfc((thr + mu) / sd) + std::erfc((thr - mu) / sd));
       ++driving;
     }
-    const double stated = std::min(1.0, options_.false_alarms_per_hour * window_s_ / 3600.0);
+    const double stated = falseAlarmProbability(options_.false_alarms_per_hour, window_s_);
     m.nominal_alarm_ratio = driving ? rate / static_cast<double>(driving) / stated : 0.0;
     const std::string what = fmt::format(
         "auto: the nominal test would false-alarm at {:.3g} times the stated rate on the {} driving windows "

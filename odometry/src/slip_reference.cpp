@@ -121,7 +121,7 @@ ReferenceSlip referenceSlip(const DecodedEncoders& dec, const data::Trajectory& 
   out.wheel_models.resize(4);
   out.window_s = static_cast<double>(g.W) * dt;
   for (int i = 0; i < 4; ++i) {
-    Eigen::MatrixXd X = Eigen::MatrixXd::Zero(n, 2);
+    detail::RowMatrixXd X = detail::RowMatrixXd::Zero(n, 2);
     Eigen::VectorXd d(n), Q(n);
     for (Eigen::Index j = 0; j < n; ++j) {
       const double p = P(i, cols[static_cast<size_t>(j)]);

@@ -29,9 +29,9 @@ TEST(LiveSlipWindow, SameAsBeforeOnSimulatedStream) {
   so.slips = {{8.0, 9.5, 0, 1.0, 4.0}, {20.0, 21.0, 1, 0.4, 0.0}, {30.0, 30.6, 3, 1.0, -3.0}};
   const test::SimLog sim = test::simulate(platform, so);
   LiveOptions options;
-  options.slip_noise = odometry::SlipNoise::nominal;  // the window live had before
+  options.slip.noise = odometry::SlipNoise::nominal;  // the window live had before
   LiveTracker tracker(platform, camera, options);
-  test::legacy::LiveSlipWindow old(platform, options.slip_window_s, options.slip_radius_tolerance,
+  test::legacy::LiveSlipWindow old(platform, options.slip.window_s, options.slip.radius_tolerance,
                                    tracker.slip().z_threshold);
   const data::EncoderLog& log = sim.log;
   const size_t n = static_cast<size_t>(log.wheel_count);
@@ -68,7 +68,7 @@ TEST(LiveSlipWindow, SameAsBeforeOnSimulatedStream) {
   EXPECT_LE(worst_level, 1e-12);
 }
 
-// The noise model learned on the stream (LiveOptions::slip_noise, default automatic): with
+// The noise model learned on the stream (LiveOptions::slip.noise, default automatic): with
 // roller ripple at a real robot's speed the nominal window false-alarms and the stream switches
 // to the learned model; without ripple (radii 1 % off) it keeps the nominal one and flags what
 // the nominal window flags, sample for sample. Each with the three slips of the test above.
@@ -76,17 +76,13 @@ TEST(LiveSlipWindow, LearnsOnTheStreamWhereTheNominalModelFails) {
   const data::Platform platform = data::readPlatform(test::sourceDir() / "tests/live/platform.yaml");
   for (bool ripple : {true, false}) {
     SCOPED_TRACE(ripple ? "ripple" : "no ripple");
-    test::SimOptions so;
-    so.seed = 11;
-    so.duration_s = 120;
+    test::SimOptions so = test::slowDrive(11, 120);
     so.rate_hz = 500;
-    so.speed_m_s = 0.1;
-    so.yaw_rate_rad_s = 0.2;
-    if (ripple) so.ripple_rad = 0.004, so.ripple_harmonic = 10;
+    if (ripple) so = test::withRipple(so);
     so.slips = {{48.0, 49.5, 0, 1.0, 4.0}, {70.0, 71.0, 1, 0.4, 0.0}, {90.0, 90.6, 3, 1.0, -3.0}};
     const test::SimLog sim = test::simulate(platform, so);
     LiveOptions nominal;
-    nominal.slip_noise = odometry::SlipNoise::nominal;
+    nominal.slip.noise = odometry::SlipNoise::nominal;
     LiveTracker fixed(platform, nominal), stream(platform, LiveOptions{});
     const data::EncoderLog& log = sim.log;
     const auto n = static_cast<size_t>(log.wheel_count);

@@ -36,14 +36,7 @@ TEST(SlipNoise, LearnedModelHoldsWhereTheNominalOneFalseAlarms) {
   size_t nominal_alarms = 0, learned_alarms = 0;
   for (unsigned seed : {21u, 22u, 23u}) {
     SCOPED_TRACE("seed " + std::to_string(seed));
-    test::SimOptions o;
-    o.seed = seed;
-    o.duration_s = 600;
-    o.speed_m_s = 0.1;
-    o.yaw_rate_rad_s = 0.2;
-    o.ripple_rad = 0.004;
-    o.ripple_harmonic = 10;
-    const test::SimLog sim = test::simulate(p, o);
+    const test::SimLog sim = test::simulate(p, test::withRipple(test::slowDrive(seed)));
     const DecodedEncoders dec = decodeEncoders(sim.log, p);
     SlipNoiseModel m;
     learned_alarms += detectSlip(dec, p, withNoise(SlipNoise::learned), &m).size();
@@ -74,10 +67,8 @@ TEST(SlipNoise, LearnedModelHoldsWhereTheNominalOneFalseAlarms) {
 
   for (unsigned seed : {1u, 2u, 3u}) {
     SCOPED_TRACE("slips, seed " + std::to_string(seed));
-    test::SimOptions o;
+    test::SimOptions o = test::withRipple({});  // at the default speeds: the skids are visible
     o.seed = seed;
-    o.ripple_rad = 0.004;  // at the default speeds: the skids are visible
-    o.ripple_harmonic = 10;
     o.slips = fourSlips();
     const test::SimLog sim = test::simulate(p, o);
     const std::vector<SlipInterval> found = detectSlip(decodeEncoders(sim.log, p), p, withNoise(SlipNoise::learned));
@@ -115,14 +106,7 @@ TEST(SlipNoise, IdealWheelsLearnTheQuantisationFloor) {
 // fed just those windows' increments.
 TEST(SlipNoise, LearnerMatchesTheBatchFitAndBoundsItsHistory) {
   const data::Platform p = test::simPlatform();
-  test::SimOptions o;
-  o.seed = 21;
-  o.duration_s = 600;
-  o.speed_m_s = 0.1;
-  o.yaw_rate_rad_s = 0.2;
-  o.ripple_rad = 0.004;
-  o.ripple_harmonic = 10;
-  const DecodedEncoders dec = decodeEncoders(test::simulate(p, o).log, p);
+  const DecodedEncoders dec = decodeEncoders(test::simulate(p, test::withRipple(test::slowDrive(21))).log, p);
   const SlipOptions so = withNoise(SlipNoise::learned);
   const SlipNoiseModel batch = slipNoiseModel(dec, p, so);
   const long W = 10;  // 0.1 s at the generator's 100 Hz
@@ -181,13 +165,13 @@ TEST(SlipNoise, AutomaticKeepsTheNominalModelWhereItHolds) {
   };
   for (unsigned seed : {21u, 22u, 23u, 1u, 2u, 3u}) {
     SCOPED_TRACE("ripple, seed " + std::to_string(seed));
-    test::SimOptions o;
-    o.seed = seed;
-    if (seed > 20) o.duration_s = 600, o.speed_m_s = 0.1, o.yaw_rate_rad_s = 0.2;
-    else o.slips = fourSlips();
-    o.ripple_rad = 0.004;
-    o.ripple_harmonic = 10;
-    const SlipNoiseModel m = model(p, test::simulate(p, o).log);
+    test::SimOptions o = test::slowDrive(seed);
+    if (seed <= 20) {
+      o = test::SimOptions{};
+      o.seed = seed;
+      o.slips = fourSlips();
+    }
+    const SlipNoiseModel m = model(p, test::simulate(p, test::withRipple(o)).log);
     // Measured 2026-12-22: 2675-5463 times at 0.1 m/s, 75-289 at the default speeds.
     EXPECT_EQ(m.kind, SlipNoise::learned);
     EXPECT_GT(m.nominal_alarm_ratio, seed > 20 ? 2000.0 : 55.0);

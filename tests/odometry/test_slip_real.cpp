@@ -177,14 +177,14 @@ double liveFlagged(const data::Dataset& d, const live::LiveOptions& options, liv
   return 100 * flagged / (log.t_encoder_s.back() - log.t_encoder_s.front());
 }
 
-// Live (LiveOptions::slip_noise, default automatic): the noise model learned on the stream so
+// Live (LiveOptions::slip.noise, default automatic): the noise model learned on the stream so
 // far, refitted every 10 s, against the nominal model and against the model learned offline on
 // the whole run, on the 32 runs of the four sessions. A model learned on one run does not serve
 // another (printed: run 1's model on the others); the learned bias is the run's.
 TEST(SlipReal, LiveSlipNoiseLearnedOnTheStream) {
   const std::string dir = std::string(OMNILOC_OPTIODOM_DIR) + "/";
   live::LiveOptions nominal, offline, from_run1;
-  nominal.slip_noise = offline.slip_noise = from_run1.slip_noise = SlipNoise::nominal;
+  nominal.slip.noise = offline.slip.noise = from_run1.slip.noise = SlipNoise::nominal;
   double worst_stream = 0;
   std::optional<SlipNoiseModel> run1;
   for (const SessionFigures& f : kSessions) {

@@ -48,6 +48,24 @@ struct SimOptions {
   double ripple_harmonic = 1;
 };
 
+// Driving at a real robot's speed (the OptiOdom runs': 0.1 m/s, 0.2 rad/s), slip-free.
+inline SimOptions slowDrive(unsigned seed, double duration_s = 600) {
+  SimOptions o;
+  o.seed = seed;
+  o.duration_s = duration_s;
+  o.speed_m_s = 0.1;
+  o.yaw_rate_rad_s = 0.2;
+  return o;
+}
+
+// Roller ripple of 4 mrad with 10 rollers per wheel (docs/slip-real.md's stand-in for a real
+// robot's residual).
+inline SimOptions withRipple(SimOptions o) {
+  o.ripple_rad = 0.004;
+  o.ripple_harmonic = 10;
+  return o;
+}
+
 struct SimLog {
   data::EncoderLog log;
   data::Trajectory truth;            // T_world_body(0) = identity, encoder clock

@@ -40,14 +40,12 @@ struct LiveOptions {
   double camera_sigma_phi_rad = 3e-4;
   double radius_sigma = 5e-4;           // fusion::IncrementOptions::radius_sigma (runLive: 0.03 without --calib)
   double slip_inflation = 100.0;
-  double slip_window_s = 0.1;
-  double slip_radius_tolerance = 0.01;  // slip.h sigma_r
-  double false_alarms_per_hour = 1.0;
-  // The slip window's residual noise model (slip.h): nominal; or automatic / learned, fitted on
-  // the stream so far (odometry::SlipNoiseLearner) every slip_refit_s of encoder time from
-  // slip_learn_after_s on, the nominal model until then. A slip early in a short stream would
-  // otherwise be learned as bias (a 1.5 s spin in the first 10 s: a bias of 0.48 rad/rad).
-  odometry::SlipNoise slip_noise = odometry::SlipNoise::automatic;
+  // The slip window's test (slip.h): its window_s, false_alarms_per_hour, radius_tolerance and
+  // noise model. noise nominal; or automatic / learned, fitted on the stream so far
+  // (odometry::SlipNoiseLearner) every slip_refit_s of encoder time from slip_learn_after_s on,
+  // the nominal model until then. A slip early in a short stream would otherwise be learned as
+  // bias (a 1.5 s spin in the first 10 s: a bias of 0.48 rad/rad). Attribution is not used live.
+  odometry::SlipOptions slip;
   double slip_refit_s = 10.0, slip_learn_after_s = 30.0;
   double slip_learn_history_s = 3600.0;  // the learner keeps this much of the latest windows
   std::optional<odometry::SlipNoiseModel> fixed_slip_noise;  // a given model instead (no learning)
@@ -104,7 +102,7 @@ class LiveTracker {
   std::optional<EncoderSample> last_;
   std::optional<odometry::SlipWindow> slip_window_;  // slip.h's test (4 wheels)
   odometry::SlipNoiseModel slip_noise_;
-  std::optional<odometry::SlipNoiseLearner> learner_;  // options.slip_noise != nominal
+  std::optional<odometry::SlipNoiseLearner> learner_;  // options.slip.noise != nominal
   std::vector<double> first_dt_;                        // sample periods before the learner starts
   double next_refit_s_ = 0;
   SlipState slip_;
@@ -166,7 +164,7 @@ struct LiveConfig {
   std::string control;                  // --control SCENARIO: closed loop on the live estimate
   double control_gain_per_s = 5.0;
   std::optional<double> time_offset_s;  // default: calib / simulator / 0
-  std::optional<double> radius_sigma;   // default: 5e-4 with --calib, else 3 x slip_radius_tolerance
+  std::optional<double> radius_sigma;   // default: 5e-4 with --calib, else 3 x slip.radius_tolerance
   // Driving a robot (runRobotLoop): --commands sends wheel-rate set-points (commands.h) that
   // follow --control PATH (controller::pathFromSpec) on the live estimate.
   std::string commands;                 // --commands udp:HOST:PORT | serial:DEV[:BAUD] | file:PATH

@@ -170,7 +170,9 @@ struct SlipNoiseModel {
 // Unit null vector of J^T (N = 4), sign fixed so that its largest component is positive.
 Eigen::VectorXd nullVector(const Eigen::MatrixX3d& J_wheels_twist);
 
-// z* for a window of `window_samples` increments of `dt_s` each.
+// alpha above: the stated false-alarm probability per window, min(1, rate * window / 3600).
+double falseAlarmProbability(double false_alarms_per_hour, double window_duration_s);
+// z* for a window of window_duration_s: P(|N(0,1)| > z*) = alpha.
 double slipThreshold(double false_alarms_per_hour, double window_duration_s);
 
 // Samples with an excluded wheel (decoding glitches) carry no residual. Throws
