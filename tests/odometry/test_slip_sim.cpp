@@ -430,5 +430,132 @@ TEST(SlipSim, InertiaEvidenceFittedOnOtherPhysicsSeeds) {
   EXPECT_EQ(fit.inertia_prior, SlipOptions::withInertia().inertia_prior);
 }
 
+
+// Choosing the evidence from the recording itself (smoothness or inertia, issue 20), measured and
+// not built. Per interval a_i = -sqrt(M) c_i (the inertia evidence's argument, slip.h). Fitted on
+// training recordings, Gaussians: the physics plant's slipping wheel, its other wheels, and the
+// kinematic generator's wheels (any). A recording's log Bayes factor "traction losses" against
+// "slips of any timing" sums over its intervals log((1/4) sum_w f1(a_w) prod_(i != w) f0(a_i)) -
+// sum_i log fk(a_i); above 0: inertia. Held out: physics seeds 1-12 (both geometries) and the
+// benchmark's seeds 100-119.
+TEST(SlipSim, AttributionEvidenceChosenPerRecordingDoesNotSeparate) {
+  struct Recording {
+    bool physics = false, training = false;
+    std::vector<SlipInterval> intervals;
+    std::vector<std::pair<SlipInterval, int>> events;
+  };
+  std::vector<Recording> recs;
+  for (int seed = 1; seed <= 130; ++seed) {
+    if (seed > 12 && seed <= 100) continue;
+    for (bool nominal : {false, true}) {
+      const sim::ScenarioConfig c0 = sim::makeScenario("calibration", static_cast<uint64_t>(seed)),
+                                c = nominal ? nominalGeometry(c0) : c0;
+      const sim::SimResult r = sim::simulate(c);
+      OdometryResult o;
+      fusedOdometry(c.nominal, r.encoders, OdometryOptions{}, o);
+      Recording rec{true, seed > 100, o.slips, {}};
+      for (const SlipInterval& iv : o.slips)
+        if (const sim::Interval* sl = overlappingSlip(iv, r)) rec.events.emplace_back(iv, sl->index - 1);
+      recs.push_back(std::move(rec));
+    }
+  }
+  const data::Platform p = test::simPlatform();
+  for (unsigned seed = 100; seed < 400; ++seed) {
+    std::vector<test::SlipEvent> truth;
+    const test::SimLog sim = test::benchmarkLog(p, seed, truth);
+    OdometryOptions o;
+    o.covariance = false;
+    const OdometryResult r = robustOdometry(p, sim.log, o);
+    Recording rec{false, seed >= 120, r.slips, {}};
+    for (const test::SlipEvent& e : truth)
+      if (const SlipInterval* iv = test::matchingInterval(r.slips, e)) rec.events.emplace_back(*iv, e.wheel);
+    recs.push_back(std::move(rec));
+  }
+  auto arg = [](const SlipInterval& iv, int i) {
+    return -std::sqrt(iv.residual_samples) * iv.inertia_corr[static_cast<size_t>(i)];
+  };
+  struct Gauss {
+    double n = 0, s = 0, ss = 0;
+    void add(double x) { n += 1, s += x, ss += x * x; }
+    double mean() const { return s / n; }
+    double sd() const { return std::sqrt(ss / n - mean() * mean()); }
+    double logpdf(double x) const { return -0.5 * std::pow((x - mean()) / sd(), 2) - std::log(sd()); }
+  } slipping, others, kinematic;
+  for (const Recording& rec : recs) {
+    if (!rec.training) continue;
+    if (!rec.physics)
+      for (const SlipInterval& iv : rec.intervals)
+        for (int i = 0; i < 4; ++i) kinematic.add(arg(iv, i));
+    else
+      for (const auto& [iv, w] : rec.events)
+        for (int i = 0; i < 4; ++i) (i == w ? slipping : others).add(arg(iv, i));
+  }
+  auto bayesFactor = [&](const Recording& rec) {
+    double B = 0;
+    for (const SlipInterval& iv : rec.intervals) {
+      double l[4], top = -std::numeric_limits<double>::infinity(), z = 0;
+      for (int w = 0; w < 4; ++w) {
+        l[w] = 0;
+        for (int i = 0; i < 4; ++i) l[w] += (i == w ? slipping : others).logpdf(arg(iv, i));
+        top = std::max(top, l[w]);
+      }
+      for (double x : l) z += std::exp(x - top);
+      B += top + std::log(z / 4);
+      for (int i = 0; i < 4; ++i) B -= kinematic.logpdf(arg(iv, i));
+    }
+    return B;
+  };
+  std::printf("fitted a: slipping wheel %.2f +- %.2f, its others %.2f +- %.2f (physics); kinematic %.2f +- %.2f\n",
+              slipping.mean(), slipping.sd(), others.mean(), others.sd(), kinematic.mean(), kinematic.sd());
+  // [physics, kinematic] x [training, held out]: recordings, of them inertia chosen; held-out
+  // events under the per-recording choice.
+  size_t n[2][2] = {{0, 0}, {0, 0}}, inertia[2][2] = {{0, 0}, {0, 0}};
+  std::vector<std::pair<SlipInterval, int>> chosen[2], smooth[2];
+  for (Recording& rec : recs) {
+    const int g = rec.physics ? 0 : 1, t = rec.training ? 0 : 1;
+    const bool use_inertia = bayesFactor(rec) > 0;
+    ++n[g][t];
+    inertia[g][t] += use_inertia;
+    if (rec.training) continue;
+    for (auto& [iv, w] : rec.events) {
+      SlipInterval x = iv;
+      wheelPosterior(use_inertia ? SlipOptions::withInertia() : SlipOptions{}, x);
+      chosen[g].emplace_back(x, w);
+      smooth[g].emplace_back(iv, w);
+    }
+  }
+  for (int g = 0; g < 2; ++g)
+    std::printf("%s: inertia chosen on %zu of %zu training recordings, %zu of %zu held out\n",
+                g ? "kinematic" : "physics", inertia[g][0], n[g][0], inertia[g][1], n[g][1]);
+  // Held out, per-recording choice against smoothness alone (the default).
+  test::Reliability r[2][2];
+  for (int g = 0; g < 2; ++g)
+    for (int v = 0; v < 2; ++v) {
+      std::vector<test::Outcome> out;
+      for (auto [iv, w] : v ? smooth[g] : chosen[g]) {
+        if (v) wheelPosterior(SlipOptions{}, iv);
+        out.push_back({iv.confidence, iv.wheel == w});
+      }
+      r[g][v] = test::reliability(out, false);
+      std::printf("%s held out, %s: %zu events, right %zu, ECE %.3f, wrong above 0.9: %zu\n", g ? "kinematic" : "physics",
+                  v ? "smoothness alone" : "chosen per recording", out.size(), r[g][v].right, r[g][v].ece,
+                  r[g][v].sure_wrong);
+    }
+  // Measured 2026-12-22: a fits 1.56 +- 0.62 (slipping), 0.14 +- 1.05 (others), 0.44 +- 2.07
+  // (kinematic). Inertia chosen on 51 of 60 / 20 of 24 physics recordings, 85 of 280 / 6 of 20
+  // kinematic ones. Held out: physics 69 of 83 right (smoothness 57, the inertia preset
+  // everywhere 76); kinematic 58 of 72, ECE 0.123, 7 wrong above 0.9 (smoothness 66, 0.026, 0):
+  // a handful of intervals per recording does not tell the two kinds of slip apart, and the
+  // kinematic benchmark's acceptance (ECE 0.05, none wrong above 0.9) fails. So not built.
+  EXPECT_GE(inertia[0][1], 17u);
+  EXPECT_GE(inertia[1][0], 60u);
+  EXPECT_GE(inertia[1][1], 4u);
+  EXPECT_GE(r[0][0].right, 64u);
+  EXPECT_LE(r[0][0].right, 74u);
+  EXPECT_GT(r[1][0].ece, 0.09);
+  EXPECT_GE(r[1][0].sure_wrong, 5u);
+  EXPECT_LT(r[1][1].ece, 0.035);
+}
+
 }  // namespace
 }  // namespace omniloc::odometry
