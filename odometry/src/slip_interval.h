@@ -20,7 +20,6 @@ class WindowTest {
   WindowTest(const DecodedEncoders& dec, const Eigen::VectorXd& nv, const SlipNoiseModel& model,
              const SlipOptions& opt)
       : d_(dec.dtheta.data()), ex_(dec.excluded.data()) {
-    double dt_med = 0;
     W = windowSamples(dec, opt.window_s, dt_med);
     model_ = SlipWindowModel(nv, model, slipThreshold(opt.false_alarms_per_hour, static_cast<double>(W) * dt_med));
     options = opt;
@@ -72,6 +71,7 @@ class WindowTest {
 
   SlipOptions options;  // the end rule and the attribution (wheelPosterior)
   Eigen::Index W = 1; // window [samples]
+  double dt_med = 0;  // median sample period [s]
   Sums sums;          // of the windows pushed so far
 
  private:
@@ -196,22 +196,28 @@ inline void residualEvidence(const DecodedEncoders& dec, const WindowTest& test,
   }
 }
 
-// Leave-one-out roughness of the wheel rates over increments [lo, hi] (slip.h): fills
+// Leave-one-out roughness of the wheel rates over increments [lo, hi] (slip.h), the rates taken
+// over bins of B = round(attribution_bin_s / dt) increments (the last bin may be shorter): fills
 // iv.wheel_log_likelihood, -(m/2) log R_i.
 inline void roughness(const DecodedEncoders& dec, const WindowTest& test, Eigen::Index lo, Eigen::Index hi,
                       SlipInterval& iv) {
   const double* n = test.model().n;
   const double* d = dec.dtheta.data();
+  const Eigen::Index B = std::max<Eigen::Index>(1, std::lround(test.options.attribution_bin_s / test.dt_med));
   double R[4] = {0, 0, 0, 0};
   double prev_w[4] = {0, 0, 0, 0}, prev_sig = 0;
   int m = 0;
-  for (Eigen::Index j = lo; j <= hi; ++j) {
-    const double dt = dec.t_s[static_cast<size_t>(j)] - dec.t_s[static_cast<size_t>(j - 1)];
-    const double* dj = d + 4 * j;
-    double w[4];
-    for (int i = 0; i < 4; ++i) w[i] = dj[i] / dt;
-    const double sig = test.residual(j) / dt;
-    if (j > lo) {
+  for (Eigen::Index j0 = lo; j0 <= hi; j0 += B) {
+    const Eigen::Index j1 = std::min(hi, j0 + B - 1);
+    const double dt = dec.t_s[static_cast<size_t>(j1)] - dec.t_s[static_cast<size_t>(j0 - 1)];
+    double w[4] = {0, 0, 0, 0}, sig = 0;
+    for (Eigen::Index j = j0; j <= j1; ++j) {
+      for (int i = 0; i < 4; ++i) w[i] += d[4 * j + i];
+      sig += test.residual(j);
+    }
+    for (int i = 0; i < 4; ++i) w[i] /= dt;
+    sig /= dt;
+    if (j0 > lo) {
       double common = 0, dw[4];
       for (int i = 0; i < 4; ++i) {
         dw[i] = w[i] - prev_w[i];

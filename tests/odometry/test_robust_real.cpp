@@ -62,11 +62,11 @@ TEST_F(RobustReal, SlipExclusionNeverWorseThanPlainLeastSquares) {
   std::printf("runs 1-4: %zu slip intervals; max position error LS %.6f m, slipping wheels excluded %.6f m\n", slips,
               worst_ls, worst_robust);
   EXPECT_NEAR(worst_ls, 0.238466, 0.0005);
-  // README: 48 intervals (13, 11, 11, 13; the automatic noise model learns on every run), 0.233904 m
-  // with the slipping wheels excluded at the default gate 0.75 (nominal model: 121 intervals,
-  // 0.236624 m).
+  // README: 48 intervals (13, 11, 11, 13; the automatic noise model learns on every run), 0.233828 m
+  // with the slipping wheels excluded at the default gate 0.7 (0.233904 m at 0.75; nominal
+  // model: 121 intervals, 0.236624 m).
   EXPECT_EQ(slips, 48u);
-  EXPECT_NEAR(worst_robust, 0.233904, 1e-6);
+  EXPECT_NEAR(worst_robust, 0.233828, 1e-6);
 }
 
 // The default end (slip.h: change point in the last flagged window, not before the trimmed end)

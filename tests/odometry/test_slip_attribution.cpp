@@ -131,7 +131,7 @@ TEST(SlipAttribution, SlipModelsFittedOnOtherSeedsAndHeldOut) {
   // Measured 2026-12-22 with the automatic noise model: fit tau 0.72, beta 0.05, pi 0.99, NLL
   // 0.0494 (smoothness alone 0.1875; with the nominal model the fit was 0.62, 0.035, 0.97).
   // Held out: right 69 of 72 (66), ECE 0.042 (0.026), none wrong above 0.9 (none), robust /
-  // plain 0.299 (0.291) at the default gate 0.75, never worse (never).
+  // plain 0.299 (0.292) at the default gate 0.7, never worse (never).
   EXPECT_LT(best_nll, 0.062);
   EXPECT_GT(nll_default, 3.0 * best_nll);
   EXPECT_GE(rel[1].right, rel[0].right + 2);
@@ -173,7 +173,7 @@ TEST(SlipAttribution, EncoderOnlyReliabilityAndExclusionAgainstLeastSquares) {
               events, ratio.logs, found, right, ece, sure_wrong, ratio.mean(), ratio.worse);
   // Measured 2026-12-18: 80 events in 20 logs, 72 detected, wheel right 66; ECE 0.026 (plain
   // likelihood, tau = 1: 0.059); none wrong above 0.9 (tau = 1: 2); robust / plain max error
-  // 0.291 on average at the default gate 0.75 (2026-12-22; every interval excluded: 0.285),
+  // 0.292 on average at the default gate 0.7 (2026-12-22; 0.75: 0.291; every interval: 0.285),
   // never worse. Issue 20 asks ECE <= 0.05, none wrong above 0.9. Bounds about 25-35 % off
   // (upper bounds on the errors: an improvement does not fail).
   EXPECT_EQ(events, 80u);
@@ -271,22 +271,78 @@ TEST(SlipAttribution, RefitNamedWheelAgainstPosteriorMean) {
                   noise ? "learned" : "nominal", refit ? "posterior mean" : "named wheel", t.mean(), t.worst, t.worse,
                   t.logs, h.mean(), h.worst, h.worse, h.logs);
     }
-  // Measured 2026-12-22 at the default gate 0.75 (nominal; learned): training named 0.285 /
-  // worst 1.775 / worse on 9 (0.277 / 1.769 / 8), posterior mean 0.290 / 1.789 / 8 (0.282 /
-  // 1.782 / 8); held out named 0.291 / 0.986 / 0 (0.294 / 0.978 / 0), mean 0.303 / 1.014 / 1
-  // (0.304 / 1.000 / 1). Ungated (2026-12-18) the named wheel's worst was 3.377 and the mean's
-  // 1.892: the gate bounds a wrong name's damage for both, and the named wheel stays the
-  // default (lower mean, no held-out log worse). Bounds ~10 % above the measured figures.
+  // Measured 2026-12-22 at the default gate 0.7 (nominal; learned): training named 0.281 /
+  // worst 2.710 / worse on 8 (0.270 / 1.597 / 7), posterior mean 0.287 / 1.813 / 8 (0.279 /
+  // 1.597 / 8); held out named 0.292 / 0.986 / 0 (0.294 / 0.978 / 0), mean 0.301 / 1.014 / 1
+  // (0.304 / 1.000 / 1). At gate 0.75 the nominal model's named worst was 1.775; ungated
+  // (2026-12-18) 3.377, and the mean's 1.892. The named wheel stays the default (lower mean, no
+  // held-out log worse). Bounds ~10 % above the measured figures.
   EXPECT_EQ(OdometryOptions{}.slip_refit, Refit::kNamedWheel);
   EXPECT_LT(train[0][0].mean(), 0.32);
   EXPECT_LT(train[0][1].mean(), 0.32);
   EXPECT_LT(std::abs(train[0][0].mean() - train[0][1].mean()), 0.02);
-  EXPECT_LT(train[0][0].worst, 2.0);
+  EXPECT_LT(train[0][0].worst, 3.0);
   EXPECT_LT(train[0][1].worst, 2.0);
   EXPECT_LE(train[0][0].worse, 10u);
   EXPECT_EQ(held[0][0].worse, 0u);
   EXPECT_LE(held[0][1].worse, 1u);
   EXPECT_LT(held[0][1].worst, 1.03);
+}
+
+// The sample rate: the benchmark's held-out seeds 100-119 logged at 100 Hz to 1 kHz (the encoder
+// log made outside omniloc that issue 20 describes is 1 kHz). The smoothness evidence's rates
+// are taken over 10 ms bins (SlipOptions::attribution_bin_s); on per-increment rates the rate
+// differences at 1 kHz are quantisation noise and the tempered posterior (fitted at 100 Hz)
+// names wrong wheels with confidence near 1.
+TEST(SlipAttribution, SampleRateDoesNotSharpenThePosterior) {
+  const data::Platform p = test::simPlatform();
+  struct Figures {
+    test::Reliability rel;
+    Score ratio;
+    size_t found = 0;
+  };
+  auto run = [&](double rate_hz, double bin_s) {
+    Figures f;
+    std::vector<test::Outcome> out;
+    for (unsigned seed = 100; seed < 120; ++seed) {
+      std::vector<test::SlipEvent> truth;
+      const test::SimLog sim = test::benchmarkLog(p, seed, truth, 0.015, rate_hz);
+      OdometryOptions o;
+      o.covariance = false;
+      o.slip.attribution_bin_s = bin_s;
+      const OdometryResult r = robustOdometry(p, sim.log, o);
+      for (const test::SlipEvent& e : truth)
+        if (const SlipInterval* iv = test::matchingInterval(r.slips, e)) out.push_back({iv->confidence, iv->wheel == e.wheel});
+      f.ratio.add(maxPositionError(sim.truth, r.trajectory) / test::plainMaxError(p, sim));
+    }
+    f.found = out.size();
+    f.rel = test::reliability(out, false);
+    std::printf("%4.0f Hz, %s: %zu detected, right %zu, ECE %.3f, wrong above 0.9: %zu; robust / plain %.3f (worst %.3f, "
+                "worse on %zu)\n",
+                rate_hz, bin_s > 0 ? "10 ms bins" : "per increment", f.found, f.rel.right, f.rel.ece, f.rel.sure_wrong,
+                f.ratio.mean(), f.ratio.worst, f.ratio.worse);
+    return f;
+  };
+  const Figures at100 = run(100, 0.01);
+  const Figures at500 = run(500, 0.01), at1k = run(1000, 0.01);
+  const Figures raw500 = run(500, 0.0), raw1k = run(1000, 0.0);
+  // Measured 2026-12-22 (detected, right, ECE, wrong above 0.9; robust / plain, worst, worse):
+  //   100 Hz                 72, 66, 0.026, 0; 0.292, 0.986, 0 (bins of one increment)
+  //   500 Hz, 10 ms bins     70, 65, 0.042, 0; 0.304, 0.971, 0
+  //   1 kHz, 10 ms bins      70, 64, 0.052, 0; 0.350, 0.903, 0
+  //   500 Hz, per increment  70, 37, 0.332, 16; 0.808, 1.661, 5
+  //   1 kHz, per increment   70, 25, 0.567, 34; 1.343, 4.052, 11
+  EXPECT_EQ(at100.rel.right, 66u);
+  for (const Figures* f : {&at500, &at1k}) {
+    EXPECT_GE(f->rel.right, static_cast<size_t>(0.85 * static_cast<double>(f->found)));
+    EXPECT_LT(f->rel.ece, 0.065);
+    EXPECT_EQ(f->rel.sure_wrong, 0u);
+    EXPECT_EQ(f->ratio.worse, 0u);
+    EXPECT_LT(f->ratio.mean(), 0.45);
+  }
+  EXPECT_GT(raw1k.rel.ece, 0.3);
+  EXPECT_GE(raw1k.rel.sure_wrong, 10u);
+  EXPECT_GT(raw500.rel.ece, 0.15);
 }
 
 // What perfect slip handling does to the same metric: the oracle knows every event's increments
@@ -329,9 +385,9 @@ TEST(SlipAttribution, PerfectSlipHandlingLosesWhereRadiusDriftCancelsSlip) {
                 nominal ? "nominal" : "1.5 % off", handled[nominal].mean(), handled[nominal].worst,
                 handled[nominal].worse, handled[nominal].logs, oracle[nominal].mean(), oracle[nominal].worst,
                 oracle[nominal].worse);
-  // Measured 2026-12-22 (seeds 120-399): radii 1.5 % off, robust (default gate 0.75) 0.285
-  // (worst 1.78) worse on 9 (every interval excluded: 0.287, worst 3.38, 9), perfect 0.249
-  // (worst 1.57) worse on 7; nominal radii, robust 0.097 (worst 1.30) worse on 2 (every
+  // Measured 2026-12-22 (seeds 120-399): radii 1.5 % off, robust (default gate 0.7) 0.276
+  // (worst 1.60) worse on 7 (every interval excluded: 0.287, worst 3.38, 9), perfect 0.249
+  // (worst 1.57) worse on 7; nominal radii, robust 0.095 (worst 1.30) worse on 2 (every
   // interval: 0.071, 1), perfect 0.0014 worse on none.
   EXPECT_GE(oracle[0].worse, 4u);
   EXPECT_LE(oracle[0].worse, 10u);

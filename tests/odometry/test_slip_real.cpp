@@ -108,7 +108,7 @@ TEST(SlipReal, SlipcheckCommandMatchesTheLibraryAndRefusesThreeWheels) {
 }
 
 // Slip handling on all 32 runs of the four sessions (uncalibrated, anchored, no alignment): max
-// position error of robustOdometry at the default gate (0.75, SlipSim.ExclusionGateChosenOnBothGenerators)
+// position error of robustOdometry at the default gate (0.7, SlipSim.ExclusionGateChosenOnBothGenerators)
 // and with every interval excluded, against plain least squares. Neither is never worse, which
 // is why replay keeps plain least squares unless --robust (docs/slip-real.md).
 TEST(SlipReal, RobustOdometryOnAllOmni4RunsAgainstPlainLeastSquares) {
@@ -117,7 +117,7 @@ TEST(SlipReal, RobustOdometryOnAllOmni4RunsAgainstPlainLeastSquares) {
   inertia.slip = inertia_mean.slip = SlipOptions::withInertia();
   inertia_mean.slip_refit = OdometryOptions::SlipRefit::kPosteriorMean;
   const OdometryOptions variants[4] = {OdometryOptions{}, every, inertia, inertia_mean};
-  const char* labels[4] = {"default gate 0.75", "every interval excluded", "inertia, gate 0.75", "inertia, posterior mean"};
+  const char* labels[4] = {"default gate", "every interval excluded", "inertia, default gate", "inertia, posterior mean"};
   double sum[4] = {0, 0, 0, 0}, worst[4] = {0, 0, 0, 0};
   size_t worse[4] = {0, 0, 0, 0}, runs = 0;
   for (const SessionFigures& f : kSessions) {
@@ -136,13 +136,13 @@ TEST(SlipReal, RobustOdometryOnAllOmni4RunsAgainstPlainLeastSquares) {
     std::printf("%s: mean ratio to plain %.4f, worst %.4f, worse on %zu of %zu runs\n", labels[v], sum[v] / runs,
                 worst[v], worse[v], runs);
   // Measured 2026-12-22 with the automatic noise model (learned on every run): default gate
-  // 0.9910, worst 1.0132, worse on 7 of 32; every interval 0.9909, 1.0210, 7; the inertia
+  // (0.7) 0.9911, worst 1.0132, worse on 7 of 32 (0.75: 0.9910); every interval 0.9909, 1.0210, 7; the inertia
   // evidence (SlipOptions::withInertia) 0.9917, 1.0223, 9 at the gate, 0.9922, 1.0199, 10 with
   // the posterior mean. With the nominal model: 0.9933, 1.0527, 6; 0.9885, 1.0685, 8; 0.9949,
   // 1.0310, 9; 0.9949, 1.0278, 10. On this robot every variant moves the error by a few per
   // cent of errors that calibration explains.
   ASSERT_EQ(runs, 32u);
-  EXPECT_NEAR(sum[0] / runs, 0.9910, 0.004);
+  EXPECT_NEAR(sum[0] / runs, 0.9911, 0.004);
   EXPECT_LT(worst[0], 1.017);
   EXPECT_LE(worse[0], 9u);
   EXPECT_GT(worst[1], worst[0]);

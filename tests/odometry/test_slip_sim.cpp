@@ -139,6 +139,19 @@ const sim::Interval* overlappingSlip(const SlipInterval& iv, const sim::SimResul
   return nullptr;
 }
 
+// `o` with truth's wheels: each interval's wheel that of the plant slip it overlaps (one-hot).
+OdometryOptions withTruthWheels(OdometryOptions o, const sim::SimResult& r) {
+  o.identify_slip_wheels = [&r](const DecodedEncoders&, std::vector<SlipInterval>& slips) {
+    for (SlipInterval& iv : slips) {
+      if (const sim::Interval* sl = overlappingSlip(iv, r)) iv.wheel = sl->index - 1;
+      iv.wheel_probability.assign(4, 0.0);
+      iv.wheel_probability[static_cast<size_t>(iv.wheel)] = 1.0;
+      iv.confidence = 1.0;
+    }
+  };
+  return o;
+}
+
 // The default noise model (automatic) keeps the nominal one on the physics simulator: its
 // encoders are quantisation and radius errors within the tolerance, which the nominal model
 // describes (SlipNoise.AutomaticKeepsTheNominalModelWhereItHolds: where it does not).
@@ -156,10 +169,10 @@ TEST(SlipSim, AutomaticNoiseIsNominalOnThePhysicsSimulator) {
 // Slip handling on the simulator's physics: the calibration scenario's four slip events,
 // encoders only, nominal parameters, with the plant's geometry set to the nominal one so that
 // the dead-reckoning error is the slip's (a radius error is calibration's job, no slip rule can
-// remove it; printed too). Excluding the named wheel of every interval (no confidence gate) at
-// least halves the max position error of plain least squares on seed 1 (on other seeds it does
-// not: SlipSim.SlipHandlingOnThePhysicsSimulatorOverSixSeeds; the default gate 0.75 leaves seed
-// 1's interval, confidence below it, to plain least squares).
+// remove it; printed too). Excluding the slipping wheel (truth's) at least halves the max
+// position error of plain least squares on seed 1. The encoder history names the wrong wheel of
+// this interval, at a confidence below the default gate, which keeps plain least squares there
+// (seeds 1-6: SlipSim.SlipHandlingOnThePhysicsSimulatorOverSixSeeds).
 TEST(SlipSim, ExcludingTheSlippingWheelHalvesTheDeadReckoningError) {
   OdometryOptions plain_opt, handled_opt;
   plain_opt.slip.enabled = false;
@@ -178,7 +191,14 @@ TEST(SlipSim, ExcludingTheSlippingWheelHalvesTheDeadReckoningError) {
   EXPECT_EQ(intervals, r.detectable_slips.size());
   EXPECT_GE(intervals, 1u);
   EXPECT_GT(plain, 2e-4);  // the slips do move plain least squares off
-  EXPECT_LE(handled, 0.5 * plain);
+  const double truth_wheel = maxSlipError(c, r, withTruthWheels(handled_opt, r)), gated = maxSlipError(c, r, {});
+  std::printf("truth's wheel excluded %.3f mm, the default gate %.3f mm\n", truth_wheel * 1e3, gated * 1e3);
+  // Measured 2026-12-22: plain 0.894 mm, truth's wheel 0.233 mm (0.26x), the named wheel 1.774 mm
+  // (1.98x: wrong since the smoothness evidence is binned at 10 ms; right before, on 5 ms rates),
+  // the default gate 0.894 mm; true radii: plain 24.51 mm, handled 23.13 mm.
+  EXPECT_LE(truth_wheel, 0.5 * plain);
+  EXPECT_NEAR(handled / plain, 1.98, 0.3);
+  EXPECT_LE(gated, plain * (1 + 1e-9));
   EXPECT_LE(handled_m, plain_m);
 }
 
@@ -201,10 +221,10 @@ TEST(SlipSim, SlipHandlingOnThePhysicsSimulatorOverSixSeeds) {
   variants[2].second.exclude_min_confidence = 0.9;
   variants[3].second.slip.noise = variants[4].second.slip.noise = SlipNoise::learned;
   variants[5].second.slip = SlipOptions::withSlipModels();
-  variants.emplace_back("default (gate 0.75)", OdometryOptions{});
+  variants.emplace_back("default (gate 0.7)", OdometryOptions{});
   variants.emplace_back("inertia, every interval", named);
   variants.back().second.slip = SlipOptions::withInertia();
-  variants.emplace_back("inertia, gate 0.75", OdometryOptions{});
+  variants.emplace_back("inertia, default gate", OdometryOptions{});
   variants.back().second.slip = SlipOptions::withInertia();
   variants.emplace_back("inertia, mean", mean);
   variants.back().second.slip = SlipOptions::withInertia();
@@ -227,16 +247,7 @@ TEST(SlipSim, SlipHandlingOnThePhysicsSimulatorOverSixSeeds) {
       std::printf(" %.2f", ratio);
       sum[v] += ratio / 6, worse[v] += ratio > 1, worst[v] = std::max(worst[v], ratio);
     }
-    // The named wheel's fit with truth's wheel (the plant slip the interval overlaps).
-    OdometryOptions oracle = named;
-    oracle.identify_slip_wheels = [&r](const DecodedEncoders&, std::vector<SlipInterval>& slips) {
-      for (SlipInterval& iv : slips) {
-        if (const sim::Interval* sl = overlappingSlip(iv, r)) iv.wheel = sl->index - 1;
-        iv.wheel_probability.assign(4, 0.0);
-        iv.wheel_probability[static_cast<size_t>(iv.wheel)] = 1.0;
-        iv.confidence = 1.0;
-      }
-    };
+    const OdometryOptions oracle = withTruthWheels(named, r);  // the plant slip each interval overlaps
     {  // the encoder history's names against truth's
       OdometryResult o;
       fusedOdometry(c.nominal, r.encoders, named, o);
@@ -254,36 +265,38 @@ TEST(SlipSim, SlipHandlingOnThePhysicsSimulatorOverSixSeeds) {
   for (size_t v = 0; v < variants.size(); ++v)
     std::printf("%-20s mean ratio to plain %.2f, worst %.2f, worse on %zu of 6\n", variants[v].first.c_str(), sum[v],
                 worst[v], worse[v]);
-  // Measured 2026-12-22, ratios for seeds 1-6:
-  //   default (gate 0.75) 1.00 on every seed (no interval reaches 0.75)
+  // Measured 2026-12-22 (smoothness rates binned at 10 ms), ratios for seeds 1-6:
+  //   default (gate 0.7) 1.00 0.30 1.00 1.00 1.00 1.00 (mean 0.88, never worse)
   //   inertia variants: below
-  //   named, every interval 0.26 2.01 2.21 1.67 0.32 0.45 (mean 1.15, worse on 3)
-  //   posterior mean  0.93 1.26 0.94 1.17 0.55 0.64 (0.91, 2)
-  //   gate 0.9        1.00 on every seed (never worse, no gain)
-  //   learned, named  2.03 1.18 1.41 1.36 0.30 0.13 (1.07, 4)
-  //   learned, mean   1.24 0.71 0.78 1.19 0.76 0.46 (0.85, 2)
-  //   slip models     1.42 1.63 1.20 1.47 1.43 1.43 (1.43, 6; with the preset fitted on nominal-model
-  //                   intervals, tau 0.62, beta 0.035, pi 0.97: 1.42 1.63 1.62 1.47 1.43 1.43, 1.50)
-  //   gates 0.5 / 0.6 / 0.7 / 0.8, named: mean 1.06 / 1.09 / 1.01 / 1.00, worse on 3 / 3 / 1 / 0;
-  //   with the mean: 0.99 / 1.02 / 0.99 / 1.00, worse on 2 / 2 / 0 / 0 (no gate gains)
+  //   named, every interval 1.98 0.49 2.03 0.40 1.04 0.45 (mean 1.07, worse on 3)
+  //   posterior mean  1.06 0.30 1.39 0.74 0.79 0.39 (0.78, 2)
+  //   gate 0.9        1.00 0.59 1.00 1.00 1.00 1.00 (0.93, never worse)
+  //   learned, named  2.11 0.46 1.87 1.50 0.16 0.15 (1.04, 3)
+  //   learned, mean   1.63 0.38 1.30 0.83 0.77 0.30 (0.87, 2)
+  //   slip models     1.39 0.77 1.34 0.85 1.28 1.43 (1.18, 4)
+  //   gates 0.5 / 0.6 / 0.7 / 0.8, named: mean 0.87 / 0.83 / 0.88 / 0.93, worse on 1 / 1 / 0 / 0;
+  //   with the mean: 0.79 / 0.79 / 0.88 / 0.93, worse on 1 / 1 / 0 / 0
   //   true wheels     0.26 0.14 0.70 0.40 0.19 0.45 (0.36, never worse): the exclusion is right,
-  //                   the names are not: 7 of 16 right at a mean confidence of 0.50 (the
-  //                   posterior says it cannot tell; the named fit bets anyway)
+  //                   the names less so: 10 of 16 right at a mean confidence of 0.50
+  // Per-increment rates (before the 10 ms bins; the plant logs at 200 Hz): named 1.15, worse on
+  // 3; posterior mean 0.91, 2; slip models 1.43, 6; 7 of 16 named right; gate 0.75 1.00.
   EXPECT_EQ(worse[0], 3u);
-  EXPECT_NEAR(sum[0], 1.15, 0.15);
+  EXPECT_NEAR(sum[0], 1.07, 0.15);
   EXPECT_EQ(worse[1], 2u);
-  EXPECT_NEAR(sum[1], 0.91, 0.12);
+  EXPECT_NEAR(sum[1], 0.78, 0.12);
   EXPECT_LT(worst[1], worst[0]);
-  EXPECT_EQ(worse[5], 6u);
-  EXPECT_NEAR(sum[5], 1.43, 0.2);
+  EXPECT_EQ(worse[5], 4u);
+  EXPECT_NEAR(sum[5], 1.18, 0.2);
   EXPECT_LT(oracle_worst, 0.85);
   EXPECT_EQ(named_intervals, 16u);
-  EXPECT_LE(named_right, 9u);
+  EXPECT_GE(named_right, 9u);
+  EXPECT_LE(named_right, 11u);
   EXPECT_LT(oracle_sum, 0.45);
   EXPECT_LE(worst[6], 1.0 + 1e-9);
+  EXPECT_NEAR(sum[6], 0.88, 0.08);
   // The inertia evidence (fitted on seeds 101-120, SlipSim.InertiaEvidenceFittedOnOtherPhysicsSeeds):
-  // every interval 0.26 0.14 1.68 0.40 0.19 0.45 (0.52, worse on 1); gate 0.75 0.26 0.30 0.99
-  // 0.40 0.23 0.45 (0.44, never worse); posterior mean 0.24 0.11 0.87 0.34 0.20 0.45 (0.37,
+  // every interval 0.26 0.14 1.68 0.40 0.19 0.45 (0.52, worse on 1); default gate 0.26 0.30 0.99
+  // 0.40 0.23 0.45 (0.44, never worse); posterior mean 0.24 0.11 0.88 0.34 0.20 0.45 (0.37,
   // never worse; truth's wheels 0.36).
   EXPECT_EQ(worse[8], 0u);
   EXPECT_LT(sum[8], 0.55);
@@ -337,17 +350,21 @@ TEST(SlipSim, ExclusionGateChosenOnBothGenerators) {
   ASSERT_LT(chosen, G);
   std::printf("chosen gate %.2f\n", gates[chosen]);
   // Measured 2026-12-22 (physics 1-6 | kinematic 120-399 | physics 7-12 | kinematic 100-119):
-  //   0     1.153 2.206 3 | 0.287 3.377 9 | 1.134 2.059 4 | 0.285 0.986 0
-  //   0.7   1.006 1.034 1 | 0.281 2.710 8 | 0.896 1.000 0 | 0.292 0.986 0
-  //   0.75  1.000 1.000 0 | 0.285 1.775 9 | 0.896 1.000 0 | 0.291 0.986 0   (chosen)
-  //   0.8   1.000 1.000 0 | 0.292 1.775 10 | 0.948 1.000 0 | 0.291 0.986 0
-  //   0.9   1.000 1.000 0 | 0.299 1.775 10 | 0.939 1.000 0 | 0.295 0.986 0
+  //   0     1.065 2.025 3 | 0.277 1.597 9 | 0.939 1.734 2 | 0.285 0.986 0
+  //   0.6   0.830 1.230 1 | 0.276 1.597 6 | 0.800 1.062 1 | 0.292 0.986 0
+  //   0.7   0.884 1.000 0 | 0.276 1.597 7 | 0.791 1.062 1 | 0.292 0.986 0   (chosen)
+  //   0.75  0.932 1.000 0 | 0.283 1.775 8 | 0.791 1.062 1 | 0.291 0.986 0
+  //   0.9   0.932 1.000 0 | 0.297 1.775 9 | 0.949 1.062 1 | 0.295 0.986 0
+  // Before the smoothness rates were binned at 10 ms (the plant logs at 200 Hz) the rule chose
+  // 0.75: physics 1-6 1.000, held out 0.896, never worse. Now every gate from 0.6 up is worse
+  // than plain on one held-out physics seed (1.062).
   EXPECT_EQ(gates[chosen], OdometryOptions{}.exclude_min_confidence);
-  EXPECT_EQ(phys_held[chosen].worse, 0u);
-  EXPECT_NEAR(phys_held[chosen].mean(), 0.896, 0.06);
+  EXPECT_LE(phys_held[chosen].worse, 1u);
+  EXPECT_LT(phys_held[chosen].worst, 1.1);
+  EXPECT_NEAR(phys_held[chosen].mean(), 0.791, 0.06);
   EXPECT_EQ(kin_held[chosen].worse, 0u);
   EXPECT_LT(kin_held[chosen].mean(), 0.33);
-  EXPECT_GT(phys_train[0].worst, 2.0);  // ungated, a wrong name doubles the error
+  EXPECT_GT(phys_train[0].worst, 1.8);  // ungated, a wrong name doubles the error
 }
 
 // Physics events: the detected intervals of the calibration scenario on seeds [from, to), with
@@ -415,13 +432,13 @@ TEST(SlipSim, InertiaEvidenceFittedOnOtherPhysicsSeeds) {
                   v ? "inertia" : "default", s == 0 ? "physics 1-12" : s == 1 ? "kinematic 100-119" : "physics 101-120",
                   a[v][s].events, a[v][s].right, a[v][s].nll, a[v][s].ece, a[v][s].sure_wrong);
   }
-  // Measured 2026-12-22: fit tau 0.02, gamma 4, rho 1 (NLL 0.1987; default 0.9169). Held out,
-  // physics 1-12: right 76 of 83 (default 57), NLL 0.2612 (0.9206), ECE 0.032 (0.053), none
-  // wrong above 0.9 (1); kinematic 100-119: right 27 of 72 (66), 31 wrong above 0.9 (0).
+  // Measured 2026-12-22: fit tau 0.02, gamma 4, rho 1 (NLL 0.1947; default 0.6728). Held out,
+  // physics 1-12: right 76 of 83 (default 62), NLL 0.2598 (0.7566), ECE 0.045 (0.097), none
+  // wrong above 0.9 (0); kinematic 100-119: right 27 of 72 (66), 31 wrong above 0.9 (0).
   EXPECT_GE(a[1][0].right, 70u);
-  EXPECT_LE(a[0][0].right, 62u);
+  EXPECT_LE(a[0][0].right, 67u);
   EXPECT_LT(a[1][0].nll, 0.33);
-  EXPECT_LT(a[1][0].ece, 0.045);
+  EXPECT_LT(a[1][0].ece, 0.055);
   EXPECT_EQ(a[1][0].sure_wrong, 0u);
   EXPECT_LE(a[1][1].right, 35u);  // out of its model: not the default
   EXPECT_GE(a[1][1].sure_wrong, 20u);
@@ -543,15 +560,15 @@ TEST(SlipSim, AttributionEvidenceChosenPerRecordingDoesNotSeparate) {
     }
   // Measured 2026-12-22: a fits 1.56 +- 0.62 (slipping), 0.14 +- 1.05 (others), 0.44 +- 2.07
   // (kinematic). Inertia chosen on 51 of 60 / 20 of 24 physics recordings, 85 of 280 / 6 of 20
-  // kinematic ones. Held out: physics 69 of 83 right (smoothness 57, the inertia preset
-  // everywhere 76); kinematic 58 of 72, ECE 0.123, 7 wrong above 0.9 (smoothness 66, 0.026, 0):
+  // kinematic ones. Held out: physics 73 of 83 right, ECE 0.034 (smoothness 62, 0.097; the
+  // inertia preset everywhere 76); kinematic 58 of 72, ECE 0.123, 7 wrong above 0.9 (smoothness 66, 0.026, 0):
   // a handful of intervals per recording does not tell the two kinds of slip apart, and the
   // kinematic benchmark's acceptance (ECE 0.05, none wrong above 0.9) fails. So not built.
   EXPECT_GE(inertia[0][1], 17u);
   EXPECT_GE(inertia[1][0], 60u);
   EXPECT_GE(inertia[1][1], 4u);
-  EXPECT_GE(r[0][0].right, 64u);
-  EXPECT_LE(r[0][0].right, 74u);
+  EXPECT_GE(r[0][0].right, 68u);
+  EXPECT_LE(r[0][0].right, 78u);
   EXPECT_GT(r[1][0].ece, 0.09);
   EXPECT_GE(r[1][0].sure_wrong, 5u);
   EXPECT_LT(r[1][1].ece, 0.035);

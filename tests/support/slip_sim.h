@@ -184,10 +184,11 @@ inline std::vector<SlipEvent> drawEvents(std::mt19937& rng) {
   return ev;
 }
 
-// Seed s of the benchmark: a 60 s log, radii 1.5 % off (radius_sigma), speeds drawn, four
-// events. Everything but the radii is the same whatever radius_sigma.
+// Seed s of the benchmark: a 60 s log at rate_hz (100 Hz, the rate tau was fitted at), radii
+// 1.5 % off (radius_sigma), speeds drawn, four events. Everything but the radii is the same
+// whatever radius_sigma.
 inline SimLog benchmarkLog(const data::Platform& p, unsigned seed, std::vector<SlipEvent>& events,
-                          double radius_sigma = 0.015) {
+                          double radius_sigma = 0.015, double rate_hz = 100) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> U(0.0, 1.0);
   SimOptions o;
@@ -196,6 +197,8 @@ inline SimLog benchmarkLog(const data::Platform& p, unsigned seed, std::vector<S
   o.speed_m_s = 0.1 + 0.4 * U(rng);
   o.yaw_rate_rad_s = 0.1 + 0.5 * U(rng);
   o.slips = events = drawEvents(rng);
+  o.rate_hz = rate_hz;
+  o.substeps = std::max(1, static_cast<int>(std::lround(1000 / rate_hz)));  // 1 kHz integration
   return simulate(p, o);
 }
 

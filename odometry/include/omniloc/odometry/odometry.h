@@ -41,10 +41,10 @@ struct OdometryOptions {
   SlipOptions slip;                   // slip.enabled = false: plain least squares
   bool exclude_slipping_wheel = true; // re-fit from the other wheels inside slip intervals
   // ... only for intervals whose wheel confidence reaches this (others: plain least squares,
-  // the covariance still spread over the hypotheses). 0.75: the gate with the lowest mean error
+  // the covariance still spread over the hypotheses). 0.7: the gate with the lowest mean error
   // on the kinematic generator's training seeds among those never worse than plain least
   // squares on the physics simulator's seeds 1-6 (docs/slip-real.md).
-  double exclude_min_confidence = 0.75;
+  double exclude_min_confidence = 0.7;
   // Which re-fit (slip_handling): the named wheel's leave-one-out fit, or the posterior mean
   // over the hypotheses "wheel h slipped", xi = sum_h p_h J_(-h)^+ dtheta. With one redundant
   // wheel plain least squares is the same mean with weights n_h^2 (the prior: 1/4 each on the
