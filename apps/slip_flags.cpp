@@ -41,7 +41,7 @@ void addSlipFlags(CLI::App* cmd, odometry::SlipOptions& slip) {
          "Evidence that names the slipping wheel (odometry/slip.h, docs/slip-real.md): smoothness = the\n"
          "wheel rates' leave-one-out roughness (calibrated on spins, skids and creeps of any timing); models =\n"
          "plus explicit loss and burst models; inertia = a wheel that lost traction does not follow the body's\n"
-         "acceleration (fitted on the physics simulator's traction losses; at chance on slips that ignore it)")
+         "acceleration (fitted on the physics simulator's traction losses; often wrong on slips that ignore it)")
       ->check(CLI::IsMember({"smoothness", "models", "inertia"}).description(""))
       ->type_name("smoothness|models|inertia")
       ->default_str("smoothness");

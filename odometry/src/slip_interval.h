@@ -150,40 +150,54 @@ inline Eigen::Index changePointEnd(const WindowTest& test, Eigen::Index k2, Eige
   return b;
 }
 
+// Bins of B = round(attribution_bin_s / dt) increments (at least one) from `lo` on: the
+// attribution evidence's time step, so that it does not sharpen with the sample rate.
+inline Eigen::Index evidenceBin(const WindowTest& test) {
+  return std::max<Eigen::Index>(1, std::lround(test.options.attribution_bin_s / test.dt_med));
+}
+
 // Residual-shape and inertia evidence of slip.h over the interval's increments [a, b]
-// (decoding-excluded samples too: a stuck counter is a skid's clearest sign).
+// (decoding-excluded samples too: a stuck counter is a skid's clearest sign), in bins
+// (evidenceBin; the last may be shorter): j below is a bin, s_j and d_j its sums.
 // Shape: the cumulative residual C_j = sum s over a..j against the loss model C = -k n_i R_i
 // (R_i wheel i's rigid turn, T_i - C / n_i, since a; 0 <= k <= 1) and the burst model
 // C = c (t_j - t_(a-1)). Inertia: per wheel i the correlation of its slip increments s_j / n_i
 // with the change of its rigid turn d_j,i - s_j / n_i. Fills iv.loss_log_rss, iv.burst_log_rss,
-// iv.residual_samples and iv.inertia_corr.
+// iv.residual_samples (M, the bins) and iv.inertia_corr.
 inline void residualEvidence(const DecodedEncoders& dec, const WindowTest& test, Eigen::Index a, Eigen::Index b,
                              SlipInterval& iv) {
   const double* n = test.model().n;
   const double* d = dec.dtheta.data();
+  const Eigen::Index B = evidenceBin(test);
   double C = 0, T[4] = {0, 0, 0, 0}, sCt = 0, stt = 0, sCC = 0, sCR[4] = {0, 0, 0, 0}, sRR[4] = {0, 0, 0, 0};
   double sx[4] = {0, 0, 0, 0}, xx[4] = {0, 0, 0, 0}, ss[4] = {0, 0, 0, 0}, R_prev[4] = {0, 0, 0, 0};
   const double t0 = dec.t_s[static_cast<size_t>(a - 1)];
-  for (Eigen::Index j = a; j <= b; ++j) {
-    const double r = test.model().residual(d + 4 * j);
+  Eigen::Index bins = 0;
+  for (Eigen::Index j0 = a; j0 <= b; j0 += B, ++bins) {
+    const Eigen::Index j1 = std::min(b, j0 + B - 1);
+    double r = 0, dj[4] = {0, 0, 0, 0};
+    for (Eigen::Index j = j0; j <= j1; ++j) {
+      r += test.model().residual(d + 4 * j);
+      for (int i = 0; i < 4; ++i) dj[i] += d[4 * j + i];
+    }
     C += r;
-    for (int i = 0; i < 4; ++i) T[i] += d[4 * j + i];
-    const double t = dec.t_s[static_cast<size_t>(j)] - t0;
+    for (int i = 0; i < 4; ++i) T[i] += dj[i];
+    const double t = dec.t_s[static_cast<size_t>(j1)] - t0;
     sCt += C * t, stt += t * t, sCC += C * C;
     for (int i = 0; i < 4; ++i) {
       if (std::abs(n[i]) < 1e-9) continue;
       const double R = T[i] - C / n[i];
       sCR[i] += C * R, sRR[i] += R * R;
-      const double si = r / n[i], Rj = d[4 * j + i] - si;
-      if (j > a) {
+      const double si = r / n[i], Rj = dj[i] - si;
+      if (j0 > a) {
         const double x = Rj - R_prev[i];
         sx[i] += si * x, xx[i] += x * x, ss[i] += si * si;
       }
       R_prev[i] = Rj;
     }
   }
-  iv.residual_samples = static_cast<double>(b - a + 1);
-  // No fit is better than quantisation: q^2/6 per increment (the model at rest).
+  iv.residual_samples = static_cast<double>(bins);
+  // No fit is better than quantisation: q^2/6 per bin (the model at rest; a bin's sum telescopes).
   const double kFloor = iv.residual_samples * test.model().noiseVariance(0.0);
   iv.burst_log_rss = std::log(std::max(sCC - (stt > 0 ? sCt * sCt / stt : 0.0), kFloor));
   iv.loss_log_rss.assign(4, std::numeric_limits<double>::infinity());
@@ -197,13 +211,13 @@ inline void residualEvidence(const DecodedEncoders& dec, const WindowTest& test,
 }
 
 // Leave-one-out roughness of the wheel rates over increments [lo, hi] (slip.h), the rates taken
-// over bins of B = round(attribution_bin_s / dt) increments (the last bin may be shorter): fills
+// over bins (evidenceBin; the last may be shorter): fills
 // iv.wheel_log_likelihood, -(m/2) log R_i.
 inline void roughness(const DecodedEncoders& dec, const WindowTest& test, Eigen::Index lo, Eigen::Index hi,
                       SlipInterval& iv) {
   const double* n = test.model().n;
   const double* d = dec.dtheta.data();
-  const Eigen::Index B = std::max<Eigen::Index>(1, std::lround(test.options.attribution_bin_s / test.dt_med));
+  const Eigen::Index B = evidenceBin(test);
   double R[4] = {0, 0, 0, 0};
   double prev_w[4] = {0, 0, 0, 0}, prev_sig = 0;
   int m = 0;

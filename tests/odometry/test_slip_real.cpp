@@ -137,7 +137,7 @@ TEST(SlipReal, RobustOdometryOnAllOmni4RunsAgainstPlainLeastSquares) {
                 worst[v], worse[v], runs);
   // Measured 2026-12-22 with the automatic noise model (learned on every run): default gate
   // (0.7) 0.9911, worst 1.0132, worse on 7 of 32 (0.75: 0.9910); every interval 0.9909, 1.0210, 7; the inertia
-  // evidence (SlipOptions::withInertia) 0.9917, 1.0223, 9 at the gate, 0.9922, 1.0199, 10 with
+  // evidence (SlipOptions::withInertia) 0.9919, 1.0223, 9 at the gate, 0.9922, 1.0189, 10 with
   // the posterior mean. With the nominal model: 0.9933, 1.0527, 6; 0.9885, 1.0685, 8; 0.9949,
   // 1.0310, 9; 0.9949, 1.0278, 10. On this robot every variant moves the error by a few per
   // cent of errors that calibration explains.
@@ -146,7 +146,7 @@ TEST(SlipReal, RobustOdometryOnAllOmni4RunsAgainstPlainLeastSquares) {
   EXPECT_LT(worst[0], 1.017);
   EXPECT_LE(worse[0], 9u);
   EXPECT_GT(worst[1], worst[0]);
-  EXPECT_NEAR(sum[2] / runs, 0.9917, 0.004);
+  EXPECT_NEAR(sum[2] / runs, 0.9919, 0.004);
   EXPECT_LT(worst[2], 1.028);
 }
 

@@ -273,20 +273,20 @@ TEST(SlipSim, SlipHandlingOnThePhysicsSimulatorOverSixSeeds) {
   //   gate 0.9        1.00 0.59 1.00 1.00 1.00 1.00 (0.93, never worse)
   //   learned, named  2.11 0.46 1.87 1.50 0.16 0.15 (1.04, 3)
   //   learned, mean   1.63 0.38 1.30 0.83 0.77 0.30 (0.87, 2)
-  //   slip models     1.39 0.77 1.34 0.85 1.28 1.43 (1.18, 4)
+  //   slip models     1.39 0.49 1.34 0.85 1.28 0.45 (0.97, 3)
   //   gates 0.5 / 0.6 / 0.7 / 0.8, named: mean 0.87 / 0.83 / 0.88 / 0.93, worse on 1 / 1 / 0 / 0;
   //   with the mean: 0.79 / 0.79 / 0.88 / 0.93, worse on 1 / 1 / 0 / 0
   //   true wheels     0.26 0.14 0.70 0.40 0.19 0.45 (0.36, never worse): the exclusion is right,
   //                   the names less so: 10 of 16 right at a mean confidence of 0.50
-  // Per-increment rates (before the 10 ms bins; the plant logs at 200 Hz): named 1.15, worse on
-  // 3; posterior mean 0.91, 2; slip models 1.43, 6; 7 of 16 named right; gate 0.75 1.00.
+  // Per-increment evidence (before the 10 ms bins; the plant logs at 200 Hz): named 1.15, worse
+  // on 3; posterior mean 0.91, 2; slip models 1.43, 6; 7 of 16 named right; gate 0.75 1.00.
   EXPECT_EQ(worse[0], 3u);
   EXPECT_NEAR(sum[0], 1.07, 0.15);
   EXPECT_EQ(worse[1], 2u);
   EXPECT_NEAR(sum[1], 0.78, 0.12);
   EXPECT_LT(worst[1], worst[0]);
-  EXPECT_EQ(worse[5], 4u);
-  EXPECT_NEAR(sum[5], 1.18, 0.2);
+  EXPECT_EQ(worse[5], 3u);
+  EXPECT_NEAR(sum[5], 0.97, 0.15);
   EXPECT_LT(oracle_worst, 0.85);
   EXPECT_EQ(named_intervals, 16u);
   EXPECT_GE(named_right, 9u);
@@ -295,13 +295,13 @@ TEST(SlipSim, SlipHandlingOnThePhysicsSimulatorOverSixSeeds) {
   EXPECT_LE(worst[6], 1.0 + 1e-9);
   EXPECT_NEAR(sum[6], 0.88, 0.08);
   // The inertia evidence (fitted on seeds 101-120, SlipSim.InertiaEvidenceFittedOnOtherPhysicsSeeds):
-  // every interval 0.26 0.14 1.68 0.40 0.19 0.45 (0.52, worse on 1); default gate 0.26 0.30 0.99
-  // 0.40 0.23 0.45 (0.44, never worse); posterior mean 0.24 0.11 0.88 0.34 0.20 0.45 (0.37,
-  // never worse; truth's wheels 0.36).
-  EXPECT_EQ(worse[8], 0u);
+  // every interval 0.26 0.39 1.29 0.40 0.19 0.45 (0.50, worse on 1); default gate 0.26 0.30 1.29
+  // 0.40 0.19 0.45 (0.48, 1); posterior mean 0.24 0.20 1.12 0.38 0.16 0.43 (0.42, 1; truth's
+  // wheels 0.36). Per-increment (before the bins): 0.52, 1; 0.44, never worse; 0.37, never.
+  EXPECT_LE(worse[8], 1u);
   EXPECT_LT(sum[8], 0.55);
-  EXPECT_EQ(worse[9], 0u);
-  EXPECT_LT(sum[9], 0.45);
+  EXPECT_LE(worse[9], 1u);
+  EXPECT_LT(sum[9], 0.48);
 }
 
 // The default confidence gate (OdometryOptions::exclude_min_confidence), chosen on two
@@ -369,15 +369,20 @@ TEST(SlipSim, ExclusionGateChosenOnBothGenerators) {
 
 // Physics events: the detected intervals of the calibration scenario on seeds [from, to), with
 // the plant's geometry and with nominal geometry, each with the wheel of the plant slip it
-// overlaps (intervals overlapping none are left out).
-std::vector<std::pair<SlipInterval, int>> physicsEvents(int from, int to) {
+// overlaps (intervals overlapping none are left out); encoders logged at rate_hz (the
+// scenario's 200 Hz by default), the evidence in bins of bin_s.
+std::vector<std::pair<SlipInterval, int>> physicsEvents(int from, int to, double rate_hz = 0, double bin_s = 0.01) {
   std::vector<std::pair<SlipInterval, int>> events;
+  OdometryOptions opt;
+  opt.slip.attribution_bin_s = bin_s;
   for (int seed = from; seed < to; ++seed)
     for (bool nominal : {false, true}) {
-      const sim::ScenarioConfig c0 = sim::makeScenario("calibration", seed), c = nominal ? nominalGeometry(c0) : c0;
+      const sim::ScenarioConfig c0 = sim::makeScenario("calibration", seed);
+      sim::ScenarioConfig c = nominal ? nominalGeometry(c0) : c0;
+      if (rate_hz > 0) c.encoders.rate_hz = rate_hz;
       const sim::SimResult r = sim::simulate(c);
       OdometryResult o;
-      fusedOdometry(c.nominal, r.encoders, OdometryOptions{}, o);
+      fusedOdometry(c.nominal, r.encoders, opt, o);
       for (const SlipInterval& iv : o.slips)
         if (const sim::Interval* sl = overlappingSlip(iv, r)) events.emplace_back(iv, sl->index - 1);
     }
@@ -432,21 +437,45 @@ TEST(SlipSim, InertiaEvidenceFittedOnOtherPhysicsSeeds) {
                   v ? "inertia" : "default", s == 0 ? "physics 1-12" : s == 1 ? "kinematic 100-119" : "physics 101-120",
                   a[v][s].events, a[v][s].right, a[v][s].nll, a[v][s].ece, a[v][s].sure_wrong);
   }
-  // Measured 2026-12-22: fit tau 0.02, gamma 4, rho 1 (NLL 0.1947; default 0.6728). Held out,
-  // physics 1-12: right 76 of 83 (default 62), NLL 0.2598 (0.7566), ECE 0.045 (0.097), none
-  // wrong above 0.9 (0); kinematic 100-119: right 27 of 72 (66), 31 wrong above 0.9 (0).
+  // Measured 2026-12-22 (evidence in 10 ms bins): fit tau 0.1, gamma 6, rho 0.9 (NLL 0.2900;
+  // default 0.6728). Held out, physics 1-12: right 74 of 83 (default 62), NLL 0.2815 (0.7566),
+  // ECE 0.062 (0.097), one wrong above 0.9 (0); kinematic 100-119: right 50 of 72 (66), ECE
+  // 0.214, 7 wrong above 0.9 (0). On per-increment evidence (the plant's 5 ms) the fit was tau
+  // 0.02, gamma 4, rho 1: physics 76, ECE 0.032, none; kinematic 27, 31 wrong above 0.9; and at
+  // a 1 kHz log it named 4 of 83 physics intervals right (binned: 72).
   EXPECT_GE(a[1][0].right, 70u);
   EXPECT_LE(a[0][0].right, 67u);
   EXPECT_LT(a[1][0].nll, 0.33);
-  EXPECT_LT(a[1][0].ece, 0.055);
-  EXPECT_EQ(a[1][0].sure_wrong, 0u);
-  EXPECT_LE(a[1][1].right, 35u);  // out of its model: not the default
-  EXPECT_GE(a[1][1].sure_wrong, 20u);
+  EXPECT_LT(a[1][0].ece, 0.075);
+  EXPECT_LE(a[1][0].sure_wrong, 1u);
+  EXPECT_LE(a[1][1].right, 58u);  // out of its model: not the default
+  EXPECT_GE(a[1][1].sure_wrong, 4u);
   EXPECT_EQ(fit.attribution_temperature, SlipOptions::withInertia().attribution_temperature);
   EXPECT_EQ(fit.inertia_weight, SlipOptions::withInertia().inertia_weight);
   EXPECT_EQ(fit.inertia_prior, SlipOptions::withInertia().inertia_prior);
 }
 
+
+// The logging rate: the held-out physics seeds 1-12 logged at 1 kHz instead of 200 Hz. The
+// evidence in 10 ms bins (SlipOptions::attribution_bin_s) names the wheels about as at 200 Hz;
+// per increment the inertia evidence (fitted at 200 Hz) names almost none right.
+TEST(SlipSim, EvidenceDoesNotSharpenWithTheLoggingRate) {
+  auto fast = physicsEvents(1, 13, 1000), raw = physicsEvents(1, 13, 1000, 0.0);
+  const Attribution s = attribution(fast, SlipOptions{}), in = attribution(fast, SlipOptions::withInertia());
+  const Attribution raw_in = attribution(raw, SlipOptions::withInertia());
+  std::printf("1 kHz, 10 ms bins: %zu events; smoothness right %zu (ECE %.3f, %zu wrong above 0.9), inertia right %zu "
+              "(ECE %.3f, %zu); per increment, inertia right %zu of %zu (ECE %.3f, %zu)\n",
+              s.events, s.right, s.ece, s.sure_wrong, in.right, in.ece, in.sure_wrong, raw_in.right, raw_in.events,
+              raw_in.ece, raw_in.sure_wrong);
+  // Measured 2026-12-22: 83 events; smoothness 66 (ECE 0.159, none), inertia 72 (0.090, none);
+  // per increment inertia 14 of 83 (0.431, 2; with the per-increment fit tau 0.02, gamma 4,
+  // rho 1: 4 of 83). At 200 Hz: smoothness 62, inertia 74.
+  EXPECT_EQ(s.events, 83u);
+  EXPECT_GE(s.right, 60u);
+  EXPECT_GE(in.right, 66u);
+  EXPECT_LE(in.sure_wrong, 1u);
+  EXPECT_LE(raw_in.right, 25u);
+}
 
 // Choosing the evidence from the recording itself (smoothness or inertia, issue 20), measured and
 // not built. Per interval a_i = -sqrt(M) c_i (the inertia evidence's argument, slip.h). Fitted on
@@ -455,7 +484,7 @@ TEST(SlipSim, InertiaEvidenceFittedOnOtherPhysicsSeeds) {
 // "slips of any timing" sums over its intervals log((1/4) sum_w f1(a_w) prod_(i != w) f0(a_i)) -
 // sum_i log fk(a_i); above 0: inertia. Held out: physics seeds 1-12 (both geometries) and the
 // benchmark's seeds 100-119.
-TEST(SlipSim, AttributionEvidenceChosenPerRecordingDoesNotSeparate) {
+TEST(SlipSim, AttributionEvidenceChosenPerRecordingFailsTheBenchmark) {
   struct Recording {
     bool physics = false, training = false;
     std::vector<SlipInterval> intervals;
@@ -558,19 +587,20 @@ TEST(SlipSim, AttributionEvidenceChosenPerRecordingDoesNotSeparate) {
                   v ? "smoothness alone" : "chosen per recording", out.size(), r[g][v].right, r[g][v].ece,
                   r[g][v].sure_wrong);
     }
-  // Measured 2026-12-22: a fits 1.56 +- 0.62 (slipping), 0.14 +- 1.05 (others), 0.44 +- 2.07
-  // (kinematic). Inertia chosen on 51 of 60 / 20 of 24 physics recordings, 85 of 280 / 6 of 20
-  // kinematic ones. Held out: physics 73 of 83 right, ECE 0.034 (smoothness 62, 0.097; the
-  // inertia preset everywhere 76); kinematic 58 of 72, ECE 0.123, 7 wrong above 0.9 (smoothness 66, 0.026, 0):
-  // a handful of intervals per recording does not tell the two kinds of slip apart, and the
-  // kinematic benchmark's acceptance (ECE 0.05, none wrong above 0.9) fails. So not built.
-  EXPECT_GE(inertia[0][1], 17u);
-  EXPECT_GE(inertia[1][0], 60u);
-  EXPECT_GE(inertia[1][1], 4u);
+  // Measured 2026-12-22 (evidence in 10 ms bins): a fits 0.89 +- 0.57 (slipping), -0.37 +- 0.78
+  // (others), 0.44 +- 2.07 (kinematic). Inertia chosen on 59 of 60 / 24 of 24 physics
+  // recordings, 38 of 280 / 3 of 20 kinematic ones. Held out: physics 74 of 83 right, ECE 0.062,
+  // one wrong above 0.9 (smoothness 62, 0.097, none); kinematic 64 of 72, ECE 0.054, one wrong
+  // above 0.9 (smoothness 66, 0.026, none). The kinematic benchmark's acceptance (ECE at most
+  // 0.05, none wrong above 0.9) fails, narrowly, so not built. (On per-increment evidence:
+  // 20 of 24 / 6 of 20 chosen; kinematic 58 of 72, ECE 0.123, 7 wrong above 0.9.)
+  EXPECT_GE(inertia[0][1], 21u);
+  EXPECT_GE(inertia[1][0], 25u);
+  EXPECT_GE(inertia[1][1], 2u);
   EXPECT_GE(r[0][0].right, 68u);
   EXPECT_LE(r[0][0].right, 78u);
-  EXPECT_GT(r[1][0].ece, 0.09);
-  EXPECT_GE(r[1][0].sure_wrong, 5u);
+  EXPECT_GT(r[1][0].ece, 0.04);
+  EXPECT_GE(r[1][0].sure_wrong, 1u);
   EXPECT_LT(r[1][1].ece, 0.035);
 }
 

@@ -45,11 +45,12 @@
 // the wheels apart by shape there, and none does.
 // - Inertia (opt-in, SlipOptions::withInertia): a wheel that lost traction is not carried by
 //   the floor, so it does not follow the body's acceleration and its slip opposes the change of
-//   its rigid turn. c_i = corr(s_j / n_i, Delta R_j) over the interval's increments (R_j = d_j,i
-//   - s_j / n_i), and p_i is multiplied by rho 4 softmax(-gamma sqrt(M) c)_i + 1 - rho. On the
-//   physics simulator's traction losses it names 76 of 83 held-out intervals right (smoothness
-//   alone: 57); on slips whose timing ignores the body's motion (the kinematic benchmark) it
-//   names them at chance, confidently, so it is not the default (docs/slip-real.md).
+//   its rigid turn. c_i = corr(s_j / n_i, Delta R_j) over the interval's bins j of
+//   attribution_bin_s (M of them; R_j = d_j,i - s_j / n_i), and p_i is multiplied by
+//   rho 4 softmax(-gamma sqrt(M) c)_i + 1 - rho. On the physics simulator's traction losses it
+//   names 74 of 83 held-out intervals right (smoothness alone: 62); on slips whose timing
+//   ignores the body's motion (the kinematic benchmark) 50 of 72, 7 wrongly above 0.9, so it is
+//   not the default (docs/slip-real.md). The residual-shape models' M is the bins too.
 
 // Learned noise (SlipNoise::learned, slipNoiseModel): a real robot's residual is not the
 // quantisation-plus-tolerance model above (eccentric and worn wheels, roller ripple, backlash:
@@ -129,7 +130,7 @@ struct SlipOptions {
   // (SlipSim.InertiaEvidenceFittedOnOtherPhysicsSeeds): traction losses under servo control.
   static SlipOptions withInertia() {
     SlipOptions o;
-    o.attribution_temperature = 0.02, o.inertia_weight = 4.0, o.inertia_prior = 1.0;
+    o.attribution_temperature = 0.1, o.inertia_weight = 6.0, o.inertia_prior = 0.9;
     return o;
   }
   // This option set with the attribution (tau, beta, pi, gamma, rho) of `e`, e.g. a preset above.
