@@ -147,19 +147,11 @@ TEST(SlipAttribution, EncoderOnlyReliabilityAndExclusionAgainstLeastSquares) {
   size_t events = 0, found = 0;
   Score ratio;
   for (unsigned seed = 100; seed < 120; ++seed) {
-    std::vector<test::SlipEvent> truth;
-    const test::SimLog sim = test::benchmarkLog(p, seed, truth);
-    OdometryOptions robust;
-    robust.covariance = false;
-    const OdometryResult r = robustOdometry(p, sim.log, robust);
-    OdometryOptions plain = robust;
-    plain.slip.enabled = false;
-    const double e_plain = maxPositionError(sim.truth, robustOdometry(p, sim.log, plain).trajectory);
-    const double e_robust = maxPositionError(sim.truth, r.trajectory);
-    ratio.add(e_robust / e_plain);
-    for (const test::SlipEvent& e : truth) {
+    const test::BenchmarkRun b = test::benchmarkRun(p, seed);
+    ratio.add(maxPositionError(b.sim.truth, b.result.trajectory) / test::plainMaxError(p, b.sim));
+    for (const test::SlipEvent& e : b.truth) {
       ++events;
-      const SlipInterval* best = test::matchingInterval(r.slips, e);
+      const SlipInterval* best = test::matchingInterval(b.result.slips, e);
       if (!best) continue;
       ++found;
       out.push_back({best->confidence, best->wheel == e.wheel});
@@ -305,15 +297,13 @@ TEST(SlipAttribution, SampleRateDoesNotSharpenThePosterior) {
     Figures f;
     std::vector<test::Outcome> out;
     for (unsigned seed = 100; seed < 120; ++seed) {
-      std::vector<test::SlipEvent> truth;
-      const test::SimLog sim = test::benchmarkLog(p, seed, truth, 0.015, rate_hz);
       OdometryOptions o;
-      o.covariance = false;
       o.slip.attribution_bin_s = bin_s;
-      const OdometryResult r = robustOdometry(p, sim.log, o);
-      for (const test::SlipEvent& e : truth)
-        if (const SlipInterval* iv = test::matchingInterval(r.slips, e)) out.push_back({iv->confidence, iv->wheel == e.wheel});
-      f.ratio.add(maxPositionError(sim.truth, r.trajectory) / test::plainMaxError(p, sim));
+      const test::BenchmarkRun b = test::benchmarkRun(p, seed, o, rate_hz);
+      for (const test::SlipEvent& e : b.truth)
+        if (const SlipInterval* iv = test::matchingInterval(b.result.slips, e))
+          out.push_back({iv->confidence, iv->wheel == e.wheel});
+      f.ratio.add(maxPositionError(b.sim.truth, b.result.trajectory) / test::plainMaxError(p, b.sim));
     }
     f.found = out.size();
     f.rel = test::reliability(out, false);

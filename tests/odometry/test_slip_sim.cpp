@@ -507,14 +507,10 @@ TEST(SlipSim, AttributionEvidenceChosenPerRecordingFailsTheBenchmark) {
   }
   const data::Platform p = test::simPlatform();
   for (unsigned seed = 100; seed < 400; ++seed) {
-    std::vector<test::SlipEvent> truth;
-    const test::SimLog sim = test::benchmarkLog(p, seed, truth);
-    OdometryOptions o;
-    o.covariance = false;
-    const OdometryResult r = robustOdometry(p, sim.log, o);
-    Recording rec{false, seed >= 120, r.slips, {}};
-    for (const test::SlipEvent& e : truth)
-      if (const SlipInterval* iv = test::matchingInterval(r.slips, e)) rec.events.emplace_back(*iv, e.wheel);
+    const test::BenchmarkRun b = test::benchmarkRun(p, seed);
+    Recording rec{false, seed >= 120, b.result.slips, {}};
+    for (const test::SlipEvent& e : b.truth)
+      if (const SlipInterval* iv = test::matchingInterval(b.result.slips, e)) rec.events.emplace_back(*iv, e.wheel);
     recs.push_back(std::move(rec));
   }
   auto arg = [](const SlipInterval& iv, int i) {

@@ -214,19 +214,31 @@ inline const odometry::SlipInterval* matchingInterval(const std::vector<odometry
   return best;
 }
 
+// Seed s of the benchmark (at rate_hz) and robustOdometry of `o` on it, without the covariance
+// pass.
+struct BenchmarkRun {
+  std::vector<SlipEvent> truth;
+  SimLog sim;
+  odometry::OdometryResult result;
+};
+inline BenchmarkRun benchmarkRun(const data::Platform& p, unsigned seed, odometry::OdometryOptions o = {},
+                                 double rate_hz = 100) {
+  BenchmarkRun b;
+  b.sim = benchmarkLog(p, seed, b.truth, 0.015, rate_hz);
+  o.covariance = false;
+  b.result = odometry::robustOdometry(p, b.sim.log, o);
+  return b;
+}
+
 // The detected interval (default options) matching each event of benchmark seeds [from, to),
 // with its true wheel.
 inline std::vector<std::pair<odometry::SlipInterval, int>> benchmarkEvents(const data::Platform& p, unsigned from,
                                                                            unsigned to) {
   std::vector<std::pair<odometry::SlipInterval, int>> events;
   for (unsigned seed = from; seed < to; ++seed) {
-    std::vector<SlipEvent> truth;
-    const SimLog sim = benchmarkLog(p, seed, truth);
-    odometry::OdometryOptions o;
-    o.covariance = false;
-    const odometry::OdometryResult r = odometry::robustOdometry(p, sim.log, o);
-    for (const SlipEvent& e : truth)
-      if (const odometry::SlipInterval* iv = matchingInterval(r.slips, e)) events.emplace_back(*iv, e.wheel);
+    const BenchmarkRun b = benchmarkRun(p, seed);
+    for (const SlipEvent& e : b.truth)
+      if (const odometry::SlipInterval* iv = matchingInterval(b.result.slips, e)) events.emplace_back(*iv, e.wheel);
   }
   return events;
 }
