@@ -150,8 +150,8 @@ inline Eigen::Index changePointEnd(const WindowTest& test, Eigen::Index k2, Eige
   return b;
 }
 
-// Bins of B = round(attribution_bin_s / dt) increments (at least one) from `lo` on: the
-// attribution evidence's time step, so that it does not sharpen with the sample rate.
+// B = round(attribution_bin_s / dt) increments, at least one: the attribution evidence's time
+// step, so that it does not sharpen with the sample rate.
 inline Eigen::Index evidenceBin(const WindowTest& test) {
   return std::max<Eigen::Index>(1, std::lround(test.options.attribution_bin_s / test.dt_med));
 }

@@ -28,8 +28,8 @@
 //   xi^(-i))_k|^2 over the interval plus one window each side, the rates k over bins of
 //   attribution_bin_s (10 ms). With Gaussian roughness of unknown variance the profile likelihood
 //   is R_i^(-m/2) (m differences).
-// - Residual shape, from two explicit slip models over the interval's M increments, with the
-//   cumulative residual C_j = sum s since the interval's start:
+// - Residual shape, from two explicit slip models over the interval's M bins (attribution_bin_s),
+//   with the cumulative residual C_j = sum s since the interval's start:
 //   - loss (skid, creep): wheel i travels (1 - k) of its rigid turn R_i (T_i - C / n_i, the
 //     turn the other three imply), 0 <= k <= 1, so C = -k n_i R_i: the sign and the time profile
 //     of the residual follow that wheel's own motion;
@@ -114,9 +114,10 @@ struct SlipOptions {
   double attribution_temperature = 0.39;  // tau
   double shape_temperature = 0.0;         // beta; 0: smoothness alone
   double loss_prior = 0.97;               // pi, in (0, 1)
-  // The smoothness evidence's rates over bins of this length [s] (at least one increment): at
-  // finer sample rates the rate differences are quantisation noise, and the posterior would
-  // sharpen with the rate. 0.01 s is the rate of the logs tau was fitted on.
+  // The attribution evidence (smoothness rates, residual shape, inertia) over bins of this
+  // length [s], at least one increment each: at finer sample rates the rate differences are
+  // quantisation noise and M grows, so the posterior would sharpen with the rate. 0.01 s: the
+  // kinematic logs tau was fitted on (SlipAttribution.SampleRateDoesNotSharpenThePosterior).
   double attribution_bin_s = 0.01;
   double inertia_weight = 0.0;            // gamma (inertia, above); 0: off
   double inertia_prior = 1.0;             // rho, in (0, 1]
